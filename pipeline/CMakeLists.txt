@@ -1,0 +1,44 @@
+configure_file(core/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/sylva/version.h @ONLY)
+
+# ---- sylva::core: errors, YAML with locations, parameter tables, RNG streams, hashing,
+#      atomic files, logging, progress, threads. Everything a stage stands on.
+add_library(sylva_core STATIC
+  core/error.cpp
+  core/text.cpp
+  core/yaml.cpp
+  core/params.cpp
+  core/hash.cpp
+  core/atomic_file.cpp
+  core/log.cpp
+  core/progress.cpp
+  core/threads.cpp
+  core/signals.cpp
+)
+add_library(sylva::core ALIAS sylva_core)
+target_include_directories(sylva_core PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/..            # #include "pipeline/core/..."
+  ${CMAKE_CURRENT_BINARY_DIR}/generated)    # #include "sylva/version.h"
+target_link_libraries(sylva_core
+  PUBLIC yaml-cpp::yaml-cpp glm::glm TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::xxhash sylva::warnings)
+
+# ---- sylva::formats: one header/source pair per on-disk format (FORMATS.md)
+add_library(sylva_formats STATIC
+  formats/binary_io.cpp
+  formats/module_string.cpp
+)
+add_library(sylva::formats ALIAS sylva_formats)
+target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE sylva::warnings)
+
+# ---- sylva::recipe: the recipe schema (one parameter table per section)
+add_library(sylva_recipe STATIC
+  recipe/recipe.cpp
+)
+add_library(sylva::recipe ALIAS sylva_recipe)
+target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)
+
+foreach(sub mesh terrain scene driver)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+    add_subdirectory(${sub})
+  endif()
+endforeach()

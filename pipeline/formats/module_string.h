@@ -1,0 +1,86 @@
+#pragma once
+// Module strings: the output of `sylva-lsystem` and the input of `sylva-mesh`.
+//
+// A module is a symbol (one byte: a letter or one of + - & ^ / \ | ! $ % ~ [ ] ' { } .)
+// with 0..255 real parameters. Stored structure-of-arrays so that rewriting and turtle
+// interpretation stream through memory.
+//
+// Text form: modules concatenated, parameters in parentheses separated by commas, numbers
+// shortest-round-trip, e.g. `B(0)B(3)A(2,1)[+F(0.5)]`.
+// Binary form (FORMATS.md "Module string"): header "SYLVAMOD", version, producer,
+// counts, symbols, arities, float64 parameters, XXH3-64 checksum.
+
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace sylva {
+
+inline constexpr char kModuleStringMagic[] = "SYLVAMOD";
+// Version 1: first release.
+inline constexpr uint32_t kModuleStringVersion1 = 1;
+inline constexpr uint32_t kModuleStringVersion = kModuleStringVersion1;
+inline constexpr size_t kMaxModuleParams = 255;
+
+struct ModuleView {
+  char symbol;
+  std::span<const double> params;
+};
+
+class ModuleString {
+ public:
+  size_t size() const { return symbols_.size(); }
+  bool empty() const { return symbols_.empty(); }
+  size_t param_count() const { return params_.size(); }
+
+  void push(char symbol, std::span<const double> params = {});
+  void push(char symbol, std::initializer_list<double> params) {
+    push(symbol, std::span<const double>(params.begin(), params.size()));
+  }
+  void append(const ModuleString& other);
+  void clear();
+  void reserve(size_t modules, size_t params);
+
+  std::span<const char> symbols() const { return symbols_; }
+  std::span<const uint8_t> arities() const { return arity_; }
+  std::span<const double> params() const { return params_; }
+
+  // Parameter offsets: offsets()[i] is the index in params() of module i's first
+  // parameter; size()+1 entries. O(n); callers that walk sequentially need not use it.
+  std::vector<uint64_t> offsets() const;
+
+  // Direct access for producers that build the arrays themselves (the rewriter).
+  std::vector<char>& mutable_symbols() { return symbols_; }
+  std::vector<uint8_t>& mutable_arities() { return arity_; }
+  std::vector<double>& mutable_params() { return params_; }
+
+  bool operator==(const ModuleString&) const = default;
+
+ private:
+  std::vector<char> symbols_;
+  std::vector<uint8_t> arity_;
+  std::vector<double> params_;
+};
+
+// Text form.
+std::string to_text(const ModuleString& s);
+void append_text(std::string& out, const ModuleString& s);
+// Parses the text form (numbers only, no expressions). `name` is used in messages, which
+// give the column of the problem. Whitespace between modules is ignored.
+ModuleString parse_module_text(std::string_view text, const std::string& name);
+
+// Binary form.
+std::string encode_module_binary(const ModuleString& s);
+ModuleString decode_module_binary(std::string_view bytes, const std::string& name);
+bool is_module_binary(std::string_view bytes);
+
+enum class ModuleFormat { kText, kBinary };
+// Atomic write.
+void write_module_file(const std::filesystem::path& path, const ModuleString& s, ModuleFormat f);
+// Reads either form (detected by the magic bytes).
+ModuleString read_module_file(const std::filesystem::path& path);
+
+}  // namespace sylva

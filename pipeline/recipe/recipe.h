@@ -1,0 +1,56 @@
+#pragma once
+// The recipe: one YAML file that describes a whole dataset.
+//
+//   sylva_recipe: 1          # format version of the recipe itself (required)
+//   name: default            # dataset name: out/<name>/
+//   seed: 1                  # every random stream derives from it
+//   lsystem: {...}           # one section per stage, each a parameter table
+//
+// Each section is declared once (pipeline/recipe/*_params.h); YAML keys, `--set`
+// overrides, defaults, help and the lock file all come from those declarations.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "pipeline/core/params.h"
+#include "pipeline/recipe/lsystem_params.h"
+
+namespace sylva {
+
+// Version 1: first release.
+inline constexpr int kRecipeVersion1 = 1;
+inline constexpr int kRecipeVersion = kRecipeVersion1;
+
+struct Recipe {
+  int sylva_recipe = 0;  // 0 = missing (an error)
+  std::string name;
+  uint64_t seed = 1;
+  LsystemParams lsystem;
+
+  template <class V> void visit(V& v) {
+    v.field("sylva_recipe", sylva_recipe, "recipe format version (must be 1)",
+            params::between(1, kRecipeVersion));
+    v.field("name", name, "dataset name; outputs go to out/<name>/");
+    v.field("seed", seed, "root random seed of every stream");
+    v.section("lsystem", lsystem, "L-system expansion");
+  }
+};
+
+struct LoadedRecipe {
+  Recipe recipe;
+  std::filesystem::path file;  // as given
+  std::filesystem::path dir;   // paths inside the recipe resolve relative to this
+  params::LocationMap locations;
+};
+
+// Loads, applies `--set` overrides and validates; throws InputError listing every problem
+// with file:line:col, IoError when the file cannot be read.
+LoadedRecipe load_recipe(const std::filesystem::path& file,
+                         const std::vector<std::string>& sets = {});
+
+// The resolved recipe as YAML (recipe.lock.yaml): rerunnable as a recipe.
+std::string lock_yaml(Recipe& recipe);
+
+}  // namespace sylva
