@@ -26,9 +26,11 @@ target_link_libraries(sylva_core
 add_library(sylva_formats STATIC
   formats/binary_io.cpp
   formats/module_string.cpp
+  formats/mesh_glb.cpp
+  formats/sizes_table.cpp
 )
 add_library(sylva::formats ALIAS sylva_formats)
-target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE sylva::warnings)
+target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE TinyGLTF::TinyGLTF sylva::warnings)
 
 # ---- sylva::recipe: the recipe schema (one parameter table per section)
 add_library(sylva_recipe STATIC

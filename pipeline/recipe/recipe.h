@@ -15,7 +15,12 @@
 #include <vector>
 
 #include "pipeline/core/params.h"
+#include "pipeline/recipe/ecosystem_params.h"
+#include "pipeline/recipe/export_params.h"
 #include "pipeline/recipe/lsystem_params.h"
+#include "pipeline/recipe/quadtree_params.h"
+#include "pipeline/recipe/render_params.h"
+#include "pipeline/recipe/terrain_params.h"
 
 namespace sylva {
 
@@ -28,6 +33,11 @@ struct Recipe {
   std::string name;
   uint64_t seed = 1;
   LsystemParams lsystem;
+  TerrainParams terrain;
+  EcosystemParams ecosystem;
+  QuadtreeParams quadtree;
+  RenderParams render;
+  ExportParams exporter;  // YAML key `export`
 
   template <class V> void visit(V& v) {
     v.field("sylva_recipe", sylva_recipe, "recipe format version (must be 1)",
@@ -35,6 +45,11 @@ struct Recipe {
     v.field("name", name, "dataset name; outputs go to out/<name>/");
     v.field("seed", seed, "root random seed of every stream");
     v.section("lsystem", lsystem, "L-system expansion");
+    v.section("terrain", terrain, "terrain heightmap, tiles and ground cover");
+    v.section("ecosystem", ecosystem, "tree distribution by competition simulation");
+    v.section("quadtree", quadtree, "scene quadtree and LOD");
+    v.section("render", render, "headless renderer");
+    v.section("export", exporter, "glTF export");
   }
 };
 
