@@ -35,6 +35,7 @@ target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE TinyGLTF::TinyGLT
 # ---- sylva::recipe: the recipe schema (one parameter table per section)
 add_library(sylva_recipe STATIC
   recipe/recipe.cpp
+  recipe/species.cpp
 )
 add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)

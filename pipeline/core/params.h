@@ -221,6 +221,9 @@ class Reader {
     }
   }
 
+  // Declares a key that another reader handles (e.g. `grammar:` in a species file).
+  void skip(std::string_view key, std::string_view /*help*/ = {}) { known_.emplace_back(key); }
+
   // Reports every key of this mapping that no field(), section() or list() declared.
   void finish();
 
@@ -280,6 +283,7 @@ class Flattener {
       for (auto& e : f.entries_) entries_.push_back(std::move(e));
     }
   }
+  void skip(std::string_view, std::string_view = {}) {}
   const std::vector<Entry>& entries() const { return entries_; }
   // "a.b = v\n" for every entry, in declaration order: the input of parameter hashes.
   std::string canonical_text() const;
@@ -303,11 +307,14 @@ class YamlWriter {
     line(std::string(key) + ": " + Traits<T>::text(value));
   }
   template <class S> void section(std::string_view key, S& sub, std::string_view /*help*/) {
-    line(std::string(key) + ":");
     YamlWriter w(indent_ + 2);
     sub.visit(w);
-    if (w.out_.empty()) out_.pop_back(), line(std::string(key) + ": {}");
-    else out_ += w.out_;
+    if (w.out_.empty()) {
+      line(std::string(key) + ": {}");
+    } else {
+      line(std::string(key) + ":");
+      out_ += w.out_;
+    }
   }
   template <class S>
   void list(std::string_view key, std::vector<S>& items, std::string_view /*help*/) {
@@ -323,6 +330,7 @@ class YamlWriter {
       out_ += body;
     }
   }
+  void skip(std::string_view, std::string_view = {}) {}
   void raw_line(const std::string& s) { line(s); }
   const std::string& str() const { return out_; }
 

@@ -29,6 +29,7 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
   params::Reader r(yf.name, root, sink, "", &overrides, &out.locations);
   out.recipe.visit(r);
   r.finish();
+  out.recipe.species = load_species_list(yf.name, root["species"], out.dir, sink);
   Recipe& rc = out.recipe;
   if (!root["sylva_recipe"])
     sink.error(SourceLoc{yf.name, 1, 1},
@@ -42,10 +43,19 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
   return out;
 }
 
-std::string lock_yaml(Recipe& recipe) {
+std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir,
+                      const std::filesystem::path& lock_dir) {
+  Recipe copy = recipe;
+  for (auto& s : copy.species) {
+    if (lock_dir.empty()) continue;
+    std::error_code ec;
+    auto abs_file = std::filesystem::absolute(recipe_dir / s.use, ec);
+    auto abs_lock = std::filesystem::absolute(lock_dir, ec);
+    s.use = std::filesystem::relative(abs_file, abs_lock, ec).generic_string();
+  }
   params::YamlWriter w;
   w.raw_line(std::string("# resolved by ") + kGenerator + "; rerunnable as a recipe");
-  recipe.visit(w);
+  copy.visit(w);
   return w.str();
 }
 

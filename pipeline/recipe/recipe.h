@@ -20,6 +20,7 @@
 #include "pipeline/recipe/lsystem_params.h"
 #include "pipeline/recipe/quadtree_params.h"
 #include "pipeline/recipe/render_params.h"
+#include "pipeline/recipe/species.h"
 #include "pipeline/recipe/terrain_params.h"
 
 namespace sylva {
@@ -38,6 +39,7 @@ struct Recipe {
   QuadtreeParams quadtree;
   RenderParams render;
   ExportParams exporter;  // YAML key `export`
+  std::vector<Species> species;  // loaded from `use:` files by load_recipe()
 
   template <class V> void visit(V& v) {
     v.field("sylva_recipe", sylva_recipe, "recipe format version (must be 1)",
@@ -50,6 +52,10 @@ struct Recipe {
     v.section("quadtree", quadtree, "scene quadtree and LOD");
     v.section("render", render, "headless renderer");
     v.section("export", exporter, "glTF export");
+    // The species list is read by load_recipe() (it loads each `use:` file); every other
+    // visitor (lock file, hashing, help) sees the resolved entries.
+    if constexpr (std::is_same_v<V, params::Reader>) v.skip("species");
+    else v.list("species", species, "tree species: {use: species/<name>.yaml, overrides...}");
   }
 };
 
@@ -65,7 +71,10 @@ struct LoadedRecipe {
 LoadedRecipe load_recipe(const std::filesystem::path& file,
                          const std::vector<std::string>& sets = {});
 
-// The resolved recipe as YAML (recipe.lock.yaml): rerunnable as a recipe.
-std::string lock_yaml(Recipe& recipe);
+// The resolved recipe as YAML (recipe.lock.yaml): rerunnable as a recipe. Species `use:`
+// paths are rewritten relative to `lock_dir` (where the lock file will live), so no
+// absolute path is written; `recipe_dir` is the directory they are relative to now.
+std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir = {},
+                      const std::filesystem::path& lock_dir = {});
 
 }  // namespace sylva

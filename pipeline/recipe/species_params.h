@@ -49,4 +49,22 @@ struct SpeciesGrowth {
   }
 };
 
+// Geometry fields read by sylva-mesh (filled in by the meshing stage).
+struct SpeciesGeometry {
+  template <class V> void visit(V& /*v*/) {}
+};
+
+// Every non-grammar field of a species file, flat at its top level.
+struct SpeciesParams {
+  SpeciesEcology ecology;
+  SpeciesGrowth growth;
+  SpeciesGeometry geometry;
+
+  template <class V> void visit(V& v) {
+    ecology.visit(v);
+    growth.visit(v);
+    geometry.visit(v);
+  }
+};
+
 }  // namespace sylva

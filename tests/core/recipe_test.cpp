@@ -51,3 +51,50 @@ TEST(recipe, lock_file_is_a_loadable_recipe) {
   EXPECT_EQ(lock_yaml(back.recipe), lock);
   EXPECT_EQ(back.recipe.seed, 99u);
 }
+
+TEST(recipe, species_list_with_overrides_and_lock) {
+  fs::path d = fs::temp_directory_path() / ("sylva_species_" + std::to_string(getpid()));
+  fs::create_directories(d / "species");
+  write_file_atomic(d / "species/oak.yaml",
+                    "grammar:\n  axiom: A\n  rules: []\ndensity: 0.5\nmin_iterations: 8\nmax_iterations: 13\n");
+  write_file_atomic(d / "r.yaml",
+                    "sylva_recipe: 1\nname: s\nspecies:\n  - use: species/oak.yaml\n    density: 0.8\n"
+                    "  - {use: species/oak.yaml, name: oak2, max_age: 100}\n");
+  auto r = load_recipe(d / "r.yaml");
+  ASSERT_EQ(r.recipe.species.size(), 2u);
+  EXPECT_EQ(r.recipe.species[0].name, "oak");
+  EXPECT_DOUBLE_EQ(r.recipe.species[0].params.ecology.density, 0.8);
+  EXPECT_EQ(r.recipe.species[0].params.growth.min_iterations, 8);
+  EXPECT_EQ(r.recipe.species[1].name, "oak2");
+  EXPECT_EQ(r.recipe.species[1].params.ecology.max_age, 100);
+  EXPECT_DOUBLE_EQ(r.recipe.species[1].params.ecology.density, 0.5);
+  // The lock lives elsewhere: `use` is rewritten relative to it and the lock reloads.
+  fs::create_directories(d / "out/s");
+  std::string lock = lock_yaml(r.recipe, r.dir, d / "out/s");
+  EXPECT_NE(lock.find("use: \"../../species/oak.yaml\""), std::string::npos) << lock;
+  write_file_atomic(d / "out/s/recipe.lock.yaml", lock);
+  auto back = load_recipe(d / "out/s/recipe.lock.yaml");
+  ASSERT_EQ(back.recipe.species.size(), 2u);
+  EXPECT_DOUBLE_EQ(back.recipe.species[0].params.ecology.density, 0.8);
+}
+
+TEST(recipe, species_errors_point_at_the_recipe) {
+  fs::path d = fs::temp_directory_path() / ("sylva_species_bad_" + std::to_string(getpid()));
+  fs::create_directories(d / "species");
+  write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
+  write_file_atomic(d / "r.yaml",
+                    "sylva_recipe: 1\nname: s\nspecies:\n  - use: species/nope.yaml\n"
+                    "  - use: species/oak.yaml\n    denisty: 2\n  - use: species/oak.yaml\n");
+  try {
+    load_recipe(d / "r.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    std::string m = e.what();
+    ASSERT_EQ(e.diagnostics().size(), 3u) << m;
+    EXPECT_NE(m.find("r.yaml:4:10: 'species[0].use': cannot read species file 'species/nope.yaml'"),
+              std::string::npos) << m;
+    EXPECT_NE(m.find("r.yaml:6:5: unknown key 'denisty' in 'species[1]' (did you mean 'density'?)"),
+              std::string::npos) << m;
+    EXPECT_NE(m.find("used twice"), std::string::npos) << m;
+  }
+}

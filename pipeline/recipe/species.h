@@ -1,0 +1,56 @@
+#pragma once
+// Species files (`recipes/species/<name>.yaml`) and their use in recipes.
+//
+// A species file holds the L-system under `grammar:` (read by sylva-lsystem) and every
+// other field flat at the top level (SpeciesParams). A recipe lists species as
+//
+//   species:
+//     - use: species/oak.yaml      # relative to the recipe file
+//       density: 0.8               # any SpeciesParams key overrides the file's value
+//     - {use: species/pine.yaml, name: pine-tall, max_iterations: 16}
+//
+// `name` defaults to the file's stem and must be unique in a recipe.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "pipeline/core/error.h"
+#include "pipeline/core/params.h"
+#include "pipeline/recipe/species_params.h"
+
+namespace sylva {
+
+struct Species {
+  std::string name;
+  std::filesystem::path file;  // the species file as resolved (used to read the grammar)
+  SpeciesParams params;
+
+  // The recipe-level view: `use` (rewritten relative to the lock file when written), the
+  // name, and every resolved parameter, so a lock file is self-contained.
+  std::string use;
+  template <class V> void visit(V& v) {
+    v.field("use", use, "species file, relative to the recipe");
+    v.field("name", name, "species name (default: the file's stem)");
+    params.visit(v);
+  }
+};
+
+// Reads a species file: every SpeciesParams key (unknown keys are errors with a
+// suggestion), `grammar` skipped, optional `name`. Checks cross-field constraints
+// (min_iterations <= max_iterations, min_scale_factor <= max_scale_factor).
+Species load_species(const std::filesystem::path& file);
+
+// Reads the recipe's `species:` list: loads each `use:` file (relative to `recipe_dir`)
+// and applies the entry's overrides. Problems go to `sink` with recipe locations.
+std::vector<Species> load_species_list(const std::string& recipe_name, const YAML::Node& list,
+                                       const std::filesystem::path& recipe_dir,
+                                       DiagnosticSink& sink);
+
+// Cross-field checks shared by both paths.
+void check_species(const Species& s, const std::string& file, const YAML::Node& node,
+                   DiagnosticSink& sink);
+
+}  // namespace sylva
