@@ -16,6 +16,17 @@ option(SYLVA_WERROR "Treat warnings as errors" OFF)
 option(SYLVA_BUILD_TESTS "Build the tests" ON)
 option(SYLVA_BUILD_BENCH "Build the benchmarks (tests/bench)" ON)
 option(SYLVA_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+# Restricts the build to some areas (stage, pipeline sub-library and test folders of those
+# names), e.g. -DSYLVA_ONLY="lsystem;mesh". Empty = everything. Core, formats and recipe
+# are always built. Useful while one area is being changed and others do not configure.
+set(SYLVA_ONLY "" CACHE STRING "Build only these areas (empty = all)")
+function(sylva_area_enabled name out)
+  if(SYLVA_ONLY STREQUAL "" OR name IN_LIST SYLVA_ONLY)
+    set(${out} TRUE PARENT_SCOPE)
+  else()
+    set(${out} FALSE PARENT_SCOPE)
+  endif()
+endfunction()
 
 # ---- warnings and sanitizers travel on an INTERFACE target every sylva target links
 add_library(sylva_warnings INTERFACE)

@@ -13,6 +13,7 @@ add_library(sylva_core STATIC
   core/progress.cpp
   core/threads.cpp
   core/signals.cpp
+  core/frames.cpp
 )
 add_library(sylva::core ALIAS sylva_core)
 target_include_directories(sylva_core PUBLIC
@@ -41,7 +42,8 @@ add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)
 
 foreach(sub mesh terrain scene driver)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
+  sylva_area_enabled(${sub} _on)
+  if(_on AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})
   endif()
 endforeach()
