@@ -29,6 +29,7 @@ add_library(sylva_formats STATIC
   formats/module_string.cpp
   formats/mesh_glb.cpp
   formats/sizes_table.cpp
+  formats/instance_list.cpp
 )
 add_library(sylva::formats ALIAS sylva_formats)
 target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE TinyGLTF::TinyGLTF sylva::warnings)
@@ -41,7 +42,7 @@ add_library(sylva_recipe STATIC
 add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)
 
-foreach(sub mesh terrain scene driver)
+foreach(sub mesh terrain scene farm driver)
   sylva_area_enabled(${sub} _on)
   if(_on AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})

@@ -1,0 +1,295 @@
+#include "pipeline/farm/farm.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/log.h"
+#include "pipeline/core/text.h"
+
+namespace sylva::farm {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Single-quotes a word for bash.
+std::string sh_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) {
+    if (c == '\'') q += "'\\''";
+    else q += c;
+  }
+  return q + "'";
+}
+
+std::string command_line(const std::vector<std::string>& argv) {
+  std::vector<std::string> q;
+  for (const auto& a : argv) {
+    bool plain = !a.empty() && a.find_first_not_of(
+        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789-_./=:,@%+") == std::string::npos;
+    q.push_back(plain ? a : sh_quote(a));
+  }
+  return join(q, " ");
+}
+
+std::string header(const SubmitOptions& o, const std::string& job, const std::string& log) {
+  std::string s = "#!/usr/bin/env bash\n";
+  s += "#SBATCH --job-name=" + job + "\n";
+  s += "#SBATCH --cpus-per-task=" + std::to_string(o.cpus_per_task) + "\n";
+  if (!o.partition.empty()) s += "#SBATCH --partition=" + o.partition + "\n";
+  if (!o.time_limit.empty()) s += "#SBATCH --time=" + o.time_limit + "\n";
+  s += "#SBATCH --output=" + log + "\n";
+  return s;
+}
+
+// Everything below runs in the dataset folder: sbatch is called with --chdir=<dataset> and
+// the scripts fall back to their own location, so no submitting-machine path is needed.
+const char* kPrologue =
+    "set -euo pipefail\n"
+    "cd \"${SLURM_SUBMIT_DIR:-$(dirname \"$0\")/..}\"\n"
+    "threads=${SLURM_CPUS_PER_TASK:-1}\n"
+    "export LP_NUM_THREADS=$threads   # llvmpipe rasteriser threads\n";
+
+std::string job_id(const std::string& parsable) {
+  std::string id = trim(parsable);
+  auto semi = id.find(';');  // "123;cluster"
+  if (semi != std::string::npos) id = id.substr(0, semi);
+  if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
+    throw IoError("sbatch did not print a job id (got '" + trim(parsable) + "')");
+  return id;
+}
+
+void copy_executables(const fs::path& bin_dir, const fs::path& dest) {
+  std::error_code ec;
+  fs::create_directories(dest, ec);
+  if (ec) throw IoError("cannot create '" + dest.string() + "': " + ec.message());
+  size_t n = 0;
+  for (const auto& e : fs::directory_iterator(bin_dir)) {
+    std::string name = e.path().filename().string();
+    if (!e.is_regular_file() || !(name == "sylva" || name.starts_with("sylva-"))) continue;
+    if (name.find(".tmp-") != std::string::npos) continue;
+    AtomicPath tmp(dest / name);
+    fs::copy_file(e.path(), tmp.temp(), fs::copy_options::overwrite_existing, ec);
+    if (ec) throw IoError("cannot copy '" + e.path().string() + "': " + ec.message());
+    fs::permissions(tmp.temp(), fs::perms::owner_all | fs::perms::group_read |
+                                    fs::perms::group_exec | fs::perms::others_read |
+                                    fs::perms::others_exec, ec);
+    tmp.commit();
+    ++n;
+  }
+  if (n == 0 || !fs::exists(dest / "sylva"))
+    throw IoError("no 'sylva' executable in '" + bin_dir.string() + "' to copy for the farm");
+}
+
+std::string array_spec(const std::vector<FrameChunk>& chunks) {
+  std::vector<int> idx;
+  for (const auto& c : chunks) idx.push_back(c.index);
+  return format_frames(idx);  // "0-4" or "1,3": the same compact list syntax
+}
+
+nlohmann::json read_jobs(const fs::path& dataset) {
+  fs::path p = dataset / "farm" / "jobs.json";
+  if (!fs::exists(p))
+    throw InputError(SourceLoc{p.string(), 0, 0},
+                     "no farm submission in this dataset; run 'sylva farm submit' first");
+  try {
+    return nlohmann::json::parse(read_file(p));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(SourceLoc{p.string(), 0, 0}, std::string("unreadable: ") + e.what());
+  }
+}
+
+std::vector<FrameChunk> read_chunks(const nlohmann::json& jobs) {
+  std::vector<FrameChunk> chunks;
+  for (const auto& c : jobs.at("chunks")) {
+    FrameChunk fc;
+    fc.index = c.at("index").get<int>();
+    fc.frames = parse_frames(c.at("frames").get<std::string>(), "farm/jobs.json");
+    chunks.push_back(std::move(fc));
+  }
+  return chunks;
+}
+
+// Array task ids (e.g. "123_4", "123_[5-7]") still queued or running.
+std::set<int> active_tasks(const nlohmann::json& jobs, const CommandRunner& run) {
+  std::set<int> active;
+  for (const auto& sub : jobs.at("render_jobs")) {
+    std::string id = sub.at("job").get<std::string>();
+    std::string out;
+    try {
+      out = run({"squeue", "-h", "-r", "-j", id, "-o", "%i %T"});
+    } catch (const IoError&) {
+      continue;  // an ended job is unknown to squeue (accounting is often off)
+    }
+    for (const auto& line : split(out, '\n')) {
+      auto t = trim(line);
+      auto us = t.find('_');
+      auto sp = t.find(' ');
+      if (us == std::string::npos || sp == std::string::npos || sp < us) continue;
+      if (auto v = parse_int(t.substr(us + 1, sp - us - 1))) active.insert(static_cast<int>(*v));
+    }
+  }
+  return active;
+}
+
+}  // namespace
+
+CommandRunner system_runner() {
+  return [](const std::vector<std::string>& argv) {
+    std::string cmd = command_line(argv) + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) throw IoError("cannot run '" + argv.at(0) + "'");
+    std::string out;
+    std::array<char, 4096> buf;
+    size_t n;
+    while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+    int rc = pclose(p);
+    if (rc != 0)
+      throw IoError("'" + command_line(argv) + "' failed (exit " +
+                    std::to_string(WIFEXITED(rc) ? WEXITSTATUS(rc) : rc) + "): " + trim(out));
+    return out;
+  };
+}
+
+std::string generate_script(const SubmitOptions& o) {
+  std::string s = header(o, "sylva-" + o.recipe_name + "-gen", "farm/logs/generate-%j.log");
+  s += "# Generated by 'sylva farm submit': every stage of the dataset except rendering.\n";
+  s += kPrologue;
+  s += "exec farm/bin/sylva run recipe.lock.yaml -o . --threads \"$threads\"";
+  for (const char* a : kGenerateArgs) s += std::string(" ") + a;
+  s += "\n";
+  return s;
+}
+
+std::string render_script(const SubmitOptions& o) {
+  std::string s = header(o, "sylva-" + o.recipe_name + "-render", "farm/logs/render-%A_%a.log");
+  s += "# Generated by 'sylva farm submit': array task i renders chunk i of farm/chunks.txt.\n";
+  s += kPrologue;
+  s += "task=${SLURM_ARRAY_TASK_ID:?this script runs as a Slurm array task}\n";
+  s += "frames=$(awk -v i=\"$task\" '$1 == i { print $2 }' farm/chunks.txt)\n";
+  s += "[ -n \"$frames\" ] || { echo \"no chunk $task in farm/chunks.txt\" >&2; exit 2; }\n";
+  s += "exec farm/bin/sylva run recipe.lock.yaml -o . --threads \"$threads\"";
+  for (const char* a : kRenderArgs) s += std::string(" ") + a;
+  s += " --frames \"$frames\"\n";
+  return s;
+}
+
+Submission submit(const SubmitOptions& o, const CommandRunner& run) {
+  if (o.chunk < 1) throw InputError(SourceLoc{"--chunk", 0, 0}, "expected at least 1 frame per chunk");
+  if (o.cpus_per_task < 1)
+    throw InputError(SourceLoc{"--cpus-per-task", 0, 0}, "expected at least 1 CPU per task");
+  if (o.frames.empty()) throw InputError(SourceLoc{"--frames", 0, 0}, "the shot has no frames");
+  if (!fs::exists(o.dataset / "recipe.lock.yaml"))
+    throw IoError("'" + (o.dataset / "recipe.lock.yaml").string() + "' does not exist");
+  Submission sub;
+  sub.chunks = chunk_frames(o.frames, o.chunk);
+  fs::path farm = o.dataset / "farm";
+  std::error_code ec;
+  fs::create_directories(farm / "logs", ec);
+  copy_executables(o.bin_dir, farm / "bin");
+
+  std::string table;
+  for (const auto& c : sub.chunks) table += std::to_string(c.index) + " " + format_frames(c.frames) + "\n";
+  write_file_atomic(farm / "chunks.txt", table);
+  write_file_atomic(farm / "generate.sbatch", generate_script(o));
+  write_file_atomic(farm / "render.sbatch", render_script(o));
+
+  std::string chdir = "--chdir=" + o.dataset.string();
+  std::vector<std::string> gen = {"sbatch", "--parsable", chdir, "farm/generate.sbatch"};
+  std::vector<std::string> ren = {"sbatch", "--parsable", chdir, "--array=" + array_spec(sub.chunks),
+                                  "--kill-on-invalid-dep=yes"};
+  if (o.generate) {
+    sub.commands.push_back(command_line(gen));
+    if (!o.dry_run) sub.generate_job = job_id(run(gen));
+    ren.push_back("--dependency=afterok:" + (o.dry_run ? std::string("$GENERATE_JOB") : sub.generate_job));
+  }
+  ren.push_back("farm/render.sbatch");
+  sub.commands.push_back(command_line(ren));
+  if (!o.dry_run) sub.render_job = job_id(run(ren));
+
+  nlohmann::json jobs;
+  jobs["shot"] = o.shot;
+  jobs["frames"] = format_frames(o.frames);
+  jobs["chunk"] = o.chunk;
+  jobs["generate_job"] = sub.generate_job;
+  jobs["chunks"] = nlohmann::json::array();
+  for (const auto& c : sub.chunks)
+    jobs["chunks"].push_back({{"index", c.index}, {"frames", format_frames(c.frames)}});
+  jobs["render_jobs"] = nlohmann::json::array();
+  if (!o.dry_run)
+    jobs["render_jobs"].push_back({{"job", sub.render_job}, {"array", array_spec(sub.chunks)}});
+  write_file_atomic(farm / "jobs.json", jobs.dump(2) + "\n");
+  return sub;
+}
+
+FrameStatus status(const fs::path& dataset, const std::function<bool(int)>& is_done,
+                   const CommandRunner& run) {
+  nlohmann::json jobs = read_jobs(dataset);
+  std::vector<FrameChunk> chunks = read_chunks(jobs);
+  std::set<int> active = active_tasks(jobs, run);
+  bool generating = false;
+  std::string gen = jobs.value("generate_job", "");
+  if (!gen.empty()) {
+    try {
+      generating = !trim(run({"squeue", "-h", "-j", gen, "-o", "%T"})).empty();
+    } catch (const IoError&) {
+    }
+  }
+  FrameStatus st;
+  for (const auto& c : chunks) {
+    bool task_active = generating || active.count(c.index);
+    for (int f : c.frames) {
+      if (is_done(f)) st.done.push_back(f);
+      else if (task_active || jobs["render_jobs"].empty()) st.missing.push_back(f);
+      else st.failed.push_back(f);  // its task ended without writing the frame
+    }
+  }
+  return st;
+}
+
+Submission resume(const fs::path& dataset, const std::function<bool(int)>& is_done,
+                  const CommandRunner& run, bool dry_run) {
+  nlohmann::json jobs = read_jobs(dataset);
+  std::vector<FrameChunk> chunks = read_chunks(jobs);
+  std::set<int> active = active_tasks(jobs, run);
+  Submission sub;
+  for (const auto& c : chunks) {
+    if (active.count(c.index)) continue;  // still queued or running: leave it alone
+    for (int f : c.frames)
+      if (!is_done(f)) {
+        sub.chunks.push_back(c);
+        break;
+      }
+  }
+  if (sub.chunks.empty()) return sub;
+  std::vector<std::string> ren = {"sbatch", "--parsable", "--chdir=" + dataset.string(),
+                                  "--array=" + array_spec(sub.chunks), "--kill-on-invalid-dep=yes"};
+  std::string gen = jobs.value("generate_job", "");
+  if (!gen.empty()) {
+    bool generating = false;
+    try {
+      generating = !trim(run({"squeue", "-h", "-j", gen, "-o", "%T"})).empty();
+    } catch (const IoError&) {
+    }
+    if (generating) ren.push_back("--dependency=afterok:" + gen);
+  }
+  ren.push_back("farm/render.sbatch");
+  sub.commands.push_back(command_line(ren));
+  if (!dry_run) {
+    sub.render_job = job_id(run(ren));
+    jobs["render_jobs"].push_back({{"job", sub.render_job}, {"array", array_spec(sub.chunks)}});
+    write_file_atomic(dataset / "farm" / "jobs.json", jobs.dump(2) + "\n");
+  }
+  return sub;
+}
+
+}  // namespace sylva::farm

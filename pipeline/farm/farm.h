@@ -1,0 +1,79 @@
+#pragma once
+// Render farm submission (`sylva farm submit|status|resume`), Slurm first.
+//
+// The dataset folder is the only coordination between the submitting machine and the
+// tasks: `submit` copies the stage executables into `<dataset>/farm/bin/`, writes the job
+// scripts and the chunk table into `<dataset>/farm/`, submits one generation job (every
+// stage but rendering) and then the frames as a job array that depends on it
+// (`--dependency=afterok`). Each array task renders one chunk of frames through the driver
+// (`sylva run recipe.lock.yaml --only render --frames A-B`), so finished frames are skipped
+// by their fingerprints and a half-written frame never exists: a failed or pre-empted task
+// costs only its own unfinished frames, and `resume` resubmits only chunks with missing
+// frames. Job scripts use paths relative to the dataset folder only.
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "pipeline/core/frames.h"
+
+namespace sylva::farm {
+
+struct SubmitOptions {
+  std::filesystem::path dataset;   // the dataset folder (holds recipe.lock.yaml)
+  std::filesystem::path bin_dir;   // where sylva and the stage executables are
+  std::string recipe_name;         // job names: sylva-<name>-gen / -render
+  std::string shot = "main";       // render/<shot>/
+  std::vector<int> frames;         // all frames of the shot
+  int chunk = 10;                  // frames per array task
+  std::string partition;           // empty = the cluster default
+  std::string time_limit;          // e.g. "01:00:00"; empty = partition default
+  int cpus_per_task = 2;
+  bool dry_run = false;
+  bool generate = true;            // submit the generation job (false: frames only)
+};
+
+struct Submission {
+  std::string generate_job;            // job id ("" when not submitted)
+  std::string render_job;              // array job id
+  std::vector<std::string> commands;   // the sbatch command lines (printed by --dry-run)
+  std::vector<FrameChunk> chunks;
+};
+
+// Runs a command line and returns its stdout; throws IoError when it exits non-zero.
+using CommandRunner = std::function<std::string(const std::vector<std::string>& argv)>;
+CommandRunner system_runner();
+
+// Writes farm/bin/, farm/chunks.txt, farm/generate.sbatch, farm/render.sbatch and
+// farm/jobs.json, then (unless dry_run) submits. Throws InputError/IoError.
+Submission submit(const SubmitOptions& options, const CommandRunner& run);
+
+struct FrameStatus {
+  std::vector<int> done, missing, failed;  // failed ⊆ frames of chunks whose task ended badly
+};
+
+// Scans render/<shot>/ for finished frames (a frame is done when its file exists and its
+// fingerprint sidecar matches, as decided by `is_done`), and asks the scheduler which
+// tasks of the recorded array ended without finishing their frames.
+FrameStatus status(const std::filesystem::path& dataset,
+                   const std::function<bool(int frame)>& is_done, const CommandRunner& run);
+
+// Resubmits, as one new array, only the chunks that have missing frames. Returns the
+// submission (render_job empty when nothing was missing).
+Submission resume(const std::filesystem::path& dataset,
+                  const std::function<bool(int frame)>& is_done, const CommandRunner& run,
+                  bool dry_run);
+
+// The job scripts (exposed for tests: `bash -n` must accept them). The render array's task
+// list is given on the sbatch command line (`--array=0-4` on submit, `--array=1,3` on
+// resume), so one script serves both.
+std::string generate_script(const SubmitOptions& o);
+std::string render_script(const SubmitOptions& o);
+
+// The driver arguments a generation job and a render task run (after `sylva run
+// recipe.lock.yaml -o .`).
+inline const char* const kGenerateArgs[] = {"--skip", "render"};
+inline const char* const kRenderArgs[] = {"--only", "render"};
+
+}  // namespace sylva::farm

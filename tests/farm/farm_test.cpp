@@ -1,0 +1,126 @@
+// Farm submission logic against a scripted scheduler (the real-Slurm end-to-end test is
+// tests/farm/slurm_e2e.sh).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/text.h"
+#include "pipeline/farm/farm.h"
+
+namespace fs = std::filesystem;
+using namespace sylva;
+
+namespace {
+
+struct FakeSlurm {
+  int next_id = 100;
+  std::vector<std::vector<std::string>> calls;
+  std::map<std::string, std::string> squeue;  // job id -> squeue output
+  farm::CommandRunner runner() {
+    return [this](const std::vector<std::string>& argv) -> std::string {
+      calls.push_back(argv);
+      if (argv[0] == "sbatch") return std::to_string(next_id++) + "\n";
+      if (argv[0] == "squeue") {
+        auto it = std::find(argv.begin(), argv.end(), "-j");
+        auto q = squeue.find(*(it + 1));
+        if (q == squeue.end()) throw IoError("squeue: Invalid job id specified");
+        return q->second;
+      }
+      throw IoError("unexpected command " + argv[0]);
+    };
+  }
+};
+
+fs::path dataset(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("sylva_farm_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d / "bin");
+  write_file_atomic(d / "recipe.lock.yaml", "sylva_recipe: 1\nname: t\n");
+  write_file_atomic(d / "bin/sylva", "#!/bin/sh\n");
+  write_file_atomic(d / "bin/sylva-render", "#!/bin/sh\n");
+  return d;
+}
+
+farm::SubmitOptions options(const fs::path& d) {
+  farm::SubmitOptions o;
+  o.dataset = d;
+  o.bin_dir = d / "bin";
+  o.recipe_name = "t";
+  o.frames = parse_frames("1-5");
+  o.chunk = 2;
+  return o;
+}
+
+}  // namespace
+
+TEST(farm, submit_writes_scripts_and_chains_the_array) {
+  fs::path d = dataset("submit");
+  FakeSlurm slurm;
+  auto sub = farm::submit(options(d), slurm.runner());
+  EXPECT_EQ(sub.generate_job, "100");
+  EXPECT_EQ(sub.render_job, "101");
+  ASSERT_EQ(sub.chunks.size(), 3u);
+  EXPECT_EQ(sub.chunks[2].frames, (std::vector<int>{5}));  // last chunk clamped
+  ASSERT_EQ(slurm.calls.size(), 2u);
+  std::string render_cmd = join(slurm.calls[1], " ");
+  EXPECT_NE(render_cmd.find("--array=0-2"), std::string::npos) << render_cmd;
+  EXPECT_NE(render_cmd.find("--dependency=afterok:100"), std::string::npos) << render_cmd;
+  EXPECT_EQ(read_file(d / "farm/chunks.txt"), "0 1-2\n1 3-4\n2 5\n");
+  EXPECT_TRUE(fs::exists(d / "farm/bin/sylva-render"));
+  // Scripts are valid bash and carry no absolute path of this machine.
+  for (const char* s : {"generate.sbatch", "render.sbatch"}) {
+    std::string text = read_file(d / "farm" / s);
+    EXPECT_EQ(text.find(d.string()), std::string::npos) << s;
+    std::string cmd = "bash -n " + (d / "farm" / s).string();
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << s;
+  }
+}
+
+TEST(farm, dry_run_prints_commands_and_submits_nothing) {
+  fs::path d = dataset("dry");
+  FakeSlurm slurm;
+  auto o = options(d);
+  o.dry_run = true;
+  auto sub = farm::submit(o, slurm.runner());
+  EXPECT_TRUE(slurm.calls.empty());
+  ASSERT_EQ(sub.commands.size(), 2u);
+  EXPECT_NE(sub.commands[1].find("afterok:$GENERATE_JOB"), std::string::npos);
+}
+
+TEST(farm, status_and_resume_only_chunks_with_missing_frames) {
+  fs::path d = dataset("resume");
+  FakeSlurm slurm;
+  farm::submit(options(d), slurm.runner());
+  std::set<int> done = {1, 2, 5};  // chunk 1 (frames 3-4) was cancelled
+  auto is_done = [&](int f) { return done.count(f) > 0; };
+  auto st = farm::status(d, is_done, slurm.runner());
+  EXPECT_EQ(st.done, (std::vector<int>{1, 2, 5}));
+  EXPECT_EQ(st.failed, (std::vector<int>{3, 4}));
+  slurm.calls.clear();
+  auto sub = farm::resume(d, is_done, slurm.runner(), false);
+  ASSERT_EQ(sub.chunks.size(), 1u);
+  EXPECT_EQ(sub.chunks[0].index, 1);
+  std::string cmd = join(slurm.calls.back(), " ");
+  EXPECT_NE(cmd.find("--array=1 "), std::string::npos) << cmd;
+  EXPECT_EQ(cmd.find("dependency"), std::string::npos) << cmd;  // generation has finished
+  // A chunk still running is left alone.
+  slurm.squeue["102"] = "102_1 RUNNING\n";
+  auto again = farm::resume(d, is_done, slurm.runner(), false);
+  EXPECT_TRUE(again.chunks.empty());
+  auto st2 = farm::status(d, is_done, slurm.runner());
+  EXPECT_EQ(st2.missing, (std::vector<int>{3, 4}));
+}
+
+TEST(farm, bad_options_are_input_errors) {
+  fs::path d = dataset("bad");
+  FakeSlurm slurm;
+  auto o = options(d);
+  o.chunk = 0;
+  EXPECT_THROW(farm::submit(o, slurm.runner()), InputError);
+  EXPECT_THROW(farm::status(dataset("none"), [](int) { return false; }, slurm.runner()), InputError);
+}
