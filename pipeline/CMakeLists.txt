@@ -42,7 +42,7 @@ add_library(sylva_recipe STATIC
 add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)
 
-foreach(sub mesh terrain scene farm driver)
+foreach(sub mesh terrain scene farm driver materials)
   sylva_area_enabled(${sub} _on)
   if(_on AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${sub}/CMakeLists.txt)
     add_subdirectory(${sub})

@@ -1,0 +1,165 @@
+#include "pipeline/terrain/heightfield.h"
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfDoubleAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/Iex.h>
+
+#include <algorithm>
+#include <cmath>
+#include <system_error>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "sylva/version.h"
+
+namespace sylva::terrain {
+
+Heightfield::Heightfield(double width, int n)
+    : width_(width), n_(n), h_(static_cast<size_t>(n) * static_cast<size_t>(n), 0.0f) {
+  SYLVA_CHECK(width > 0);
+  SYLVA_CHECK(n >= 2);
+}
+
+double Heightfield::grid_coord(int64_t g) const {
+  return -0.5 * width_ + static_cast<double>(g) * (width_ / (n_ - 1));
+}
+
+void Heightfield::locate(double x, double z, int& i, int& j, double& fx, double& fz) const {
+  const double s = spacing();
+  double u = std::clamp((x + 0.5 * width_) / s, 0.0, static_cast<double>(n_ - 1));
+  double v = std::clamp((z + 0.5 * width_) / s, 0.0, static_cast<double>(n_ - 1));
+  i = std::min(static_cast<int>(u), n_ - 2);
+  j = std::min(static_cast<int>(v), n_ - 2);
+  fx = u - i;
+  fz = v - j;
+}
+
+double Heightfield::height(double x, double z) const {
+  int i, j;
+  double fx, fz;
+  locate(x, z, i, j, fx, fz);
+  const double h00 = sample(i, j), h10 = sample(i + 1, j), h01 = sample(i, j + 1),
+               h11 = sample(i + 1, j + 1);
+  if (fx + fz <= 1.0) return h00 + fx * (h10 - h00) + fz * (h01 - h00);
+  return h11 + (1.0 - fx) * (h01 - h11) + (1.0 - fz) * (h10 - h11);
+}
+
+double Heightfield::height_bilinear(double x, double z) const {
+  int i, j;
+  double fx, fz;
+  locate(x, z, i, j, fx, fz);
+  const double a = sample(i, j) + fx * (sample(i + 1, j) - sample(i, j));
+  const double b = sample(i, j + 1) + fx * (sample(i + 1, j + 1) - sample(i, j + 1));
+  return a + fz * (b - a);
+}
+
+glm::dvec3 Heightfield::sample_normal(int i, int j) const {
+  auto s = [&](int a, int b) {
+    return static_cast<double>(sample(std::clamp(a, 0, n_ - 1), std::clamp(b, 0, n_ - 1)));
+  };
+  const int il = std::max(i - 1, 0), ir = std::min(i + 1, n_ - 1);
+  const int jd = std::max(j - 1, 0), ju = std::min(j + 1, n_ - 1);
+  const double dhdx = (s(ir, j) - s(il, j)) / ((ir - il) * spacing());
+  const double dhdz = (s(i, ju) - s(i, jd)) / ((ju - jd) * spacing());
+  glm::dvec3 n(-dhdx, 1.0, -dhdz);
+  return n / std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+}
+
+glm::dvec3 Heightfield::normal(double x, double z) const {
+  int i, j;
+  double fx, fz;
+  locate(x, z, i, j, fx, fz);
+  glm::dvec3 n = (1 - fx) * (1 - fz) * sample_normal(i, j) + fx * (1 - fz) * sample_normal(i + 1, j) +
+                 (1 - fx) * fz * sample_normal(i, j + 1) + fx * fz * sample_normal(i + 1, j + 1);
+  return n / std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+}
+
+double Heightfield::min_height() const {
+  return h_.empty() ? 0.0 : *std::min_element(h_.begin(), h_.end());
+}
+double Heightfield::max_height() const {
+  return h_.empty() ? 0.0 : *std::max_element(h_.begin(), h_.end());
+}
+
+// ---- EXR ------------------------------------------------------------------------------
+
+static constexpr const char* kChannel = "height";
+
+void write_heightmap_exr(const std::filesystem::path& path, const Heightfield& hf) {
+  SYLVA_CHECK(hf.resolution() >= 2);
+  const int n = hf.resolution();
+  AtomicPath tmp(path);
+  try {
+    Imf::Header header(n, n);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    header.channels().insert(kChannel, Imf::Channel(Imf::FLOAT));
+    header.insert("sylva:width", Imf::DoubleAttribute(hf.width()));
+    header.insert("sylva:originX", Imf::DoubleAttribute(-0.5 * hf.width()));
+    header.insert("sylva:originZ", Imf::DoubleAttribute(-0.5 * hf.width()));
+    header.insert("sylva:spacing", Imf::DoubleAttribute(hf.spacing()));
+    header.insert("sylva:noise", Imf::StringAttribute(hf.noise_description));
+    header.insert("sylva:seed", Imf::StringAttribute(hf.seed));
+    header.insert("sylva:generator", Imf::StringAttribute(std::string(kGenerator)));
+    header.insert("sylva:layout",
+                  Imf::StringAttribute("pixel (i, j) = height (m) at x = originX + i*spacing, "
+                                       "z = originZ + j*spacing; y up"));
+    Imf::OutputFile out(tmp.temp().c_str(), header, 1);
+    Imf::FrameBuffer fb;
+    // OpenEXR's slice API takes a non-const base pointer; it only reads when writing.
+    char* base = reinterpret_cast<char*>(const_cast<float*>(hf.samples().data()));
+    fb.insert(kChannel, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * n));
+    out.setFrameBuffer(fb);
+    out.writePixels(n);
+  } catch (const Iex::BaseExc& e) {
+    throw IoError("cannot write " + path.string() + ": " + e.what());
+  }
+  tmp.commit();
+}
+
+Heightfield read_heightmap_exr(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw IoError("cannot open heightmap " + path.string() + ": no such file");
+  const std::string name = path.string();
+  try {
+    Imf::InputFile in(path.c_str(), 1);
+    const Imf::Header& h = in.header();
+    auto box = h.dataWindow();
+    const int w = box.max.x - box.min.x + 1, hgt = box.max.y - box.min.y + 1;
+    if (w != hgt || w < 2)
+      throw InputError(SourceLoc{name}, "a heightmap is square with at least 2×2 samples; found " +
+                                            std::to_string(w) + "×" + std::to_string(hgt));
+    const auto* wa = h.findTypedAttribute<Imf::DoubleAttribute>("sylva:width");
+    if (!wa || !(wa->value() > 0))
+      throw InputError(SourceLoc{name}, "missing or invalid 'sylva:width' attribute (not a "
+                                        "Sylva heightmap?)");
+    if (!h.channels().findChannel(kChannel))
+      throw InputError(SourceLoc{name}, "no channel 'height'");
+    if (h.channels().findChannel(kChannel)->type != Imf::FLOAT)
+      throw InputError(SourceLoc{name}, "channel 'height' must be 32-bit float");
+    Heightfield hf(wa->value(), w);
+    if (const auto* s = h.findTypedAttribute<Imf::StringAttribute>("sylva:noise"))
+      hf.noise_description = s->value();
+    if (const auto* s = h.findTypedAttribute<Imf::StringAttribute>("sylva:seed"))
+      hf.seed = s->value();
+    Imf::FrameBuffer fb;
+    char* base = reinterpret_cast<char*>(hf.samples().data()) -
+                 (static_cast<ptrdiff_t>(box.min.x) + static_cast<ptrdiff_t>(box.min.y) * w) *
+                     static_cast<ptrdiff_t>(sizeof(float));
+    fb.insert(kChannel, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
+    in.setFrameBuffer(fb);
+    in.readPixels(box.min.y, box.max.y);
+    for (float v : hf.samples())
+      if (!std::isfinite(v)) throw InputError(SourceLoc{name}, "non-finite height sample");
+    return hf;
+  } catch (const Iex::BaseExc& e) {
+    throw InputError(SourceLoc{name}, std::string("not a readable EXR heightmap: ") + e.what());
+  }
+}
+
+}  // namespace sylva::terrain

@@ -1,0 +1,120 @@
+// Terrain benchmark: heightmap samples/s (8-octave simplex FBm), tile vertices/s (grid,
+// normals, tangents, uvs, skirts for every quadtree level; no file writing), their
+// combination as terrain vertices/s, and ground-cover instances/s, each with 1 and 2
+// threads in one run. Default scene: w = 100, D = 4, 65 vertices per tile side.
+// Prints figures; asserts nothing. Target (issue 4): ≥ 20 M terrain vertices/s per core.
+#include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <functional>
+
+#include "stages/terrain/ground_cover.h"
+#include "stages/terrain/terrain_stage.h"
+#include "stages/terrain/tiles.h"
+
+using namespace sylva;
+using namespace sylva::terrain;
+
+namespace {
+double cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+// Best wall-clock seconds of `repeats` runs; `cpu` receives the process CPU seconds of that
+// run (on a shared, oversubscribed VM the CPU time gives the per-core rate).
+double best_seconds(int repeats, const std::function<void()>& f, double* cpu = nullptr) {
+  double best = 1e30;
+  for (int r = 0; r < repeats; ++r) {
+    const double c0 = cpu_now();
+    auto t0 = std::chrono::steady_clock::now();
+    f();
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (wall < best) {
+      best = wall;
+      if (cpu) *cpu = cpu_now() - c0;
+    }
+  }
+  return best;
+}
+}  // namespace
+
+int main() {
+  TerrainParams p;  // default scene
+  const TerrainLayout layout = make_layout(p);
+  const FractalNoise noise(make_noise_settings(p, 1));
+  Heightfield hf = build_heightfield(layout, noise);
+  const TileBuilder tiles(layout, hf, noise);
+  const QuadtreeGrid& grid = tiles.grid();
+  const double samples = static_cast<double>(hf.resolution()) * hf.resolution();
+  const double verts = static_cast<double>(layout.total_vertices());
+
+  std::printf("terrain_bench: w=%g D=%d, %d vertices/tile side, heightmap %d^2, %lld tiles, %.0f tile vertices\n",
+              p.width, p.depth, layout.vertices.back(), hf.resolution(),
+              static_cast<long long>(grid.node_count()), verts);
+  double t_hm[3] = {}, t_tiles[3] = {}, t_gc[3] = {}, c_hm[3] = {}, c_tiles[3] = {}, c_gc[3] = {};
+  double instances = 0;
+  for (int threads : {1, 2}) {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+    t_hm[threads] = best_seconds(3, [&] { Heightfield h = build_heightfield(layout, noise); }, &c_hm[threads]);
+    t_tiles[threads] = best_seconds(3, [&] {
+      tbb::parallel_for(tbb::blocked_range<int64_t>(0, grid.node_count(), 1), [&](const auto& r) {
+        for (int64_t k = r.begin(); k < r.end(); ++k) {
+          Mesh m = tiles.build(grid.key(k));
+          if (m.primitives.empty()) std::abort();
+        }
+      });
+    }, &c_tiles[threads]);
+    // Ground cover: the default densities (grass, ferns, leaves) placed in every leaf tile.
+    std::vector<CoverType> types;
+    for (auto [name, d0, rho, nt] : {std::tuple{"grass", kBillboardBaseDensity, 20.0, 3},
+                                     {"fern1", kBillboardBaseDensity, 0.2, 3},
+                                     {"fern2", kBillboardBaseDensity, 0.2, 3},
+                                     {"fallen_leaf", kFallenLeafBaseDensity, 1.0, 1}}) {
+      CoverType t;
+      t.name = name;
+      t.models = {0};
+      t.total = static_cast<int64_t>(instance_count(d0, rho, p.width, nt));
+      t.placement = {0.7, 0.75, 1.2, 0.0, 0.1};
+      types.push_back(t);
+    }
+    const int64_t leaves = grid.leaf_count(), first = (grid.level_count(p.depth) - 1) / 3;
+    std::vector<std::vector<int64_t>> counts;
+    instances = 0;
+    for (const auto& t : types) {
+      counts.push_back(distribute_counts(t.total, leaves, 7));
+      instances += static_cast<double>(t.total);
+    }
+    const ExclusionMap none;
+    t_gc[threads] = best_seconds(3, [&] {
+      tbb::parallel_for(tbb::blocked_range<int64_t>(0, leaves, 1), [&](const auto& r) {
+        for (int64_t l = r.begin(); l < r.end(); ++l) {
+          const TileKey key = grid.key(first + l);
+          for (size_t t = 0; t < types.size(); ++t) {
+            TilePlacement tp = place_in_tile(types[t], key, grid.bounds(key), counts[t][static_cast<size_t>(l)],
+                                             0, hf, none, 1);
+            if (tp.instances.size() != static_cast<size_t>(counts[t][static_cast<size_t>(l)])) std::abort();
+          }
+        }
+      });
+    }, &c_gc[threads]);
+  }
+  for (int threads : {1, 2}) {
+    std::printf("threads %d: heightmap %.1f M samples/s | tile meshes %.1f M vertices/s | terrain total "
+                "(heightmap + tiles) %.1f M vertices/s | ground cover %.2f M instances/s\n",
+                threads, samples / t_hm[threads] / 1e6, verts / t_tiles[threads] / 1e6,
+                verts / (t_hm[threads] + t_tiles[threads]) / 1e6, instances / t_gc[threads] / 1e6);
+  }
+  std::printf("per core (1 thread, CPU time): heightmap %.1f M samples/s | tile meshes %.1f M vertices/s | "
+              "terrain total %.1f M vertices/s | ground cover %.2f M instances/s\n",
+              samples / c_hm[1] / 1e6, verts / c_tiles[1] / 1e6, verts / (c_hm[1] + c_tiles[1]) / 1e6,
+              instances / c_gc[1] / 1e6);
+  std::printf("2-thread speed-up: heightmap %.2fx, tiles %.2fx, ground cover %.2fx\n", t_hm[1] / t_hm[2],
+              t_tiles[1] / t_tiles[2], t_gc[1] / t_gc[2]);
+  return 0;
+}
