@@ -31,7 +31,8 @@ endfunction()
 # ---- warnings and sanitizers travel on an INTERFACE target every sylva target links
 add_library(sylva_warnings INTERFACE)
 add_library(sylva::warnings ALIAS sylva_warnings)
-target_compile_options(sylva_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local
+target_compile_options(sylva_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
                        $<$<BOOL:${SYLVA_WERROR}>:-Werror>)
 # GCC 12 reports false -Wrestrict on `"literal" + std::string` (GCC bug 105651).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)

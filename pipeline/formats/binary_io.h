@@ -47,7 +47,7 @@ class Reader {
   std::string str(size_t max_len = 1 << 20);
   void raw(void* p, size_t n) {
     need(n);
-    std::memcpy(p, data_.data() + pos_, n);
+    if (n) std::memcpy(p, data_.data() + pos_, n);  // p may be null when n == 0 (empty vector)
     pos_ += n;
   }
   // A view of the next n bytes (advances).

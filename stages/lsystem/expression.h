@@ -172,7 +172,10 @@ class Compiler {
   // caller; temporaries for inlined functions are allocated above next_local().
   void bind(const std::string& name, uint32_t slot) { locals_.emplace_back(name, slot); }
   void unbind(size_t count) { locals_.resize(locals_.size() - count); }
-  void set_next_local(uint32_t n) { next_local_ = n; }
+  void set_next_local(uint32_t n) {
+    next_local_ = n;
+    if (n > max_local_) max_local_ = n;
+  }
   uint32_t next_local() const { return next_local_; }
   uint32_t locals_used() const { return max_local_; }
   std::vector<std::string> local_names() const;
@@ -195,6 +198,8 @@ class Compiler {
   uint32_t next_local_ = 0;
   uint32_t max_local_ = 0;
 };
+
+bool is_builtin_function(std::string_view name);
 
 // True when `p` reads nothing but literals (it can be evaluated once at compile time).
 bool is_pure(const Program& p);

@@ -1,0 +1,33 @@
+# Benchmarks (DESIGN.md "Performance"): one executable per file; each prints its figures,
+# which are recorded in BENCHMARKS.md with the machine they ran on. They are never tests.
+#
+#   sylva_add_bench(mesh_bench SOURCES mesh_bench.cpp LIBS sylva::mesh)
+# A bench whose sylva:: library is not part of this build (SYLVA_ONLY) is skipped.
+function(sylva_add_bench name)
+  cmake_parse_arguments(B "" "" "SOURCES;LIBS" ${ARGN})
+  foreach(lib ${B_LIBS})
+    if(lib MATCHES "^sylva::" AND NOT TARGET ${lib})
+      message(STATUS "bench ${name} skipped: ${lib} is not built")
+      return()
+    endif()
+  endforeach()
+  add_executable(${name} ${B_SOURCES})
+  target_link_libraries(${name} PRIVATE ${B_LIBS} sylva::warnings)
+endfunction()
+
+sylva_add_bench(lsystem_bench SOURCES lsystem_bench.cpp LIBS sylva::lsystem)
+sylva_add_bench(terrain_bench SOURCES terrain_bench.cpp LIBS sylva::terrain)
+sylva_add_bench(ecosystem_bench SOURCES ecosystem_bench.cpp LIBS sylva::ecosystem)
+sylva_add_bench(driver_bench SOURCES driver_bench.cpp LIBS sylva::driver)
+sylva_add_bench(export_bench SOURCES export_bench.cpp LIBS sylva::export TBB::tbb)
+if(TARGET export_bench)
+  target_compile_definitions(export_bench PRIVATE SYLVA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+sylva_add_bench(materials_bench SOURCES materials_bench.cpp LIBS sylva::materials)
+if(TARGET sylva::render)
+  sylva_add_bench(render_bench SOURCES render_bench.cpp LIBS sylva::render)
+  target_compile_definitions(render_bench PRIVATE SYLVA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+sylva_add_bench(mesh_bench SOURCES mesh_bench.cpp LIBS sylva::mesh TBB::tbb)
+target_compile_definitions(mesh_bench PRIVATE SYLVA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(mesh_bench sylva-lsystem)

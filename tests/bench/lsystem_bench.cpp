@@ -1,0 +1,167 @@
+// L-system rewriting throughput (issue 2): modules produced per second with 1 and 2
+// threads for (a) a deterministic bracketed tree and (b) a parametric stochastic species,
+// the 2-thread speedup, and the ratio to memcpy of the same output bytes (the physical
+// limit of writing them). Prints one table; run on an otherwise idle machine.
+//
+//   lsystem_bench [--target-modules N] [--repeats R] [--only a|b]
+#include <time.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include "stages/lsystem/expand.h"
+#include "stages/lsystem/grammar.h"
+
+using namespace sylva;
+using namespace sylva::lsystem;
+
+namespace {
+
+const char* kBracketed = R"Y(
+# ABOP Fig. 1.24(b)-like: deterministic, bracketed, no parameters
+axiom: X
+rules:
+  - "X -> F[+X][-X]FX"
+  - "F -> FF"
+)Y";
+
+const char* kSpecies = R"Y(
+# The reference "Branching" species (forestgenerator.md §3.4): stochastic splits, every
+# segment and width grows each iteration by a factor drawn at every use.
+axiom: "!(1)F(200)A"
+constants:
+  a0: [15, 30]
+  a1: [15, 30]
+  a2: [-15, 15]
+  l1: [45, 55]
+  bO: [0, 20]
+  t1: [120, 240]
+  t2: [60, 110]
+  t3: [120, 150]
+  rl: [1, 1.3]
+  rw: [1.8, 1.82]
+rules:
+  - "A -> (0.3) !(1)/(a2)F(l1)[&(a0)F(l1)A]F(bO)/(t1)[&(a1)F(l1)A]"
+  - "A -> (0.7) !(1)/(a2)F(l1)[&(a0)F(l1)A]F(bO)/(t2)[&(a1)F(l1)A]F(bO)/(t3)[&(a1)F(l1)A]"
+  - "F(l) -> F(l*rl)"
+  - "!(w) -> !(w*rw)"
+)Y";
+
+using Clock = std::chrono::steady_clock;
+
+struct Work {
+  uint64_t modules = 0;  // produced over all iterations
+  uint64_t bytes = 0;    // symbol + arity + 8 per parameter, over all iterations
+};
+
+// Iteration count whose final string is the largest not above `target` modules, and the
+// work of expanding that far.
+int pick_iterations(const Grammar& g, uint64_t target, Work& w) {
+  std::vector<Work> per;  // work up to and including iteration k + 1
+  ExpandOptions o;
+  o.iterations = 64;
+  o.max_modules = static_cast<int64_t>(target);
+  Work acc;
+  o.on_iteration = [&](int, size_t modules, size_t params) {
+    acc.modules += modules;
+    acc.bytes += modules * 2 + params * 8;
+    per.push_back(acc);
+  };
+  try {
+    expand(g, o);
+  } catch (const LimitError&) {
+  }
+  if (per.empty()) std::abort();
+  w = per.back();
+  return static_cast<int>(per.size());
+}
+
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+struct Timing {
+  double wall = 1e30;  // best wall-clock time
+  double cpu = 1e30;   // CPU time of that process over the same run (all threads)
+};
+
+// Best of `repeats`. On a shared machine the wall time includes waiting for a core; the CPU
+// time does not, so modules per CPU-second is the per-core throughput.
+Timing best_seconds(const Grammar& g, int n, int threads, int repeats) {
+  tbb::global_control c(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+  Timing best;
+  for (int r = 0; r < repeats; ++r) {
+    ExpandOptions o;
+    o.iterations = n;
+    o.seed = 1;
+    double c0 = cpu_seconds();
+    auto t0 = Clock::now();
+    ModuleString s = expand(g, o);
+    double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    double dc = cpu_seconds() - c0;
+    if (s.empty()) std::abort();
+    best.wall = std::min(best.wall, dt);
+    best.cpu = std::min(best.cpu, dc);
+  }
+  return best;
+}
+
+double memcpy_seconds(uint64_t bytes, int repeats) {
+  std::vector<char> src(bytes, 1), dst(bytes, 0);  // touched, so no page faults are timed
+  double best = 1e30;
+  for (int r = 0; r < repeats; ++r) {
+    auto t0 = Clock::now();
+    std::memcpy(dst.data(), src.data(), bytes);
+    double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    if (dst[bytes / 2] != 1) std::abort();
+    best = std::min(best, dt);
+  }
+  return best;
+}
+
+void bench(const char* name, const char* yaml, uint64_t target, int repeats) {
+  Grammar g = parse_grammar_text(yaml, name);
+  Work w;
+  int n = pick_iterations(g, target, w);
+  // Each iteration's string is written twice (chunk buffers, then the in-order join); the
+  // memcpy reference copies the bytes produced once.
+  Timing t1 = best_seconds(g, n, 1, repeats);
+  Timing t2 = best_seconds(g, n, 2, repeats);
+  double tm = memcpy_seconds(w.bytes, repeats);
+  const double mods = static_cast<double>(w.modules);
+  std::printf("%s: n=%d, %llu modules and %.1f MB produced over all iterations\n", name, n,
+              static_cast<unsigned long long>(w.modules), static_cast<double>(w.bytes) / 1e6);
+  std::printf("  wall:  1 thread %7.1f M modules/s | 2 threads %7.1f M modules/s | speedup %.2f\n",
+              mods / t1.wall / 1e6, mods / t2.wall / 1e6, t1.wall / t2.wall);
+  std::printf("  per CPU-second (= per core): 1 thread %7.1f M/s | 2 threads %7.1f M/s\n",
+              mods / t1.cpu / 1e6, mods / t2.cpu / 1e6);
+  std::printf("  memcpy of the same bytes: %.2f GB/s, %.3f s; 1-thread expand takes %.0fx as long\n",
+              static_cast<double>(w.bytes) / tm / 1e9, tm, t1.wall / tm);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  uint64_t target = 20'000'000;
+  int repeats = 3;
+  std::string only;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--target-modules")) target = std::strtoull(argv[i + 1], nullptr, 10);
+    if (!std::strcmp(argv[i], "--repeats")) repeats = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
+  }
+  std::printf("lsystem_bench: %d hardware threads, final strings up to %llu modules, best of %d\n",
+              tbb::info::default_concurrency(), static_cast<unsigned long long>(target), repeats);
+  if (only.empty() || only == "a") bench("(a) bracketed", kBracketed, target, repeats);
+  if (only.empty() || only == "b") bench("(b) stochastic species", kSpecies, target, repeats);
+  return 0;
+}
