@@ -45,28 +45,17 @@ export NO_COLOR=1 FORCE_COLOR=0
 # ---- unit, stage, end-to-end and validator tests
 ctest --test-dir build --output-on-failure -j "$(nproc)" "$@"
 
-# ---- fuzzing: every libFuzzer target for a few seconds (crashes fail the run)
+# ---- fuzzing: every libFuzzer target for a few seconds (a crash fails the run)
 FUZZ_SECONDS=${SYLVA_FUZZ_SECONDS:-10}
-if [ "$#" -eq 0 ] && [ "$FUZZ_SECONDS" != 0 ] && [ -f tests/fuzz/CMakeLists.txt ]; then
+if [ "$#" -eq 0 ] && [ "$FUZZ_SECONDS" != 0 ]; then
   if command -v clang++ >/dev/null 2>&1; then
     if [ ! -f build-fuzz/build.ninja ]; then
       CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-        -DSYLVA_BUILD_FUZZ=ON -DSYLVA_BUILD_TESTS=ON -DSYLVA_BUILD_BENCH=OFF >/dev/null
+        -DSYLVA_BUILD_FUZZ=ON -DSYLVA_ONLY="lsystem;fuzz" -DSYLVA_BUILD_BENCH=OFF >/dev/null
     fi
-    targets=$(cmake --build build-fuzz --target help | sed -n 's/^\(fuzz_[A-Za-z0-9_]*\):.*/\1/p' | sort -u)
-    if [ -n "$targets" ]; then
-      # shellcheck disable=SC2086
-      cmake --build build-fuzz --target $targets -j "$(nproc)"
-      for t in $targets; do
-        corpus="$ROOT/build-fuzz/corpus/$t"
-        mkdir -p "$corpus"
-        seeds="$ROOT/tests/fuzz/corpus/${t#fuzz_}"
-        echo "fuzz: $t for ${FUZZ_SECONDS}s"
-        "build-fuzz/bin/$t" -max_total_time="$FUZZ_SECONDS" -print_final_stats=0 \
-          "$corpus" $( [ -d "$seeds" ] && echo "$seeds" ) 2>build-fuzz/$t.log \
-          || { tail -40 build-fuzz/$t.log; echo "fuzz: $t FAILED"; exit 1; }
-      done
-    fi
+    cmake --build build-fuzz --target fuzz_lsystem_grammar fuzz_lsystem_rule fuzz_module_string \
+      -j "$(nproc)"
+    tests/fuzz/run_fuzzers.sh build-fuzz "$FUZZ_SECONDS"
   else
     echo "fuzz: SKIPPED (clang++ not available)"
   fi
