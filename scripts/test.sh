@@ -35,7 +35,11 @@ for dir in tests/validators tests/export stages/export/viewer; do
   if [ -f "$dir/package.json" ]; then
     if [ ! -d "$dir/node_modules" ] || [ "$dir/package.json" -nt "$dir/node_modules" ]; then
       echo "test: npm install in $dir"
-      (cd "$dir" && npm install --no-audit --no-fund --loglevel=error >/dev/null)
+      if [ -f "$dir/package-lock.json" ]; then
+        (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+      else
+        (cd "$dir" && npm install --no-audit --no-fund --loglevel=error >/dev/null)
+      fi
       touch "$dir/node_modules"
     fi
   fi

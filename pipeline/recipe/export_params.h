@@ -1,12 +1,98 @@
 #pragma once
-// Recipe section `export` (owned by the export stage; see its CMake folder).
+// Recipe section `export`: the glTF 2.0 forest written by sylva-export (DESIGN.md "Stages").
+// Quantisation defaults are glTF-Transform's / the Draco glTF defaults (position 14 bits,
+// normal 10, texcoord 12; tangent 10), measured on our meshes in dependencies.md §4.
+
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "pipeline/core/params.h"
 
 namespace sylva {
 
+struct DracoParams {
+  int position_bits = 14;  // POSITION quantisation (per mesh bounding box)
+  int normal_bits = 10;    // NORMAL quantisation (octahedral)
+  int texcoord_bits = 12;  // TEXCOORD_0 quantisation
+  int tangent_bits = 10;   // TANGENT quantisation (stored as a generic Draco attribute)
+  int speed = 5;           // encoder and decoder speed: 0 = smallest/slowest, 10 = fastest
+
+  template <class V> void visit(V& v) {
+    v.field("position_bits", position_bits, "POSITION quantisation bits", params::between(8, 30));
+    v.field("normal_bits", normal_bits, "NORMAL quantisation bits", params::between(6, 30));
+    v.field("texcoord_bits", texcoord_bits, "TEXCOORD_0 quantisation bits",
+            params::between(6, 30));
+    v.field("tangent_bits", tangent_bits, "TANGENT quantisation bits", params::between(6, 30));
+    v.field("speed", speed, "Draco encoder/decoder speed (0 smallest .. 10 fastest)",
+            params::between(0, 10));
+  }
+};
+
+// Instance streams (TRANSLATION, ROTATION, SCALE, _FEATURE_ID_0) are not geometry, so Draco
+// cannot compress them; at forest scale they are most of the file. With `compress` they go
+// through EXT_meshopt_compression with its EXPONENTIAL / QUATERNION filters (lossy at the
+// bits below) whenever `compression` is not none.
+struct InstanceParams {
+  bool compress = true;
+  int translation_bits = 16;  // mantissa bits shared by x, y, z (16: ~1 mm at ±64 m)
+  int rotation_bits = 12;     // quaternion component bits (normalized int16 accessor)
+  int scale_bits = 12;        // mantissa bits of the scale vector
+
+  template <class V> void visit(V& v) {
+    v.field("compress", compress,
+            "compress instance streams with EXT_meshopt_compression (then required)");
+    v.field("translation_bits", translation_bits, "TRANSLATION mantissa bits (filter EXPONENTIAL)",
+            params::between(8, 24));
+    v.field("rotation_bits", rotation_bits, "ROTATION component bits (filter QUATERNION)",
+            params::between(4, 16));
+    v.field("scale_bits", scale_bits, "SCALE mantissa bits (filter EXPONENTIAL)",
+            params::between(4, 24));
+  }
+};
+
 struct ExportParams {
-  template <class V> void visit(V& /*v*/) {}
+  std::string compression = "draco";  // geometry codec of pooled meshes and terrain tiles
+  bool instancing = true;             // EXT_mesh_gpu_instancing; false = one node per instance
+  bool lods = true;                   // MSFT_lod chains; false = only LOD 0 is written
+  // Screen coverage (fraction of viewport height) down to which LOD i is used; LODs past
+  // the end of the list halve the last value.
+  std::vector<double> lod_screen_coverage = {0.25, 0.08, 0.02};
+  bool metadata = true;  // EXT_instance_features + EXT_structural_metadata per plant
+  int tiles = 0;         // --tiles: quadtree level of per-tile files (0 = one file only)
+  int64_t max_instances = 16'000'000;  // limit: feature ids are exact float32 up to 2^24
+  DracoParams draco;
+  InstanceParams instances;
+
+  template <class V> void visit(V& v) {
+    v.field("compression", compression, "geometry codec: none | draco | meshopt",
+            params::one_of({"none", "draco", "meshopt"}));
+    v.field("instancing", instancing,
+            "EXT_mesh_gpu_instancing (false: expanded nodes for Blender-class importers)");
+    v.field("lods", lods, "write MSFT_lod chains (false: LOD 0 only)");
+    v.field("lod_screen_coverage", lod_screen_coverage,
+            "MSFT_screencoverage per LOD, highest detail first (fraction of screen height)");
+    v.field("metadata", metadata,
+            "per-plant metadata (EXT_instance_features + EXT_structural_metadata)");
+    v.field("tiles", tiles, "also write one file per quadtree node at this level (0 = off)",
+            params::between(0, 8));
+    v.field("max_instances", max_instances, "limit on instances in one file",
+            params::between(1, 16'777'216));
+    v.section("draco", draco, "Draco quantisation and speed");
+    v.section("instances", instances, "instance stream compression");
+  }
+
+  // Constraints across fields; throws InputError.
+  void validate() const {
+    for (double c : lod_screen_coverage)
+      if (!(c > 0 && c <= 1))
+        throw InputError(SourceLoc{}, "'export.lod_screen_coverage': every value must be in "
+                                      "(0, 1], found " + format_double(c));
+    for (size_t i = 1; i < lod_screen_coverage.size(); ++i)
+      if (!(lod_screen_coverage[i] < lod_screen_coverage[i - 1]))
+        throw InputError(SourceLoc{}, "'export.lod_screen_coverage': values must decrease "
+                                      "(highest detail first)");
+  }
 };
 
 }  // namespace sylva

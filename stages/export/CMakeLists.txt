@@ -1,0 +1,23 @@
+# sylva-export: glTF 2.0 forest (Draco, EXT_mesh_gpu_instancing, MSFT_lod, metadata).
+find_package(ZLIB REQUIRED)
+
+add_library(sylva_export STATIC
+  codecs.cpp
+  demo_scene.cpp
+  export.cpp
+  export_scene.cpp
+  scene_adapter.cpp
+  scene_file.cpp
+  stage.cpp
+  view_server.cpp
+)
+add_library(sylva::export ALIAS sylva_export)
+target_include_directories(sylva_export PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sylva_export
+  PUBLIC sylva::core sylva::formats sylva::recipe
+  PRIVATE sylva::scene sylva::materials draco::draco meshoptimizer::meshoptimizer ZLIB::ZLIB sylva::warnings)
+
+add_executable(sylva-export main.cpp)
+target_link_libraries(sylva-export PRIVATE sylva::export CLI11::CLI11 sylva::warnings)
+target_compile_definitions(sylva-export PRIVATE
+  SYLVA_VIEWER_DIR="${CMAKE_CURRENT_SOURCE_DIR}/viewer")

@@ -1,0 +1,778 @@
+#include "stages/export/export.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <set>
+
+#include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/log.h"
+#include "sylva/version.h"
+#include "stages/export/codecs.h"
+
+namespace sylva::exporter {
+namespace {
+
+using json = nlohmann::json;
+
+constexpr int kFloat = 5126, kUint = 5125, kUshort = 5123, kShort = 5122;
+constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+
+enum class Codec { kNone, kDraco, kMeshopt };
+
+Codec codec_of(const ExportParams& p) {
+  if (p.compression == "draco") return Codec::kDraco;
+  if (p.compression == "meshopt") return Codec::kMeshopt;
+  return Codec::kNone;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// ---- encoded pool: every mesh of the scene, encoded once -------------------------------
+
+struct EncodedPrimitive {
+  const MeshPrimitive* src = nullptr;
+  DracoPrimitive draco;
+  std::map<std::string, std::string> meshopt_attributes;  // semantic → compressed stream
+  std::string meshopt_indices;
+};
+using EncodedMesh = std::vector<EncodedPrimitive>;
+
+struct EncodedPool {
+  std::vector<std::vector<EncodedMesh>> models;  // [model][lod]
+  std::vector<EncodedMesh> terrain;
+  std::map<std::filesystem::path, std::string> textures;  // file → bytes
+  double seconds = 0;
+};
+
+bool drawable(const MeshPrimitive& p) { return !p.positions.empty() && p.indices.size() >= 3; }
+
+EncodedMesh encode_mesh(const Mesh& mesh, Codec codec, const DracoParams& q) {
+  EncodedMesh out;
+  for (const MeshPrimitive& p : mesh.primitives) {
+    if (!drawable(p)) continue;
+    EncodedPrimitive e;
+    e.src = &p;
+    if (codec == Codec::kDraco) {
+      e.draco = draco_encode(p, q);
+    } else if (codec == Codec::kMeshopt) {
+      const size_t n = p.positions.size();
+      e.meshopt_attributes["POSITION"] = meshopt_encode_vertices(p.positions.data(), n, 12);
+      if (!p.normals.empty())
+        e.meshopt_attributes["NORMAL"] = meshopt_encode_vertices(p.normals.data(), n, 12);
+      if (!p.tangents.empty())
+        e.meshopt_attributes["TANGENT"] = meshopt_encode_vertices(p.tangents.data(), n, 16);
+      if (!p.uvs.empty())
+        e.meshopt_attributes["TEXCOORD_0"] = meshopt_encode_vertices(p.uvs.data(), n, 8);
+      e.meshopt_indices = meshopt_encode_indices(p.indices.data(), p.indices.size(), n);
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::string image_mime(const std::string& bytes, const std::filesystem::path& file) {
+  if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0)
+    return "image/png";
+  if (bytes.size() >= 3 && std::memcmp(bytes.data(), "\xff\xd8\xff", 3) == 0)
+    return "image/jpeg";
+  throw InputError(SourceLoc{file.string()}, "texture is neither PNG nor JPEG");
+}
+
+EncodedPool encode_pool(const ExportScene& scene, const ExportParams& params) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Codec codec = codec_of(params);
+  EncodedPool pool;
+  // One flat job list in scene order; each job writes only its own slot.
+  struct Job { const Mesh* mesh; EncodedMesh* out; size_t weight; };
+  pool.models.resize(scene.models.size());
+  std::vector<Job> jobs;
+  for (size_t m = 0; m < scene.models.size(); ++m) {
+    const size_t lods = params.lods ? scene.models[m].lods.size() : 1;
+    pool.models[m].resize(lods);
+    for (size_t l = 0; l < lods; ++l)
+      jobs.push_back({&scene.models[m].lods[l], &pool.models[m][l],
+                      scene.models[m].lods[l].vertex_count()});
+  }
+  pool.terrain.resize(scene.terrain.size());
+  for (size_t t = 0; t < scene.terrain.size(); ++t)
+    jobs.push_back({&scene.terrain[t].mesh, &pool.terrain[t], scene.terrain[t].mesh.vertex_count()});
+  // Biggest first so that the last job to finish is a small one (order of results is
+  // fixed by the slots, not by scheduling).
+  std::stable_sort(jobs.begin(), jobs.end(),
+                   [](const Job& a, const Job& b) { return a.weight > b.weight; });
+  tbb::parallel_for(size_t(0), jobs.size(), [&](size_t i) {
+    *jobs[i].out = encode_mesh(*jobs[i].mesh, codec, params.draco);
+  });
+  for (const auto& [name, def] : scene.materials)
+    for (const auto* file : {&def.base_color_texture, &def.normal_texture})
+      if (!file->empty() && !pool.textures.count(*file)) {
+        std::string bytes = read_file(*file);
+        image_mime(bytes, *file);
+        pool.textures.emplace(*file, std::move(bytes));
+      }
+  pool.seconds = seconds_since(t0);
+  return pool;
+}
+
+// ---- which part of the scene one file holds --------------------------------------------
+
+struct Selection {
+  std::vector<bool> terrain;                   // per terrain tile
+  std::vector<std::vector<uint32_t>> members;  // per group: instance indices, in order
+};
+
+Selection select_all(const ExportScene& scene) {
+  Selection s;
+  s.terrain.assign(scene.terrain.size(), true);
+  s.members.resize(scene.groups.size());
+  for (size_t g = 0; g < scene.groups.size(); ++g) {
+    s.members[g].resize(scene.groups[g].instances.size());
+    for (uint32_t i = 0; i < s.members[g].size(); ++i) s.members[g][i] = i;
+  }
+  return s;
+}
+
+// ---- the glTF document and its binary chunk --------------------------------------------
+
+class GlbBuilder {
+ public:
+  GlbBuilder(const ExportScene& scene, const ExportParams& params, const EncodedPool& pool)
+      : scene_(scene), params_(params), pool_(pool), codec_(codec_of(params)) {}
+
+  std::string build(const Selection& sel, ExportStats& stats);
+
+ private:
+  // Appends raw bytes to the BIN chunk as one bufferView.
+  int add_view(const void* data, size_t size, int target, size_t align = 4) {
+    while (bin_.size() % align) bin_.push_back('\0');
+    json v = {{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", size}};
+    if (target) v["target"] = target;
+    bin_.append(static_cast<const char*>(data), size);
+    views_.push_back(std::move(v));
+    return static_cast<int>(views_.size() - 1);
+  }
+  // EXT_meshopt_compression: compressed bytes in the BIN chunk, the view itself on the
+  // fallback buffer (1), which has no data because the extension is required.
+  int add_meshopt_view(const std::string& compressed, size_t count, size_t stride,
+                       const char* mode, int target, const char* filter = nullptr) {
+    while (bin_.size() % 4) bin_.push_back('\0');
+    const size_t offset = bin_.size();
+    bin_ += compressed;
+    while (fallback_size_ % 4) ++fallback_size_;
+    json v = {{"buffer", 1}, {"byteOffset", fallback_size_}, {"byteLength", count * stride}};
+    if (target) v["target"] = target;
+    v["extensions"]["EXT_meshopt_compression"] = {
+        {"buffer", 0}, {"byteOffset", offset}, {"byteLength", compressed.size()},
+        {"byteStride", stride}, {"count", count}, {"mode", mode}};
+    if (filter) v["extensions"]["EXT_meshopt_compression"]["filter"] = filter;
+    fallback_size_ += count * stride;
+    used_.insert("EXT_meshopt_compression");
+    required_.insert("EXT_meshopt_compression");
+    views_.push_back(std::move(v));
+    return static_cast<int>(views_.size() - 1);
+  }
+  int add_accessor(json a) {
+    accessors_.push_back(std::move(a));
+    return static_cast<int>(accessors_.size() - 1);
+  }
+  // A vertex or instance stream: plain, or meshopt-compressed when that codec is chosen.
+  int stream_view(const void* data, size_t count, size_t stride, int target,
+                  const std::string* compressed = nullptr) {
+    if (codec_ == Codec::kMeshopt) {
+      if (compressed) return add_meshopt_view(*compressed, count, stride, "ATTRIBUTES", target);
+      return add_meshopt_view(meshopt_encode_vertices(data, count, stride), count, stride,
+                              "ATTRIBUTES", target);
+    }
+    return add_view(data, count * stride, target);
+  }
+
+  int material(const std::string& slot, const MeshPrimitive& first_user);
+  int texture(const std::filesystem::path& file);
+  json primitive(const EncodedPrimitive& e);
+  int mesh(const EncodedMesh& m, const std::string& name);
+  int model_mesh(uint32_t model, size_t lod);
+  int instanced_group_node(uint32_t g, const std::vector<uint32_t>& members);
+  int expanded_group_node(uint32_t g, const std::vector<uint32_t>& members);
+  std::vector<double> coverage(size_t lods) const;
+  void add_plant_row(const PlantInfo& p);
+  json metadata_extension();
+
+  const ExportScene& scene_;
+  const ExportParams& params_;
+  const EncodedPool& pool_;
+  Codec codec_;
+
+  std::string bin_;
+  size_t fallback_size_ = 0;
+  json views_ = json::array(), accessors_ = json::array(), meshes_ = json::array(),
+       nodes_ = json::array(), materials_ = json::array(), textures_ = json::array(),
+       images_ = json::array();
+  std::set<std::string> used_, required_;
+  std::map<std::string, int> material_index_;
+  std::map<std::filesystem::path, int> texture_index_;
+  std::map<std::pair<uint32_t, size_t>, int> model_mesh_index_;
+
+  // Property table columns (EXT_structural_metadata), one row per plant in file order.
+  std::vector<uint32_t> col_id_, col_stage_;
+  std::vector<float> col_age_, col_height_, col_crown_;
+  std::string col_species_;
+  std::vector<uint32_t> col_species_offsets_{0};
+};
+
+int GlbBuilder::texture(const std::filesystem::path& file) {
+  auto it = texture_index_.find(file);
+  if (it != texture_index_.end()) return it->second;
+  const std::string& bytes = pool_.textures.at(file);
+  const int view = add_view(bytes.data(), bytes.size(), 0);
+  images_.push_back({{"bufferView", view}, {"mimeType", image_mime(bytes, file)},
+                     {"name", file.stem().string()}});
+  textures_.push_back({{"sampler", 0}, {"source", images_.size() - 1}});
+  const int index = static_cast<int>(textures_.size() - 1);
+  texture_index_.emplace(file, index);
+  return index;
+}
+
+int GlbBuilder::material(const std::string& slot, const MeshPrimitive& first_user) {
+  auto it = material_index_.find(slot);
+  if (it != material_index_.end()) return it->second;
+  MaterialDef def;
+  if (auto d = scene_.materials.find(slot); d != scene_.materials.end()) {
+    def = d->second;
+  } else {
+    def.base_color = {0.6f, 0.6f, 0.6f, 1.0f};
+    def.roughness = 0.9f;
+    def.alpha_mask = first_user.alpha_mask;
+    def.double_sided = first_user.double_sided;
+  }
+  json m = {{"name", slot}};
+  json& pbr = m["pbrMetallicRoughness"];
+  pbr["baseColorFactor"] = {def.base_color.r, def.base_color.g, def.base_color.b,
+                            def.base_color.a};
+  pbr["metallicFactor"] = def.metallic;
+  pbr["roughnessFactor"] = def.roughness;
+  if (!def.base_color_texture.empty())
+    pbr["baseColorTexture"] = {{"index", texture(def.base_color_texture)}};
+  if (!def.normal_texture.empty()) m["normalTexture"] = {{"index", texture(def.normal_texture)}};
+  if (def.alpha_mask) {
+    m["alphaMode"] = "MASK";
+    m["alphaCutoff"] = def.alpha_cutoff;
+  }
+  if (def.double_sided) m["doubleSided"] = true;
+  materials_.push_back(std::move(m));
+  const int index = static_cast<int>(materials_.size() - 1);
+  material_index_.emplace(slot, index);
+  return index;
+}
+
+json GlbBuilder::primitive(const EncodedPrimitive& e) {
+  const MeshPrimitive& p = *e.src;
+  json prim;
+  json& attributes = prim["attributes"];
+  glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+  for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+  const json position_min = {lo.x, lo.y, lo.z}, position_max = {hi.x, hi.y, hi.z};
+  const size_t nv = p.positions.size();
+  const bool small = nv <= 65535;
+
+  if (codec_ == Codec::kDraco) {
+    const DracoPrimitive& d = e.draco;
+    const int view = add_view(d.bytes.data(), d.bytes.size(), 0);
+    auto attr = [&](const char* semantic, const char* type) {
+      json a = {{"componentType", kFloat}, {"count", d.points}, {"type", type}};
+      if (std::strcmp(semantic, "POSITION") == 0) a["min"] = position_min, a["max"] = position_max;
+      attributes[semantic] = add_accessor(std::move(a));
+    };
+    attr("POSITION", "VEC3");
+    if (!p.normals.empty()) attr("NORMAL", "VEC3");
+    if (!p.tangents.empty()) attr("TANGENT", "VEC4");
+    if (!p.uvs.empty()) attr("TEXCOORD_0", "VEC2");
+    prim["indices"] = add_accessor({{"componentType", d.points <= 65535 ? kUshort : kUint},
+                                    {"count", size_t(d.faces) * 3}, {"type", "SCALAR"}});
+    json ext = {{"bufferView", view}, {"attributes", json::object()}};
+    for (const auto& [semantic, id] : d.attribute_ids) ext["attributes"][semantic] = id;
+    prim["extensions"]["KHR_draco_mesh_compression"] = std::move(ext);
+    used_.insert("KHR_draco_mesh_compression");
+    required_.insert("KHR_draco_mesh_compression");
+  } else {
+    auto attr = [&](const char* semantic, const void* data, size_t stride, const char* type) {
+      const std::string* compressed = nullptr;
+      if (auto it = e.meshopt_attributes.find(semantic); it != e.meshopt_attributes.end())
+        compressed = &it->second;
+      json a = {{"bufferView", stream_view(data, nv, stride, kArrayBuffer, compressed)},
+                {"componentType", kFloat}, {"count", nv}, {"type", type}};
+      if (std::strcmp(semantic, "POSITION") == 0) a["min"] = position_min, a["max"] = position_max;
+      attributes[semantic] = add_accessor(std::move(a));
+    };
+    attr("POSITION", p.positions.data(), 12, "VEC3");
+    if (!p.normals.empty()) attr("NORMAL", p.normals.data(), 12, "VEC3");
+    if (!p.tangents.empty()) attr("TANGENT", p.tangents.data(), 16, "VEC4");
+    if (!p.uvs.empty()) attr("TEXCOORD_0", p.uvs.data(), 8, "VEC2");
+    int view;
+    if (codec_ == Codec::kMeshopt) {
+      view = add_meshopt_view(e.meshopt_indices, p.indices.size(), small ? 2 : 4, "TRIANGLES",
+                              kElementArrayBuffer);
+    } else if (small) {
+      std::vector<uint16_t> idx(p.indices.begin(), p.indices.end());
+      view = add_view(idx.data(), idx.size() * 2, kElementArrayBuffer);
+    } else {
+      view = add_view(p.indices.data(), p.indices.size() * 4, kElementArrayBuffer);
+    }
+    prim["indices"] = add_accessor({{"bufferView", view},
+                                    {"componentType", small ? kUshort : kUint},
+                                    {"count", p.indices.size()}, {"type", "SCALAR"}});
+  }
+  prim["material"] = material(p.material, p);
+  return prim;
+}
+
+int GlbBuilder::mesh(const EncodedMesh& m, const std::string& name) {
+  json mesh = {{"name", name}, {"primitives", json::array()}};
+  for (const EncodedPrimitive& e : m) mesh["primitives"].push_back(primitive(e));
+  meshes_.push_back(std::move(mesh));
+  return static_cast<int>(meshes_.size() - 1);
+}
+
+int GlbBuilder::model_mesh(uint32_t model, size_t lod) {
+  const auto key = std::make_pair(model, lod);
+  if (auto it = model_mesh_index_.find(key); it != model_mesh_index_.end()) return it->second;
+  const PooledModel& pm = scene_.models[model];
+  const std::string name = pm.lods.size() > 1 ? pm.name + "#lod" + std::to_string(lod) : pm.name;
+  const int index = mesh(pool_.models[model][lod], name);
+  model_mesh_index_.emplace(key, index);
+  return index;
+}
+
+std::vector<double> GlbBuilder::coverage(size_t lods) const {
+  std::vector<double> c;
+  double last = 0.25;
+  for (size_t i = 0; i < lods; ++i) {
+    last = i < params_.lod_screen_coverage.size() ? params_.lod_screen_coverage[i] : last / 2;
+    c.push_back(last);
+  }
+  return c;
+}
+
+void GlbBuilder::add_plant_row(const PlantInfo& p) {
+  col_id_.push_back(p.plant_id);
+  col_stage_.push_back(p.growth_stage);
+  col_age_.push_back(p.age);
+  col_height_.push_back(p.height);
+  col_crown_.push_back(p.crown_radius);
+  col_species_ += p.species;
+  col_species_offsets_.push_back(static_cast<uint32_t>(col_species_.size()));
+}
+
+json GlbBuilder::metadata_extension() {
+  auto column = [&](const auto& v) {
+    return json{{"values", add_view(v.data(), v.size() * sizeof(v[0]), 0, 8)}};
+  };
+  json props;
+  props["plant_id"] = column(col_id_);
+  props["species"] = {
+      {"values", add_view(col_species_.data(), col_species_.size(), 0, 8)},
+      {"stringOffsets", add_view(col_species_offsets_.data(), col_species_offsets_.size() * 4, 0, 8)},
+      {"stringOffsetType", "UINT32"}};
+  props["age"] = column(col_age_);
+  props["growth_stage"] = column(col_stage_);
+  props["height"] = column(col_height_);
+  props["crown_radius"] = column(col_crown_);
+  json schema = {
+      {"id", "sylva_plants"},
+      {"classes",
+       {{"plant",
+         {{"name", "Plant"},
+          {"description", "One tree of plants.csv"},
+          {"properties",
+           {{"plant_id", {{"type", "SCALAR"}, {"componentType", "UINT32"},
+                          {"description", "id in ecosystem/plants.csv"}}},
+            {"species", {{"type", "STRING"}}},
+            {"age", {{"type", "SCALAR"}, {"componentType", "FLOAT32"},
+                     {"description", "age in simulation steps (ecosystem/plants.csv)"}}},
+            {"growth_stage", {{"type", "SCALAR"}, {"componentType", "UINT32"}}},
+            {"height", {{"type", "SCALAR"}, {"componentType", "FLOAT32"},
+                        {"description", "metres"}}},
+            {"crown_radius", {{"type", "SCALAR"}, {"componentType", "FLOAT32"},
+                              {"description", "metres"}}}}}}}}}};
+  json table = {{"name", "plants"}, {"class", "plant"}, {"count", col_id_.size()},
+                {"properties", std::move(props)}};
+  return {{"schema", std::move(schema)}, {"propertyTables", json::array({std::move(table)})}};
+}
+
+int GlbBuilder::instanced_group_node(uint32_t g, const std::vector<uint32_t>& members) {
+  const InstanceGroup& group = scene_.groups[g];
+  const size_t n = members.size();
+  std::vector<float> t(3 * n), r(4 * n), s(3 * n), ids;
+  for (size_t k = 0; k < n; ++k) {
+    const InstanceTransform& x = group.instances[members[k]];
+    std::memcpy(&t[3 * k], &x.translation.x, 12);
+    const float q[4] = {x.rotation.x, x.rotation.y, x.rotation.z, x.rotation.w};
+    std::memcpy(&r[4 * k], q, 16);
+    std::memcpy(&s[3 * k], &x.scale.x, 12);
+  }
+  const InstanceParams& ip = params_.instances;
+  const bool squeeze = ip.compress && codec_ != Codec::kNone;
+  json attributes;
+  auto vec_accessor = [&](int view, int component, const char* type, bool normalized) {
+    json a = {{"bufferView", view}, {"componentType", component}, {"count", n}, {"type", type}};
+    if (normalized) a["normalized"] = true;
+    return add_accessor(std::move(a));
+  };
+  // Lossy filtered streams when squeezing; plain float streams otherwise.
+  auto exp_stream = [&](const std::vector<float>& v, size_t stride, int bits) {
+    if (!squeeze) return stream_view(v.data(), n, stride, 0);
+    const std::string filtered = meshopt_filter_exp(v.data(), n, stride, bits);
+    return add_meshopt_view(meshopt_encode_vertices(filtered.data(), n, stride), n, stride,
+                            "ATTRIBUTES", 0, "EXPONENTIAL");
+  };
+  attributes["TRANSLATION"] = vec_accessor(exp_stream(t, 12, ip.translation_bits), kFloat, "VEC3", false);
+  if (squeeze) {
+    const std::string q = meshopt_filter_quat(r.data(), n, ip.rotation_bits);
+    const int view = add_meshopt_view(meshopt_encode_vertices(q.data(), n, 8), n, 8, "ATTRIBUTES",
+                                      0, "QUATERNION");
+    attributes["ROTATION"] = vec_accessor(view, kShort, "VEC4", true);
+  } else {
+    attributes["ROTATION"] = vec_accessor(stream_view(r.data(), n, 16, 0), kFloat, "VEC4", false);
+  }
+  attributes["SCALE"] = vec_accessor(exp_stream(s, 12, ip.scale_bits), kFloat, "VEC3", false);
+  const bool plants = params_.metadata && !group.plants.empty();
+  if (plants) {
+    for (size_t k = 0; k < n; ++k) {
+      ids.push_back(static_cast<float>(col_id_.size()));
+      add_plant_row(group.plants[members[k]]);
+    }
+    // Feature ids are exact integers: meshopt without a filter is lossless.
+    const int view = squeeze ? add_meshopt_view(meshopt_encode_vertices(ids.data(), n, 4), n, 4,
+                                                "ATTRIBUTES", 0)
+                             : stream_view(ids.data(), n, 4, 0);
+    attributes["_FEATURE_ID_0"] = vec_accessor(view, kFloat, "SCALAR", false);
+  }
+  const PooledModel& model = scene_.models[group.model];
+  const size_t lods = params_.lods ? model.lods.size() : 1;
+  auto make_node = [&](size_t lod) {
+    json node = {{"mesh", model_mesh(group.model, lod)}};
+    node["name"] = lod == 0 ? group.name : group.name + "#lod" + std::to_string(lod);
+    node["extensions"]["EXT_mesh_gpu_instancing"] = {{"attributes", attributes}};
+    if (plants)
+      node["extensions"]["EXT_instance_features"] = {
+          {"featureIds", json::array({{{"featureCount", n}, {"attribute", 0},
+                                       {"propertyTable", 0}}})}};
+    return node;
+  };
+  used_.insert("EXT_mesh_gpu_instancing");
+  json primary = make_node(0);
+  if (lods > 1) {
+    json ids_json = json::array();
+    for (size_t l = 1; l < lods; ++l) {
+      nodes_.push_back(make_node(l));
+      ids_json.push_back(nodes_.size() - 1);
+    }
+    primary["extensions"]["MSFT_lod"] = {{"ids", ids_json}};
+    primary["extras"]["MSFT_screencoverage"] = coverage(lods);
+    used_.insert("MSFT_lod");
+  }
+  nodes_.push_back(std::move(primary));
+  return static_cast<int>(nodes_.size() - 1);
+}
+
+json plant_extras(const PlantInfo& p) {
+  return {{"plant_id", p.plant_id}, {"species", p.species}, {"age", p.age},
+          {"growth_stage", p.growth_stage}, {"height", p.height},
+          {"crown_radius", p.crown_radius}};
+}
+
+int GlbBuilder::expanded_group_node(uint32_t g, const std::vector<uint32_t>& members) {
+  const InstanceGroup& group = scene_.groups[g];
+  const PooledModel& model = scene_.models[group.model];
+  const size_t lods = params_.lods ? model.lods.size() : 1;
+  json children = json::array();
+  for (uint32_t i : members) {
+    const InstanceTransform& x = group.instances[i];
+    auto make_node = [&](size_t lod) {
+      json node = {{"mesh", model_mesh(group.model, lod)},
+                   {"translation", {x.translation.x, x.translation.y, x.translation.z}}};
+      if (x.rotation != glm::quat(1, 0, 0, 0))
+        node["rotation"] = {x.rotation.x, x.rotation.y, x.rotation.z, x.rotation.w};
+      if (x.scale != glm::vec3(1.0f)) node["scale"] = {x.scale.x, x.scale.y, x.scale.z};
+      return node;
+    };
+    json node = make_node(0);
+    node["name"] = group.name + "/" + std::to_string(i);
+    if (params_.metadata && !group.plants.empty()) node["extras"] = plant_extras(group.plants[i]);
+    if (lods > 1) {
+      json ids_json = json::array();
+      for (size_t l = 1; l < lods; ++l) {
+        nodes_.push_back(make_node(l));
+        ids_json.push_back(nodes_.size() - 1);
+      }
+      node["extensions"]["MSFT_lod"] = {{"ids", ids_json}};
+      node["extras"]["MSFT_screencoverage"] = coverage(lods);
+      used_.insert("MSFT_lod");
+    }
+    nodes_.push_back(std::move(node));
+    children.push_back(nodes_.size() - 1);
+  }
+  nodes_.push_back({{"name", group.name}, {"children", std::move(children)}});
+  return static_cast<int>(nodes_.size() - 1);
+}
+
+std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
+  json roots = json::array();
+  // ---- terrain
+  json terrain_children = json::array();
+  for (size_t t = 0; t < scene_.terrain.size(); ++t) {
+    if (!sel.terrain[t] || pool_.terrain[t].empty()) continue;
+    nodes_.push_back({{"name", scene_.terrain[t].name},
+                      {"mesh", mesh(pool_.terrain[t], scene_.terrain[t].name)}});
+    terrain_children.push_back(nodes_.size() - 1);
+  }
+  // ---- trees, then ground cover
+  json branch[2] = {json::array(), json::array()};
+  for (int pass = 0; pass < 2; ++pass) {
+    const ModelKind kind = pass == 0 ? ModelKind::kTree : ModelKind::kGroundCover;
+    for (uint32_t g = 0; g < scene_.groups.size(); ++g) {
+      const InstanceGroup& group = scene_.groups[g];
+      if (scene_.models[group.model].kind != kind || sel.members[g].empty()) continue;
+      const int node = params_.instancing ? instanced_group_node(g, sel.members[g])
+                                          : expanded_group_node(g, sel.members[g]);
+      branch[pass].push_back(node);
+      stats.instances += sel.members[g].size();
+      (kind == ModelKind::kTree ? stats.plants : stats.ground_cover) += sel.members[g].size();
+      if (params_.instancing) ++stats.instanced_nodes;
+    }
+  }
+  if (stats.instances > static_cast<size_t>(params_.max_instances))
+    throw LimitError("the export holds " + std::to_string(stats.instances) +
+                     " instances, more than export.max_instances = " +
+                     std::to_string(params_.max_instances) +
+                     "; raise it with --set export.max_instances=N (at most 16777216) or "
+                     "split the forest with --tiles");
+  const char* names[3] = {"terrain", "trees", "ground_cover"};
+  json* lists[3] = {&terrain_children, &branch[0], &branch[1]};
+  for (int i = 0; i < 3; ++i) {
+    if (lists[i]->empty()) continue;
+    nodes_.push_back({{"name", names[i]}, {"children", std::move(*lists[i])}});
+    roots.push_back(nodes_.size() - 1);
+  }
+
+  json doc;
+  std::string generator = std::string(kGenerator) + " sylva-export";
+  if (!scene_.recipe_hash.empty()) generator += " recipe " + scene_.recipe_hash;
+  doc["asset"] = {{"version", "2.0"}, {"generator", generator}};
+  doc["asset"]["extras"] = {{"recipe_hash", scene_.recipe_hash},
+                            {"compression", params_.compression},
+                            {"instancing", params_.instancing},
+                            {"plants", stats.plants},
+                            {"ground_cover_instances", stats.ground_cover},
+                            {"units", "metres, y up"}};
+  if (params_.metadata && !col_id_.empty()) {
+    doc["extensions"]["EXT_structural_metadata"] = metadata_extension();
+    used_.insert("EXT_structural_metadata");
+    used_.insert("EXT_instance_features");
+  }
+  doc["scene"] = 0;
+  doc["scenes"] = json::array({{{"name", "forest"}, {"nodes", roots}}});
+  doc["nodes"] = std::move(nodes_);
+  if (!meshes_.empty()) doc["meshes"] = std::move(meshes_);
+  if (!materials_.empty()) doc["materials"] = std::move(materials_);
+  if (!textures_.empty()) {
+    doc["textures"] = std::move(textures_);
+    doc["images"] = std::move(images_);
+    doc["samplers"] = json::array({{{"magFilter", 9729}, {"minFilter", 9987},
+                                    {"wrapS", 10497}, {"wrapT", 10497}}});
+  }
+  if (!accessors_.empty()) doc["accessors"] = std::move(accessors_);
+  while (bin_.size() % 4) bin_.push_back('\0');
+  if (!views_.empty()) doc["bufferViews"] = std::move(views_);
+  json buffers = json::array();
+  if (!bin_.empty()) buffers.push_back({{"byteLength", bin_.size()}});
+  if (fallback_size_ > 0) {
+    if (bin_.empty()) buffers.push_back({{"byteLength", 0}});
+    buffers.push_back({{"byteLength", fallback_size_},
+                       {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
+  }
+  if (!buffers.empty()) doc["buffers"] = std::move(buffers);
+  if (!used_.empty()) doc["extensionsUsed"] = std::vector<std::string>(used_.begin(), used_.end());
+  if (!required_.empty())
+    doc["extensionsRequired"] = std::vector<std::string>(required_.begin(), required_.end());
+
+  stats.meshes = doc.contains("meshes") ? doc["meshes"].size() : 0;
+  std::string text = doc.dump();
+  while (text.size() % 4) text.push_back(' ');
+  auto u32 = [](std::string& s, uint32_t v) { s.append(reinterpret_cast<const char*>(&v), 4); };
+  const size_t total = 12 + 8 + text.size() + (bin_.empty() ? 0 : 8 + bin_.size());
+  if (total > std::numeric_limits<uint32_t>::max())
+    throw LimitError("the .glb would be " + std::to_string(total) +
+                     " bytes, over the format's 4 GiB; split the forest with --tiles");
+  std::string out;
+  out.reserve(total);
+  out += "glTF";
+  u32(out, 2);
+  u32(out, static_cast<uint32_t>(total));
+  u32(out, static_cast<uint32_t>(text.size()));
+  out += "JSON";
+  out += text;
+  if (!bin_.empty()) {
+    u32(out, static_cast<uint32_t>(bin_.size()));
+    out.append("BIN\0", 4);
+    out += bin_;
+  }
+  stats.bytes = out.size();
+  return out;
+}
+
+std::string assemble(const ExportScene& scene, const ExportParams& params,
+                     const EncodedPool& pool, const Selection& sel, ExportStats& stats) {
+  GlbBuilder builder(scene, params, pool);
+  return builder.build(sel, stats);
+}
+
+void check_params(const ExportParams& params) {
+  params.validate();
+  if (codec_of(params) == Codec::kNone && params.compression != "none")
+    throw InputError(SourceLoc{}, "'export.compression': expected none|draco|meshopt, found '" +
+                                      params.compression + "'");
+}
+
+}  // namespace
+
+std::string export_glb(const ExportScene& scene, const ExportParams& params, ExportStats* stats) {
+  check_params(params);
+  scene.validate();
+  const auto t0 = std::chrono::steady_clock::now();
+  const EncodedPool pool = encode_pool(scene, params);
+  ExportStats local;
+  std::string bytes = assemble(scene, params, pool, select_all(scene), local);
+  local.encode_seconds = pool.seconds;
+  local.total_seconds = seconds_since(t0);
+  if (stats) *stats = local;
+  return bytes;
+}
+
+TiledExport export_tiles(const ExportScene& scene, const ExportParams& params) {
+  check_params(params);
+  scene.validate();
+  SYLVA_CHECK(params.tiles > 0);
+  const EncodedPool pool = encode_pool(scene, params);
+  const Bounds b = scene_bounds(scene);
+  const int level = params.tiles, n = 1 << level;
+  auto cell = [&](float v, float lo, float hi) {
+    if (!(hi > lo)) return 0;
+    const int c = static_cast<int>(std::floor((v - lo) / (hi - lo) * static_cast<float>(n)));
+    return std::clamp(c, 0, n - 1);
+  };
+  auto tile_of = [&](const glm::vec3& p) {
+    return cell(p.z, b.min.z, b.max.z) * n + cell(p.x, b.min.x, b.max.x);
+  };
+  std::vector<Selection> sel(static_cast<size_t>(n) * static_cast<size_t>(n));
+  for (Selection& s : sel) {
+    s.terrain.assign(scene.terrain.size(), false);
+    s.members.resize(scene.groups.size());
+  }
+  for (size_t t = 0; t < scene.terrain.size(); ++t) {
+    Bounds tb;
+    for (const MeshPrimitive& p : scene.terrain[t].mesh.primitives)
+      for (const glm::vec3& v : p.positions) tb.add(v);
+    if (!tb.empty) sel[static_cast<size_t>(tile_of((tb.min + tb.max) * 0.5f))].terrain[t] = true;
+  }
+  for (size_t g = 0; g < scene.groups.size(); ++g)
+    for (uint32_t i = 0; i < scene.groups[g].instances.size(); ++i)
+      sel[static_cast<size_t>(tile_of(scene.groups[g].instances[i].translation))].members[g]
+          .push_back(i);
+
+  TiledExport out;
+  std::vector<std::vector<bool>> has(static_cast<size_t>(n), std::vector<bool>(static_cast<size_t>(n)));
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const Selection& s = sel[static_cast<size_t>(y * n + x)];
+      size_t count = 0;
+      for (const auto& m : s.members) count += m.size();
+      const bool any_terrain = std::find(s.terrain.begin(), s.terrain.end(), true) != s.terrain.end();
+      if (count == 0 && !any_terrain) continue;
+      ExportStats st;
+      TileFile f;
+      f.level = level, f.x = x, f.y = y;
+      f.path = "tiles/" + std::to_string(level) + "/" + std::to_string(x) + "/" +
+               std::to_string(y) + ".glb";
+      f.bytes = assemble(scene, params, pool, s, st);
+      f.instances = count;
+      has[static_cast<size_t>(y)][static_cast<size_t>(x)] = true;
+      out.tiles.push_back(std::move(f));
+    }
+
+  // 3D Tiles 1.1: glTF content is y-up, tiles are z-up: (x, y, z)_gltf → (x, −z, y).
+  const float ext_x = b.max.x - b.min.x, ext_z = b.max.z - b.min.z;
+  const float cy = 0.5f * (b.min.y + b.max.y), hy = std::max(0.5f * (b.max.y - b.min.y), 0.01f);
+  const double diag = std::sqrt(double(ext_x) * ext_x + double(ext_z) * ext_z +
+                                4.0 * double(hy) * hy);
+  std::function<json(int, int, int)> node = [&](int l, int x, int y) -> json {
+    const int span = 1 << (level - l);  // leaves covered per side
+    bool any = false;
+    for (int yy = y * span; yy < (y + 1) * span && !any; ++yy)
+      for (int xx = x * span; xx < (x + 1) * span && !any; ++xx)
+        any = has[static_cast<size_t>(yy)][static_cast<size_t>(xx)];
+    if (!any) return nullptr;
+    const float sx = ext_x / static_cast<float>(1 << l), sz = ext_z / static_cast<float>(1 << l);
+    const float cx = b.min.x + (static_cast<float>(x) + 0.5f) * sx;
+    const float cz = b.min.z + (static_cast<float>(y) + 0.5f) * sz;
+    const float hx = std::max(0.5f * sx, 0.01f), hz = std::max(0.5f * sz, 0.01f);
+    json t = {{"boundingVolume", {{"box", {cx, -cz, cy, hx, 0, 0, 0, hz, 0, 0, 0, hy}}}},
+              {"geometricError", l == level ? 0.0 : diag / double(1 << (l + 1))}};
+    if (l == level) {
+      t["content"] = {{"uri", "tiles/" + std::to_string(level) + "/" + std::to_string(x) + "/" +
+                                  std::to_string(y) + ".glb"}};
+    } else {
+      json children = json::array();
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          json c = node(l + 1, 2 * x + dx, 2 * y + dy);
+          if (!c.is_null()) children.push_back(std::move(c));
+        }
+      t["children"] = std::move(children);
+    }
+    return t;
+  };
+  json root = node(0, 0, 0);
+  if (root.is_null()) root = {{"boundingVolume", {{"box", {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1}}}},
+                              {"geometricError", 0.0}};
+  root["refine"] = "ADD";
+  json tileset = {{"asset", {{"version", "1.1"}, {"generator", std::string(kGenerator)}}},
+                  {"geometricError", diag},
+                  {"root", std::move(root)}};
+  tileset["asset"]["extras"] = {{"recipe_hash", scene.recipe_hash},
+                                {"quadtree_level", level}};
+  out.tileset_json = tileset.dump(1) + "\n";
+  return out;
+}
+
+ExportStats write_export(const ExportScene& scene, const ExportParams& params,
+                         const std::filesystem::path& out) {
+  ExportStats stats;
+  const std::string bytes = export_glb(scene, params, &stats);
+  TiledExport tiled;
+  if (params.tiles > 0) tiled = export_tiles(scene, params);
+  // Everything is built before the first byte is written.
+  const std::filesystem::path dir = out.parent_path();
+  if (!dir.empty()) std::filesystem::create_directories(dir);
+  write_file_atomic(out, bytes);
+  if (params.tiles > 0) {
+    for (const TileFile& f : tiled.tiles) {
+      const std::filesystem::path p = dir / f.path;
+      std::filesystem::create_directories(p.parent_path());
+      write_file_atomic(p, f.bytes);
+    }
+    write_file_atomic(dir / "tileset.json", tiled.tileset_json);
+  }
+  return stats;
+}
+
+}  // namespace sylva::exporter

@@ -1,0 +1,99 @@
+#include "stages/export/scene_adapter.h"
+
+#include <cstring>
+#include <fstream>
+#include <map>
+
+#include "pipeline/core/error.h"
+#include "pipeline/materials/material_set.h"
+
+namespace sylva::exporter {
+namespace {
+namespace fs = std::filesystem;
+
+MaterialDef material_def(const materials::MaterialEntry& e, const fs::path& dir) {
+  MaterialDef m;
+  m.base_color = glm::vec4(static_cast<float>(e.base_color_factor[0]), static_cast<float>(e.base_color_factor[1]),
+                           static_cast<float>(e.base_color_factor[2]), static_cast<float>(e.base_color_factor[3]));
+  m.metallic = static_cast<float>(e.metallic_factor);
+  m.roughness = static_cast<float>(e.roughness_factor);
+  m.alpha_mask = e.alpha_mode == "MASK";
+  m.alpha_cutoff = static_cast<float>(e.alpha_cutoff);
+  m.double_sided = e.double_sided;
+  if (auto it = e.maps.find("albedo"); it != e.maps.end()) m.base_color_texture = dir / it->second;
+  if (auto it = e.maps.find("normal"); it != e.maps.end()) m.normal_texture = dir / it->second;
+  return m;
+}
+
+}  // namespace
+
+bool is_quadtree_scene(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  char head[11] = {};
+  in.read(head, sizeof head);
+  return std::memcmp(head, scene::kSceneMagic, 8) == 0 ||
+         std::memcmp(head, scene::kSceneTextTag, std::strlen(scene::kSceneTextTag)) == 0;
+}
+
+ExportScene from_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir,
+                                const fs::path& materials_json) {
+  scene::validate(s, "scene");
+  ExportScene out;
+  materials::MaterialSet set;
+  if (!materials_json.empty()) {
+    set = materials::read_material_set(materials_json);
+    for (const materials::MaterialEntry& e : set.materials)
+      out.materials[e.name] = material_def(e, materials_json.parent_path());
+  }
+  // ---- pooled models
+  for (const scene::PooledModel& pm : s.models) {
+    PooledModel m;
+    m.name = pm.name;
+    m.kind = pm.kind == scene::ModelKind::kTree ? ModelKind::kTree : ModelKind::kGroundCover;
+    for (const std::string& lod : pm.lods) {
+      Mesh mesh = read_mesh_glb(scene_dir / lod);
+      if (m.kind == ModelKind::kTree)
+        for (MeshPrimitive& p : mesh.primitives) {
+          const std::string specific = p.material + "_" + pm.species;
+          if (set.find(specific)) p.material = specific;
+        }
+      m.lods.push_back(std::move(mesh));
+    }
+    out.models.push_back(std::move(m));
+  }
+  // ---- terrain: leaf tiles
+  const int64_t first_leaf = scene::Scene::node_count(s.depth - 1);
+  for (int64_t k = std::max<int64_t>(first_leaf, 0); k < static_cast<int64_t>(s.nodes.size()); ++k) {
+    const scene::QuadNode& n = s.nodes[static_cast<size_t>(k)];
+    if (n.tile.empty()) continue;
+    out.terrain.push_back({fs::path(n.tile).stem().string(), read_mesh_glb(scene_dir / n.tile)});
+  }
+  // ---- trees: one group per model (Z-order kept)
+  std::map<uint32_t, size_t> tree_group;
+  for (const scene::TreeInstance& t : s.trees) {
+    auto [it, fresh] = tree_group.emplace(t.model, out.groups.size());
+    if (fresh) out.groups.push_back({s.models[t.model].name, t.model, {}, {}});
+    InstanceGroup& g = out.groups[it->second];
+    g.instances.push_back({glm::vec3(t.position), glm::quat(t.rotation), glm::vec3(static_cast<float>(t.scale))});
+    const scene::PooledModel& pm = s.models[t.model];
+    g.plants.push_back({t.plant_id, pm.species, t.age, static_cast<uint32_t>(std::max(pm.growth_stage, 0)),
+                        t.height, t.crown_radius});
+  }
+  // ---- ground cover: one group per (model, leaf)
+  for (int64_t k = std::max<int64_t>(first_leaf, 0); k < static_cast<int64_t>(s.nodes.size()); ++k) {
+    const scene::QuadNode& n = s.nodes[static_cast<size_t>(k)];
+    std::map<uint32_t, size_t> cover_group;
+    for (uint32_t c = n.first_cover; c < n.first_cover + n.cover_count; ++c) {
+      const scene::CoverInstance& ci = s.cover[c];
+      auto [it, fresh] = cover_group.emplace(ci.model, out.groups.size());
+      if (fresh)
+        out.groups.push_back({s.models[ci.model].name + "@" + std::to_string(k), ci.model, {}, {}});
+      out.groups[it->second].instances.push_back(
+          {ci.position, glm::quat(ci.rotation.w, ci.rotation.x, ci.rotation.y, ci.rotation.z), ci.scale});
+    }
+  }
+  out.validate();
+  return out;
+}
+
+}  // namespace sylva::exporter

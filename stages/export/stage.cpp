@@ -1,0 +1,108 @@
+#include "stages/export/stage.h"
+
+#include <iostream>
+
+#include "pipeline/core/hash.h"
+#include "pipeline/core/log.h"
+#include "pipeline/recipe/recipe.h"
+#include "stages/export/demo_scene.h"
+#include "stages/export/scene_adapter.h"
+#include "stages/export/scene_file.h"
+
+namespace sylva::exporter {
+
+ExportParams resolve_params(const RunOptions& o) {
+  ExportParams params;
+  if (!o.recipe.empty()) {
+    params = load_recipe(o.recipe, o.sets).recipe.exporter;
+  } else if (!o.sets.empty()) {
+    // Without a recipe, --set export.key=value still applies to the defaults.
+    std::string yaml = "export: {}\n";
+    YamlFile f = parse_yaml_text(yaml, "<defaults>");
+    DiagnosticSink sink;
+    params::Overrides ov;
+    YAML::Node root = params::apply_overrides(f.root, o.sets, ov, sink);
+    sink.throw_if_any();
+    for (const auto& kv : root)
+      if (kv.first.as<std::string>() != "export")
+        throw InputError(SourceLoc{"--set"}, "without --recipe only export.* keys can be set, found '" +
+                                                 kv.first.as<std::string>() + "'");
+    params = params::read<ExportParams>("--set", root["export"], "export", &ov);
+  }
+  if (o.compression) {
+    if (*o.compression != "none" && *o.compression != "draco" && *o.compression != "meshopt")
+      throw InputError(SourceLoc{"--compression"},
+                       "expected none|draco|meshopt, found '" + *o.compression + "'");
+    params.compression = *o.compression;
+  }
+  if (o.no_instancing) params.instancing = false;
+  if (o.tiles) {
+    if (*o.tiles < 0 || *o.tiles > 8)
+      throw InputError(SourceLoc{"--tiles"}, "expected a quadtree level in 0..8, found " +
+                                                 std::to_string(*o.tiles));
+    params.tiles = *o.tiles;
+  }
+  params.validate();
+  return params;
+}
+
+namespace {
+void report(const ExportStats& s, const std::filesystem::path& out) {
+  log::info("wrote ", out.string(), ": ", s.bytes, " bytes, ", s.meshes, " meshes, ",
+            s.plants, " trees, ", s.ground_cover, " ground-cover instances (encode ",
+            s.encode_seconds, " s, total ", s.total_seconds, " s)");
+}
+}  // namespace
+
+std::string recipe_hash(const RunOptions& o) {
+  if (o.recipe.empty()) return "";
+  LoadedRecipe r = load_recipe(o.recipe, o.sets);
+  return hash_text(params::canonical_text(r.recipe)).hex().substr(0, 16);
+}
+
+ExportScene load_scene(const RunOptions& o) {
+  if (!std::filesystem::is_regular_file(o.scene))
+    throw IoError("cannot read scene '" + o.scene.string() + "'");
+  ExportScene scene;
+  if (is_quadtree_scene(o.scene)) {
+    std::filesystem::path materials = o.materials;
+    const std::filesystem::path beside = o.scene.parent_path() / ".." / "materials" / "materials.json";
+    if (materials.empty() && std::filesystem::exists(beside)) materials = beside;
+    if (materials.empty())
+      log::warn("no materials.json given (--materials) or found at ", beside.string(),
+                "; using neutral materials");
+    scene = from_quadtree_scene(scene::read_scene_file(o.scene), o.scene.parent_path(), materials);
+  } else {
+    scene = read_scene_file(o.scene);
+  }
+  const std::string h = recipe_hash(o);
+  if (!h.empty()) scene.recipe_hash = h;
+  return scene;
+}
+
+ExportStats run(const RunOptions& o) {
+  const ExportParams params = resolve_params(o);
+  if (o.scene.empty()) throw InputError(SourceLoc{"--scene"}, "a scene is required");
+  if (o.out.empty()) throw InputError(SourceLoc{"-o"}, "an output file is required");
+  const ExportScene scene = load_scene(o);
+  const ExportStats stats = write_export(scene, params, o.out);
+  report(stats, o.out);
+  return stats;
+}
+
+ExportStats run_demo(DemoOptions o) {
+  const ExportParams params = resolve_params(o.run);
+  DemoSpec spec = o.scale == "tiny" ? tiny_demo() : default_demo();
+  if (o.scale != "tiny" && o.scale != "default")
+    throw InputError(SourceLoc{"--scale"}, "expected default|tiny, found '" + o.scale + "'");
+  spec.seed = o.seed;
+  const std::filesystem::path scene_file = o.dir / "scene" / "scene.yaml";
+  const ExportScene scene = make_demo_scene(spec, o.dir / "scene" / "textures");
+  write_scene_file(scene, scene_file);
+  const std::filesystem::path out = o.run.out.empty() ? o.dir / "export" / "forest.glb" : o.run.out;
+  const ExportStats stats = write_export(scene, params, out);
+  report(stats, out);
+  return stats;
+}
+
+}  // namespace sylva::exporter

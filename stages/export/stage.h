@@ -1,0 +1,57 @@
+#pragma once
+// sylva-export's commands, called by the thin main.cpp (and by tests).
+//
+//   export   --scene scene.yaml [--recipe R] [--set export.k=v] -o forest.glb
+//   demo     writes a synthetic scene (scene.yaml + meshes) and exports it: benchmark and
+//            viewer demo while pipeline/scene is not available
+//   view     serves DATASET/export/forest.glb and the walk-through page on 127.0.0.1
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pipeline/recipe/export_params.h"
+#include "stages/export/export.h"
+
+namespace sylva::exporter {
+
+struct RunOptions {
+  std::filesystem::path recipe;  // recipe or recipe.lock.yaml; empty = defaults
+  std::vector<std::string> sets;  // --set export.key=value
+  std::filesystem::path scene;   // quadtree/scene.sylvascene or an export scene (scene_file.h)
+  std::filesystem::path materials;  // materials.json for a quadtree scene (empty = look beside)
+  std::filesystem::path out;     // forest.glb
+  // Command-line shortcuts that win over the recipe:
+  std::optional<std::string> compression;
+  bool no_instancing = false;
+  std::optional<int> tiles;
+};
+
+// Resolves the parameters (recipe → --set → shortcuts) and validates them.
+ExportParams resolve_params(const RunOptions& options);
+// The recipe's content hash (provenance in asset.generator), "" without a recipe.
+std::string recipe_hash(const RunOptions& options);
+// Reads either kind of scene (detected from the file's first bytes).
+ExportScene load_scene(const RunOptions& options);
+ExportStats run(const RunOptions& options);
+
+struct DemoOptions {
+  std::filesystem::path dir;  // dataset-like folder: DIR/scene/..., DIR/export/forest.glb
+  std::string scale = "default";  // default | tiny
+  uint64_t seed = 1;
+  RunOptions run;  // out defaults to DIR/export/forest.glb, scene to DIR/scene/scene.yaml
+};
+ExportStats run_demo(DemoOptions options);
+
+struct ViewOptions {
+  std::filesystem::path dataset;     // serves DATASET/export/forest.glb
+  std::filesystem::path viewer_dir;  // index.html, viewer.js, node_modules/three
+  int port = 8123;                   // 0 = any free port
+  int max_requests = 0;              // stop after this many requests (0 = until interrupted)
+};
+// Listens on 127.0.0.1 only. Prints "serving http://127.0.0.1:PORT/" on stdout once ready.
+void serve_viewer(const ViewOptions& options);
+
+}  // namespace sylva::exporter

@@ -1,0 +1,15 @@
+sylva_add_test(export_tests
+  SOURCES export_test.cpp scene_adapter_test.cpp
+  LIBS sylva::export sylva::scene draco::draco meshoptimizer::meshoptimizer TBB::tbb)
+add_dependencies(export_tests sylva-export)
+
+# Real clients (gltf-validator, glTF-Transform, three.js in headless Chromium). Needs
+#   npm install --prefix tests/export && npm install --prefix stages/export/viewer
+#   apt-get install -y chromium
+# and reports "skipped" (exit 77) when they are missing.
+find_program(SYLVA_NODE node)
+if(SYLVA_NODE)
+  add_test(NAME export_clients
+           COMMAND ${SYLVA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client_checks.js $<TARGET_FILE:sylva-export>)
+  set_tests_properties(export_clients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()

@@ -1,0 +1,677 @@
+// sylva-export: structure, exact counts, codec round trips, determinism, tiles, errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <string>
+
+#include <draco/compression/decode.h>
+#include <meshoptimizer.h>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "stages/export/demo_scene.h"
+#include "stages/export/export.h"
+#include "stages/export/scene_file.h"
+#include "stages/export/stage.h"
+#include "sylva/version.h"
+
+namespace sylva::exporter {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+// ---- helpers -----------------------------------------------------------------------------
+
+struct Glb {
+  json doc;
+  std::string bin;
+};
+
+Glb parse_glb(const std::string& bytes) {
+  auto u32 = [&](size_t at) {
+    uint32_t v;
+    std::memcpy(&v, bytes.data() + at, 4);
+    return v;
+  };
+  EXPECT_EQ(bytes.substr(0, 4), "glTF");
+  EXPECT_EQ(u32(4), 2u);
+  EXPECT_EQ(u32(8), bytes.size());
+  const uint32_t json_len = u32(12);
+  EXPECT_EQ(bytes.substr(16, 4), "JSON");
+  EXPECT_EQ(json_len % 4, 0u);
+  Glb g;
+  g.doc = json::parse(bytes.substr(20, json_len));
+  const size_t bin_at = 20 + json_len;
+  if (bin_at < bytes.size()) {
+    EXPECT_EQ(bytes.substr(bin_at + 4, 4), std::string("BIN\0", 4));
+    g.bin = bytes.substr(bin_at + 8, u32(bin_at));
+  }
+  return g;
+}
+
+std::string_view view_bytes(const Glb& g, int view) {
+  const json& v = g.doc["bufferViews"][static_cast<size_t>(view)];
+  EXPECT_EQ(v["buffer"], 0);
+  return std::string_view(g.bin).substr(v.value("byteOffset", size_t(0)), v["byteLength"].get<size_t>());
+}
+
+// Float data of an uncompressed accessor.
+std::vector<float> float_accessor(const Glb& g, int index) {
+  const json& a = g.doc["accessors"][static_cast<size_t>(index)];
+  EXPECT_EQ(a["componentType"], 5126);
+  const std::string_view b = view_bytes(g, a["bufferView"].get<int>());
+  std::vector<float> out(b.size() / 4);
+  std::memcpy(out.data(), b.data(), out.size() * 4);
+  return out;
+}
+
+// Any float or normalized-short accessor, decoding EXT_meshopt_compression (with its
+// EXPONENTIAL / QUATERNION filters) when the view is compressed.
+std::vector<float> decoded_accessor(const Glb& g, int index) {
+  const json& a = g.doc["accessors"][static_cast<size_t>(index)];
+  const json& v = g.doc["bufferViews"][a["bufferView"].get<size_t>()];
+  const size_t count = a["count"];
+  const int comps = a["type"] == "SCALAR" ? 1 : a["type"] == "VEC3" ? 3 : 4;
+  std::vector<uint8_t> raw;
+  if (v.contains("extensions")) {
+    const json& ext = v["extensions"]["EXT_meshopt_compression"];
+    const size_t stride = ext["byteStride"];
+    raw.resize(count * stride);
+    const std::string_view src = std::string_view(g.bin).substr(ext["byteOffset"], ext["byteLength"]);
+    EXPECT_EQ(meshopt_decodeVertexBuffer(raw.data(), count, stride,
+                                         reinterpret_cast<const unsigned char*>(src.data()), src.size()), 0);
+    const std::string filter = ext.value("filter", "NONE");
+    if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(raw.data(), count, stride);
+    if (filter == "QUATERNION") meshopt_decodeFilterQuat(raw.data(), count, stride);
+  } else {
+    const std::string_view b = view_bytes(g, a["bufferView"].get<int>());
+    raw.assign(b.begin(), b.end());
+  }
+  std::vector<float> out(count * static_cast<size_t>(comps));
+  if (a["componentType"] == 5126) {
+    std::memcpy(out.data(), raw.data(), out.size() * 4);
+  } else {
+    EXPECT_EQ(a["componentType"], 5122);
+    EXPECT_TRUE(a.value("normalized", false));
+    for (size_t i = 0; i < out.size(); ++i) {
+      int16_t h;
+      std::memcpy(&h, raw.data() + 2 * i, 2);
+      out[i] = std::max(static_cast<float>(h) / 32767.0f, -1.0f);
+    }
+  }
+  return out;
+}
+
+std::filesystem::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("sylva_export_test_" + name + "_" +
+                                                  std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+const ExportScene& tiny_scene() {
+  static const ExportScene scene = make_demo_scene(tiny_demo(), temp_dir("textures"));
+  return scene;
+}
+
+ExportParams params_with(const std::string& compression, bool instancing = true) {
+  ExportParams p;
+  p.compression = compression;
+  p.instancing = instancing;
+  return p;
+}
+
+// Nodes of the scene graph (reachable from scenes[0]).
+std::vector<int> scene_nodes(const json& doc) {
+  std::vector<int> out, stack;
+  for (int n : doc["scenes"][0]["nodes"]) stack.push_back(n);
+  while (!stack.empty()) {
+    const int n = stack.back();
+    stack.pop_back();
+    out.push_back(n);
+    const json& node = doc["nodes"][static_cast<size_t>(n)];
+    if (node.contains("children"))
+      for (int c : node["children"]) stack.push_back(c);
+  }
+  return out;
+}
+
+// Mesh name → source mesh of the scene (model LODs are named "<model>#lod<k>").
+std::map<std::string, const Mesh*> meshes_by_name(const ExportScene& s) {
+  std::map<std::string, const Mesh*> m;
+  for (const PooledModel& pm : s.models)
+    for (size_t l = 0; l < pm.lods.size(); ++l)
+      m[pm.lods.size() > 1 ? pm.name + "#lod" + std::to_string(l) : pm.name] = &pm.lods[l];
+  for (const TerrainTile& t : s.terrain) m[t.name] = &t.mesh;
+  return m;
+}
+
+// ---- structure -----------------------------------------------------------------------------
+
+TEST(export_structure, ExtensionsAssetAndMaterials) {
+  ExportStats stats;
+  const Glb g = parse_glb(export_glb(tiny_scene(), params_with("draco"), &stats));
+  const json& d = g.doc;
+  EXPECT_EQ(d["asset"]["version"], "2.0");
+  const std::string gen = d["asset"]["generator"];
+  EXPECT_NE(gen.find(kVersion), std::string::npos) << gen;
+  EXPECT_NE(gen.find("recipe " + tiny_scene().recipe_hash), std::string::npos) << gen;
+  const std::set<std::string> used(d["extensionsUsed"].begin(), d["extensionsUsed"].end());
+  const std::set<std::string> required(d["extensionsRequired"].begin(), d["extensionsRequired"].end());
+  EXPECT_TRUE(used.count("EXT_mesh_gpu_instancing"));
+  EXPECT_TRUE(used.count("MSFT_lod"));
+  EXPECT_TRUE(used.count("EXT_instance_features"));
+  EXPECT_TRUE(used.count("EXT_structural_metadata"));
+  EXPECT_EQ(required, (std::set<std::string>{"EXT_meshopt_compression", "KHR_draco_mesh_compression"}));
+
+  std::map<std::string, json> mats;
+  for (const json& m : d["materials"]) mats[m["name"]] = m;
+  ASSERT_EQ(mats.size(), 4u);
+  for (const char* foliage : {"leaf", "grass"}) {
+    EXPECT_EQ(mats[foliage]["alphaMode"], "MASK") << foliage;
+    EXPECT_EQ(mats[foliage]["doubleSided"], true) << foliage;
+  }
+  EXPECT_FALSE(mats["bark"].contains("alphaMode"));
+  // Every material's texture is embedded as a PNG in the BIN chunk.
+  for (auto& [name, m] : mats) {
+    ASSERT_TRUE(m["pbrMetallicRoughness"].contains("baseColorTexture")) << name;
+    const int tex = m["pbrMetallicRoughness"]["baseColorTexture"]["index"];
+    const json& img = d["images"][d["textures"][static_cast<size_t>(tex)]["source"].get<size_t>()];
+    EXPECT_EQ(img["mimeType"], "image/png");
+    EXPECT_FALSE(img.contains("uri"));
+    EXPECT_EQ(view_bytes(g, img["bufferView"]).substr(0, 4), "\x89PNG");
+  }
+  EXPECT_EQ(stats.meshes, 2u * 3u + 1u + 4u);  // 2 species × 3 LODs, grass, 4 terrain tiles
+}
+
+TEST(export_structure, InstancingLodsAndExactCounts) {
+  const ExportScene& s = tiny_scene();
+  const Glb g = parse_glb(export_glb(s, params_with("draco")));
+  const json& d = g.doc;
+  size_t instances = 0, tree_instances = 0;
+  std::multiset<uint32_t> plant_rows;
+  const json& table = d["extensions"]["EXT_structural_metadata"]["propertyTables"][0];
+  for (int n : scene_nodes(d)) {
+    const json& node = d["nodes"][static_cast<size_t>(n)];
+    if (!node.contains("extensions") || !node["extensions"].contains("EXT_mesh_gpu_instancing"))
+      continue;
+    const json& attrs = node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
+    const size_t count = d["accessors"][attrs["TRANSLATION"].get<size_t>()]["count"];
+    for (const char* a : {"ROTATION", "SCALE"})
+      EXPECT_EQ(d["accessors"][attrs[a].get<size_t>()]["count"], count);
+    instances += count;
+    if (attrs.contains("_FEATURE_ID_0")) {
+      tree_instances += count;
+      for (float f : decoded_accessor(g, attrs["_FEATURE_ID_0"])) plant_rows.insert(static_cast<uint32_t>(f));
+      // A tree group carries its LOD chain; LOD nodes share the instance accessors and stay
+      // out of the scene graph.
+      ASSERT_TRUE(node["extensions"].contains("MSFT_lod"));
+      const json ids = node["extensions"]["MSFT_lod"]["ids"];
+      EXPECT_EQ(ids.size(), 2u);
+      EXPECT_EQ(node["extras"]["MSFT_screencoverage"].size(), 3u);
+      const std::vector<int> in_scene = scene_nodes(d);
+      for (int id : ids) {
+        EXPECT_EQ(std::count(in_scene.begin(), in_scene.end(), id), 0);
+        EXPECT_EQ(d["nodes"][static_cast<size_t>(id)]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"], attrs);
+      }
+    }
+  }
+  EXPECT_EQ(instances, s.instance_count());
+  EXPECT_EQ(tree_instances, s.plant_count());
+  // Every row of the plant table is referenced exactly once.
+  ASSERT_EQ(table["count"], s.plant_count());
+  for (uint32_t r = 0; r < s.plant_count(); ++r) EXPECT_EQ(plant_rows.count(r), 1u) << r;
+  // The plant_id column holds every plant id of the scene once.
+  const std::string_view ids = view_bytes(g, table["properties"]["plant_id"]["values"]);
+  std::set<uint32_t> got;
+  for (size_t i = 0; i < ids.size() / 4; ++i) {
+    uint32_t v;
+    std::memcpy(&v, ids.data() + 4 * i, 4);
+    got.insert(v);
+  }
+  std::set<uint32_t> want;
+  for (const InstanceGroup& gr : s.groups)
+    for (const PlantInfo& p : gr.plants) want.insert(p.plant_id);
+  EXPECT_EQ(got, want);
+}
+
+TEST(export_structure, InstanceTransformsAndSpeciesAreExact) {
+  const ExportScene& s = tiny_scene();
+  const Glb g = parse_glb(export_glb(s, params_with("none")));
+  const json& d = g.doc;
+  std::map<std::string, int> node_by_name;
+  for (size_t i = 0; i < d["nodes"].size(); ++i)
+    if (d["nodes"][i].contains("name")) node_by_name[d["nodes"][i]["name"]] = static_cast<int>(i);
+  const json& props = d["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["properties"];
+  const std::string_view species = view_bytes(g, props["species"]["values"]);
+  const std::string_view offsets = view_bytes(g, props["species"]["stringOffsets"]);
+  auto species_of = [&](uint32_t row) {
+    uint32_t a, b;
+    std::memcpy(&a, offsets.data() + 4 * row, 4);
+    std::memcpy(&b, offsets.data() + 4 * row + 4, 4);
+    return std::string(species.substr(a, b - a));
+  };
+  for (const InstanceGroup& gr : s.groups) {
+    const json& attrs = d["nodes"][static_cast<size_t>(node_by_name.at(gr.name))]["extensions"]
+                         ["EXT_mesh_gpu_instancing"]["attributes"];
+    const std::vector<float> t = float_accessor(g, attrs["TRANSLATION"]);
+    const std::vector<float> r = float_accessor(g, attrs["ROTATION"]);
+    ASSERT_EQ(t.size(), 3 * gr.instances.size());
+    for (size_t i = 0; i < gr.instances.size(); ++i) {
+      EXPECT_EQ(t[3 * i + 1], gr.instances[i].translation.y);
+      EXPECT_EQ(r[4 * i + 3], gr.instances[i].rotation.w);  // glTF order x, y, z, w
+      EXPECT_EQ(r[4 * i + 1], gr.instances[i].rotation.y);
+    }
+    if (gr.plants.empty()) continue;
+    const std::vector<float> f = float_accessor(g, attrs["_FEATURE_ID_0"]);
+    for (size_t i = 0; i < gr.plants.size(); ++i)
+      EXPECT_EQ(species_of(static_cast<uint32_t>(f[i])), gr.plants[i].species);
+  }
+}
+
+TEST(export_structure, CompressedInstanceStreamsWithinFilterError) {
+  const ExportScene& s = tiny_scene();
+  const ExportParams params = params_with("draco");
+  const Glb g = parse_glb(export_glb(s, params));
+  const json& d = g.doc;
+  const std::set<std::string> required(d["extensionsRequired"].begin(), d["extensionsRequired"].end());
+  EXPECT_EQ(required, (std::set<std::string>{"EXT_meshopt_compression", "KHR_draco_mesh_compression"}));
+  std::map<std::string, int> node_by_name;
+  for (size_t i = 0; i < d["nodes"].size(); ++i)
+    if (d["nodes"][i].contains("name")) node_by_name[d["nodes"][i]["name"]] = static_cast<int>(i);
+  const float t_tol = 64.0f / static_cast<float>(1 << params.instances.translation_bits);
+  const float q_tol = 2.0f / static_cast<float>(1 << params.instances.rotation_bits);
+  const float s_tol = 2.0f / static_cast<float>(1 << params.instances.scale_bits);
+  for (const InstanceGroup& gr : s.groups) {
+    const json& attrs = d["nodes"][static_cast<size_t>(node_by_name.at(gr.name))]["extensions"]
+                         ["EXT_mesh_gpu_instancing"]["attributes"];
+    const std::vector<float> t = decoded_accessor(g, attrs["TRANSLATION"]);
+    const std::vector<float> r = decoded_accessor(g, attrs["ROTATION"]);
+    const std::vector<float> sc = decoded_accessor(g, attrs["SCALE"]);
+    ASSERT_EQ(t.size(), 3 * gr.instances.size());
+    for (size_t i = 0; i < gr.instances.size(); ++i) {
+      const InstanceTransform& x = gr.instances[i];
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(t[3 * i + static_cast<size_t>(c)], x.translation[c], t_tol);
+        EXPECT_NEAR(sc[3 * i + static_cast<size_t>(c)], x.scale[c], s_tol);
+      }
+      // q and -q are the same rotation.
+      const float dot = r[4 * i] * x.rotation.x + r[4 * i + 1] * x.rotation.y +
+                        r[4 * i + 2] * x.rotation.z + r[4 * i + 3] * x.rotation.w;
+      EXPECT_GT(std::abs(dot), 1.0f - q_tol) << gr.name << " " << i;
+    }
+  }
+  // Without instance compression only Draco is required and the streams are exact floats.
+  ExportParams raw = params;
+  raw.instances.compress = false;
+  const Glb g2 = parse_glb(export_glb(s, raw));
+  EXPECT_EQ(g2.doc["extensionsRequired"], json::array({"KHR_draco_mesh_compression"}));
+}
+
+TEST(export_structure, NoInstancingExpandsEveryInstanceWithExtras) {
+  const ExportScene& s = tiny_scene();
+  const Glb g = parse_glb(export_glb(s, params_with("draco", false)));
+  const json& d = g.doc;
+  const std::set<std::string> used(d["extensionsUsed"].begin(), d["extensionsUsed"].end());
+  EXPECT_FALSE(used.count("EXT_mesh_gpu_instancing"));
+  size_t mesh_nodes = 0;
+  std::multiset<uint32_t> plant_ids;
+  for (int n : scene_nodes(d)) {
+    const json& node = d["nodes"][static_cast<size_t>(n)];
+    if (!node.contains("mesh")) continue;
+    ++mesh_nodes;
+    if (node.contains("extras") && node["extras"].contains("plant_id")) {
+      plant_ids.insert(node["extras"]["plant_id"].get<uint32_t>());
+      EXPECT_TRUE(node["extras"].contains("species"));
+      EXPECT_TRUE(node["extensions"].contains("MSFT_lod"));
+    }
+  }
+  EXPECT_EQ(mesh_nodes, s.instance_count() + s.terrain.size());
+  EXPECT_EQ(plant_ids.size(), s.plant_count());
+  EXPECT_EQ(std::set<uint32_t>(plant_ids.begin(), plant_ids.end()).size(), s.plant_count());
+}
+
+// ---- codecs ------------------------------------------------------------------------------
+
+// Every decoded vertex must match an original vertex (position, normal, uv) within the
+// quantisation error; Draco's edgebreaker reorders vertices, so match through a grid.
+void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrimitive& p,
+                          const DracoParams& q) {
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+  const float range = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+  const float pos_tol = range / static_cast<float>((1 << q.position_bits) - 1);
+  float uv_range = 0;
+  glm::vec2 ulo(1e30f), uhi(-1e30f);
+  for (const glm::vec2& u : p.uvs) ulo = glm::min(ulo, u), uhi = glm::max(uhi, u);
+  uv_range = std::max(uhi.x - ulo.x, uhi.y - ulo.y);
+  const float uv_tol = uv_range / static_cast<float>((1 << q.texcoord_bits) - 1);
+  const float normal_tol = 4.0f / static_cast<float>((1 << q.normal_bits) - 1);
+
+  const float cell = std::max(pos_tol * 4, 1e-6f);
+  std::map<std::tuple<int, int, int>, std::vector<uint32_t>> grid;
+  auto key = [&](const glm::vec3& v) {
+    return std::make_tuple(static_cast<int>(std::floor(v.x / cell)), static_cast<int>(std::floor(v.y / cell)),
+                           static_cast<int>(std::floor(v.z / cell)));
+  };
+  for (uint32_t i = 0; i < p.positions.size(); ++i) grid[key(p.positions[i])].push_back(i);
+  auto attr = [&](const char* name) {
+    return dm.GetAttributeByUniqueId(ext["attributes"][name].get<uint32_t>());
+  };
+  const draco::PointAttribute* pos = attr("POSITION");
+  const draco::PointAttribute* nrm = attr("NORMAL");
+  const draco::PointAttribute* uv = attr("TEXCOORD_0");
+  const draco::PointAttribute* tan = attr("TANGENT");
+  ASSERT_TRUE(pos && nrm && uv && tan);
+  size_t bad = 0;
+  for (draco::PointIndex i(0); i < dm.num_points(); ++i) {
+    glm::vec3 v, n;
+    glm::vec2 t;
+    glm::vec4 tg;
+    pos->GetMappedValue(i, &v.x);
+    nrm->GetMappedValue(i, &n.x);
+    uv->GetMappedValue(i, &t.x);
+    tan->GetMappedValue(i, &tg.x);
+    const auto [kx, ky, kz] = key(v);
+    bool found = false;
+    for (int dx = -1; dx <= 1 && !found; ++dx)
+      for (int dy = -1; dy <= 1 && !found; ++dy)
+        for (int dz = -1; dz <= 1 && !found; ++dz) {
+          auto it = grid.find({kx + dx, ky + dy, kz + dz});
+          if (it == grid.end()) continue;
+          for (uint32_t o : it->second) {
+            const glm::vec3 dp = glm::abs(p.positions[o] - v);
+            if (std::max({dp.x, dp.y, dp.z}) > pos_tol) continue;
+            if (glm::length(p.normals[o] - n) > normal_tol) continue;
+            const glm::vec2 du = glm::abs(p.uvs[o] - t);
+            if (std::max(du.x, du.y) > uv_tol) continue;
+            if (std::abs(p.tangents[o].w - tg.w) > 0.01f) continue;
+            found = true;
+            break;
+          }
+        }
+    bad += !found;
+  }
+  EXPECT_EQ(bad, 0u) << "of " << dm.num_points() << " decoded vertices (pos tol " << pos_tol << ")";
+}
+
+TEST(export_codec, DracoRoundTripWithinQuantisation) {
+  const ExportScene& s = tiny_scene();
+  const ExportParams params = params_with("draco");
+  const Glb g = parse_glb(export_glb(s, params));
+  const auto sources = meshes_by_name(s);
+  size_t checked = 0;
+  for (const json& mesh : g.doc["meshes"]) {
+    const Mesh& src = *sources.at(mesh["name"]);
+    ASSERT_EQ(mesh["primitives"].size(), src.primitives.size());
+    for (size_t k = 0; k < src.primitives.size(); ++k) {
+      const json& prim = mesh["primitives"][k];
+      const json& ext = prim["extensions"]["KHR_draco_mesh_compression"];
+      const std::string_view bytes = view_bytes(g, ext["bufferView"]);
+      draco::DecoderBuffer buffer;
+      buffer.Init(bytes.data(), bytes.size());
+      draco::Decoder decoder;
+      auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+      ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg_string();
+      const draco::Mesh& dm = *decoded.value();
+      const MeshPrimitive& p = src.primitives[k];
+      // Accessor counts are the decoded counts; no triangle is lost.
+      EXPECT_EQ(g.doc["accessors"][prim["attributes"]["POSITION"].get<size_t>()]["count"], dm.num_points());
+      EXPECT_EQ(g.doc["accessors"][prim["indices"].get<size_t>()]["count"], 3 * dm.num_faces());
+      EXPECT_EQ(dm.num_faces(), p.indices.size() / 3);
+      expect_draco_matches(dm, ext, p, params.draco);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 2u * 3u * 2u + 1u + 4u);
+}
+
+TEST(export_codec, MeshoptRoundTripIsLossless) {
+  const ExportScene& s = tiny_scene();
+  const Glb g = parse_glb(export_glb(s, params_with("meshopt")));
+  const json& d = g.doc;
+  ASSERT_EQ(d["buffers"].size(), 2u);
+  EXPECT_TRUE(d["buffers"][1]["extensions"]["EXT_meshopt_compression"]["fallback"].get<bool>());
+  auto decode = [&](int accessor, size_t elem) {
+    const json& a = d["accessors"][static_cast<size_t>(accessor)];
+    const json& ext = d["bufferViews"][a["bufferView"].get<size_t>()]["extensions"]["EXT_meshopt_compression"];
+    const size_t count = ext["count"], stride = ext["byteStride"];
+    EXPECT_EQ(stride, elem);
+    const std::string_view src = std::string_view(g.bin).substr(ext["byteOffset"], ext["byteLength"]);
+    std::vector<uint8_t> out(count * stride);
+    int rc;
+    if (ext["mode"] == "TRIANGLES")
+      rc = meshopt_decodeIndexBuffer(out.data(), count, stride,
+                                     reinterpret_cast<const unsigned char*>(src.data()), src.size());
+    else
+      rc = meshopt_decodeVertexBuffer(out.data(), count, stride,
+                                      reinterpret_cast<const unsigned char*>(src.data()), src.size());
+    EXPECT_EQ(rc, 0);
+    return out;
+  };
+  const auto sources = meshes_by_name(s);
+  for (const json& mesh : d["meshes"]) {
+    const Mesh& src = *sources.at(mesh["name"]);
+    for (size_t k = 0; k < src.primitives.size(); ++k) {
+      const MeshPrimitive& p = src.primitives[k];
+      const json& prim = mesh["primitives"][k];
+      const auto pos = decode(prim["attributes"]["POSITION"], 12);
+      ASSERT_EQ(pos.size(), p.positions.size() * 12);
+      EXPECT_EQ(std::memcmp(pos.data(), p.positions.data(), pos.size()), 0);
+      const auto tan = decode(prim["attributes"]["TANGENT"], 16);
+      EXPECT_EQ(std::memcmp(tan.data(), p.tangents.data(), tan.size()), 0);
+      const auto idx = decode(prim["indices"], p.positions.size() <= 65535 ? 2 : 4);
+      const bool narrow = idx.size() == p.indices.size() * 2;
+      auto index_at = [&](size_t i) {
+        uint32_t v = 0;
+        if (narrow) {
+          uint16_t h;
+          std::memcpy(&h, idx.data() + 2 * i, 2);
+          v = h;
+        } else {
+          std::memcpy(&v, idx.data() + 4 * i, 4);
+        }
+        return v;
+      };
+      // The index codec may rotate a triangle's corners (same winding): compare triangles
+      // up to rotation.
+      for (size_t t = 0; t < p.indices.size() / 3; ++t) {
+        const uint32_t a = index_at(3 * t), b = index_at(3 * t + 1), c = index_at(3 * t + 2);
+        const uint32_t* o = &p.indices[3 * t];
+        const bool same = (a == o[0] && b == o[1] && c == o[2]) ||
+                          (a == o[1] && b == o[2] && c == o[0]) ||
+                          (a == o[2] && b == o[0] && c == o[1]);
+        ASSERT_TRUE(same) << "triangle " << t;
+      }
+    }
+  }
+}
+
+TEST(export_codec, DracoIsMuchSmallerThanUncompressed) {
+  // A tree of ~50k vertices: geometry dominates the file.
+  DemoSpec spec = tiny_demo();
+  spec.lod0_vertices = 50000;
+  spec.lods = 1;
+  spec.grass = 0;
+  const ExportScene s = make_demo_scene(spec, {});
+  const size_t none = export_glb(s, params_with("none")).size();
+  const size_t draco = export_glb(s, params_with("draco")).size();
+  const size_t meshopt = export_glb(s, params_with("meshopt")).size();
+  EXPECT_LT(draco * 10, none) << draco << " vs " << none;
+  EXPECT_LT(meshopt, none);
+}
+
+// ---- determinism -----------------------------------------------------------------------
+
+TEST(export_determinism, SameBytesForOneAndTwoThreads) {
+  const ExportScene& s = tiny_scene();
+  for (const char* c : {"draco", "meshopt", "none"}) {
+    std::string one, two;
+    {
+      tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 1);
+      one = export_glb(s, params_with(c));
+    }
+    {
+      tbb::global_control gc(tbb::global_control::max_allowed_parallelism, 2);
+      two = export_glb(s, params_with(c));
+    }
+    EXPECT_EQ(one, two) << c;
+    EXPECT_EQ(one, export_glb(s, params_with(c))) << c;
+  }
+}
+
+// ---- tiles -------------------------------------------------------------------------------
+
+TEST(export_tiles, EveryInstanceInExactlyOneTile) {
+  const ExportScene& s = tiny_scene();
+  ExportParams p = params_with("draco");
+  p.tiles = 1;
+  const TiledExport t = export_tiles(s, p);
+  ASSERT_FALSE(t.tiles.empty());
+  EXPECT_LE(t.tiles.size(), 4u);
+  size_t instances = 0;
+  std::multiset<uint32_t> plant_ids;
+  std::set<std::string> uris;
+  for (const TileFile& f : t.tiles) {
+    instances += f.instances;
+    uris.insert(f.path);
+    const Glb g = parse_glb(f.bytes);
+    if (!g.doc.contains("extensions")) continue;
+    const json& table = g.doc["extensions"]["EXT_structural_metadata"]["propertyTables"][0];
+    const std::string_view ids = view_bytes(g, table["properties"]["plant_id"]["values"]);
+    for (size_t i = 0; i < ids.size() / 4; ++i) {
+      uint32_t v;
+      std::memcpy(&v, ids.data() + 4 * i, 4);
+      plant_ids.insert(v);
+    }
+  }
+  EXPECT_EQ(instances, s.instance_count());
+  EXPECT_EQ(plant_ids.size(), s.plant_count());
+  EXPECT_EQ(std::set<uint32_t>(plant_ids.begin(), plant_ids.end()).size(), s.plant_count());
+  // The tileset's leaves point at exactly the tile files.
+  const json ts = json::parse(t.tileset_json);
+  EXPECT_EQ(ts["asset"]["version"], "1.1");
+  std::set<std::string> content;
+  std::vector<json> stack = {ts["root"]};
+  while (!stack.empty()) {
+    json n = stack.back();
+    stack.pop_back();
+    EXPECT_EQ(n["boundingVolume"]["box"].size(), 12u);
+    if (n.contains("content")) content.insert(n["content"]["uri"]);
+    if (n.contains("children"))
+      for (const json& c : n["children"]) stack.push_back(c);
+  }
+  EXPECT_EQ(content, uris);
+}
+
+// ---- scene file and errors ---------------------------------------------------------------
+
+TEST(export_scene_file, RoundTripGivesTheSameExport) {
+  const fs::path dir = temp_dir("scenefile");
+  write_scene_file(tiny_scene(), dir / "scene.yaml");
+  const ExportScene back = read_scene_file(dir / "scene.yaml");
+  EXPECT_EQ(back.instance_count(), tiny_scene().instance_count());
+  ExportScene a = tiny_scene();
+  // Texture paths differ in spelling only; compare the exports.
+  EXPECT_EQ(export_glb(back, params_with("draco")).size(), export_glb(a, params_with("draco")).size());
+  EXPECT_EQ(export_glb(back, params_with("none")), export_glb(a, params_with("none")));
+  fs::remove_all(dir);
+}
+
+TEST(export_scene_file, BadCsvNamesFileLineAndColumn) {
+  const fs::path dir = temp_dir("badcsv");
+  write_scene_file(tiny_scene(), dir / "scene.yaml");
+  std::string csv = read_file(dir / "groups/0.csv");
+  csv += "1,2,x,0,0,0,1,1,1,1,99,oak,3,1,4,5\n";
+  write_file_atomic(dir / "groups/0.csv", csv);
+  try {
+    read_scene_file(dir / "scene.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    const size_t lines = static_cast<size_t>(std::count(csv.begin(), csv.end(), '\n'));
+    EXPECT_NE(m.find("0.csv:" + std::to_string(lines) + ":5"), std::string::npos) << m;
+    EXPECT_NE(m.find("expected a number"), std::string::npos) << m;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(export_errors, InvalidSceneAndParametersAndLimits) {
+  ExportScene s = tiny_scene();
+  s.groups[0].model = 99;
+  EXPECT_THROW(export_glb(s, ExportParams{}), InputError);
+  s = tiny_scene();
+  s.groups[0].plants.pop_back();
+  EXPECT_THROW(export_glb(s, ExportParams{}), InputError);
+  s = tiny_scene();
+  s.models[0].lods[0].primitives[0].indices[0] = 1u << 30;
+  EXPECT_THROW(export_glb(s, ExportParams{}), InputError);
+
+  ExportParams p;
+  p.lod_screen_coverage = {0.1, 0.2};
+  EXPECT_THROW(export_glb(tiny_scene(), p), InputError);
+  p = ExportParams{};
+  p.max_instances = 10;
+  try {
+    export_glb(tiny_scene(), p);
+    FAIL() << "expected LimitError";
+  } catch (const LimitError& e) {
+    EXPECT_NE(std::string(e.what()).find("export.max_instances"), std::string::npos);
+  }
+  RunOptions o;
+  o.sets = {"export.compression=zstd"};
+  EXPECT_THROW(resolve_params(o), InputError);
+  o.sets = {"export.draco.position_bits=40"};
+  EXPECT_THROW(resolve_params(o), InputError);
+  o.sets = {"export.draco.position_bits=11"};
+  EXPECT_EQ(resolve_params(o).draco.position_bits, 11);
+}
+
+TEST(export_errors, MissingTextureIsAnIoErrorAndNothingIsWritten) {
+  ExportScene s = tiny_scene();
+  s.materials["bark"].base_color_texture = "/nonexistent/bark.png";
+  const fs::path dir = temp_dir("notex");
+  EXPECT_THROW(write_export(s, ExportParams{}, dir / "forest.glb"), IoError);
+  EXPECT_FALSE(fs::exists(dir / "forest.glb"));
+  fs::remove_all(dir);
+}
+
+// ---- the executable ----------------------------------------------------------------------
+
+int run_exe(const std::string& args) {
+  const char* bin = std::getenv("SYLVA_BIN_DIR");
+  const std::string exe = std::string(bin ? bin : SYLVA_BINARY_DIR "/bin") + "/sylva-export";
+  const int rc = std::system((exe + " " + args + " -q 2>/dev/null >/dev/null").c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+TEST(export_cli, ExportsASceneFileAndMapsErrorsToExitCodes) {
+  const fs::path dir = temp_dir("cli");
+  write_scene_file(tiny_scene(), dir / "scene/scene.yaml");
+  const std::string scene = (dir / "scene/scene.yaml").string();
+  EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "a/forest.glb").string() + " --threads 1"), 0);
+  EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "b/forest.glb").string() + " --threads 2"), 0);
+  EXPECT_EQ(read_file(dir / "a/forest.glb"), read_file(dir / "b/forest.glb"));
+  EXPECT_EQ(parse_glb(read_file(dir / "a/forest.glb")).doc["asset"]["extras"]["plants"],
+            tiny_scene().plant_count());
+  // Bad codec → 2, nothing written; unreadable scene → 3.
+  EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "c/forest.glb").string() + " --compression zip"), 2);
+  EXPECT_FALSE(fs::exists(dir / "c/forest.glb"));
+  EXPECT_EQ(run_exe("--scene " + (dir / "missing.yaml").string() + " -o " + (dir / "d.glb").string()), 3);
+  // --tiles writes tileset.json and tiles beside forest.glb.
+  EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "t/forest.glb").string() + " --tiles 1"), 0);
+  EXPECT_TRUE(fs::exists(dir / "t/tileset.json"));
+  EXPECT_TRUE(fs::exists(dir / "t/tiles/1"));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace sylva::exporter
