@@ -1,12 +1,126 @@
 #pragma once
-// Recipe section `render` (owned by the render stage; see its CMake folder).
+// Recipe section `render` (owned by the render stage; see stages/render/).
+//
+// Defaults follow the reference implementation (forestgenerator.md §2.2, §7) where it has
+// one: 45° vertical field of view, near 0.1, far 300, exposure 0.6, gamma 2.2, ambient 0.4,
+// specular power 16, sun colour (3.8, 3.3, 3.2), start pose (0, 3.3, 0) looking along +z.
+// Values of 0 in the quality-dependent fields mean "take it from render.quality".
+// Units: metres, degrees, seconds.
+
+#include <string>
+
+#include <glm/vec3.hpp>
 
 #include "pipeline/core/params.h"
 
 namespace sylva {
 
+struct RenderCameraParams {
+  std::string mode = "random";       // file | random | fixed
+  std::string file;                  // camera keyframe file (mode file), relative to the recipe
+  double fps = 30;                   // frame rate at which keyframes are interpolated
+  glm::dvec3 start_position{0, 3.3, 0};
+  double start_yaw = 0;              // degrees; 0 looks along +z, 90 along +x
+  double start_pitch = 0;            // degrees; positive looks up
+  double start_roll = 0;             // degrees
+  // random mode
+  double height_min = 0.15;          // metres above the terrain
+  double height_max = 0.85;
+  double pitch_min = -30;            // degrees
+  double pitch_max = 30;
+  double margin = 5;                 // metres kept free from the terrain edge
+  double trunk_clearance = 0.5;      // metres kept free around every trunk
+  // stdin mode (the seed's controls: 7 m/s at 30 fps, 1° per look step)
+  double move_step = 7.0 / 30.0;     // metres per W/A/S/D/space/- character
+  double look_step = 1;              // degrees per I/J/K/L character
+
+  template <class V> void visit(V& v) {
+    v.field("mode", mode, "camera source when not in stdin mode: file | random | fixed",
+            params::one_of({"file", "random", "fixed"}));
+    v.field("file", file, "camera keyframe file (YAML) for mode file, relative to the recipe");
+    v.field("fps", fps, "frame rate at which the keyframes are interpolated",
+            params::greater_than(0));
+    v.field("start_position", start_position, "fixed/stdin start position [x, y, z] (m)");
+    v.field("start_yaw", start_yaw, "fixed/stdin start yaw (deg; 0 = +z, 90 = +x)");
+    v.field("start_pitch", start_pitch, "fixed/stdin start pitch (deg, up positive)",
+            params::between(-89.9, 89.9));
+    v.field("start_roll", start_roll, "fixed/stdin start roll (deg)");
+    v.field("height_min", height_min, "random cameras: lowest height above terrain (m)",
+            params::at_least(0));
+    v.field("height_max", height_max, "random cameras: highest height above terrain (m)",
+            params::at_least(0));
+    v.field("pitch_min", pitch_min, "random cameras: lowest pitch (deg)",
+            params::between(-89.9, 89.9));
+    v.field("pitch_max", pitch_max, "random cameras: highest pitch (deg)",
+            params::between(-89.9, 89.9));
+    v.field("margin", margin, "random cameras: distance kept from the terrain edge (m)",
+            params::at_least(0));
+    v.field("trunk_clearance", trunk_clearance,
+            "random cameras: free distance around every trunk (m)", params::at_least(0));
+    v.field("move_step", move_step, "stdin mode: metres per W/A/S/D/space/- character",
+            params::greater_than(0));
+    v.field("look_step", look_step, "stdin mode: degrees per I/J/K/L character",
+            params::greater_than(0));
+  }
+};
+
 struct RenderParams {
-  template <class V> void visit(V& /*v*/) {}
+  int width = 1400;                   // pixels
+  int height = 780;
+  double fov = 45;                    // vertical field of view, degrees
+  double near = 0.1;                  // metres
+  double far = 300;                   // metres (the seed's renderDistance)
+  std::string quality = "high";       // low | high: presets for the fields below that are 0
+  int shadow_map_size = 0;            // texels per side; 0 = preset (low 2048, high 4096)
+  double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
+  double lod_distance = 0;            // metres; beyond it trees use LOD 1; 0 = preset
+  double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
+  double exposure = 0.6;              // E in 1 - exp(-E c)
+  double gamma = 2.2;
+  double ambient = 0.4;               // ambient strength alpha
+  double specular_power = 16;         // Blinn-Phong exponent
+  glm::dvec3 sun_direction{0.25, 1.0, -0.25};  // towards the sun (normalised when used)
+  glm::dvec3 sun_colour{3.8, 3.3, 3.2};
+  std::string hdri = "hdri/forest.exr";  // equirectangular sky, relative to the recipe
+  double sky_strength = 1;            // multiplier on the HDRI radiance
+  int sky_resolution = 0;             // cube-map face size; 0 = preset (low 256, high 512)
+  std::string frames = "1-1";         // frame range "a-b[:step]" for file/random cameras
+  std::string shot = "shot";          // shot name (render/<shot>/)
+  bool preview = true;                // write a tone-mapped PNG beside every EXR
+  RenderCameraParams camera;
+
+  template <class V> void visit(V& v) {
+    v.field("width", width, "image width (px)", params::between(1, 16384));
+    v.field("height", height, "image height (px)", params::between(1, 16384));
+    v.field("fov", fov, "vertical field of view (deg)", params::between(1, 170));
+    v.field("near", near, "near clipping plane (m)", params::greater_than(0));
+    v.field("far", far, "far clipping plane (m)", params::greater_than(0));
+    v.field("quality", quality, "preset for shadow map, LOD and cover distances",
+            params::one_of({"low", "high"}));
+    v.field("shadow_map_size", shadow_map_size, "shadow map side (texels); 0 = preset",
+            params::between(0, 16384));
+    v.field("shadow_bias", shadow_bias, "shadow depth bias (depth units)",
+            params::between(0, 0.1));
+    v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 (m); 0 = preset",
+            params::at_least(0));
+    v.field("cover_distance", cover_distance,
+            "distance beyond which ground cover is culled (m); 0 = preset", params::at_least(0));
+    v.field("exposure", exposure, "tone mapping exposure E in 1 - exp(-E c)",
+            params::greater_than(0));
+    v.field("gamma", gamma, "display gamma of the PNG preview", params::greater_than(0));
+    v.field("ambient", ambient, "ambient strength", params::at_least(0));
+    v.field("specular_power", specular_power, "Blinn-Phong exponent", params::greater_than(0));
+    v.field("sun_direction", sun_direction, "direction towards the sun [x, y, z] (y up)");
+    v.field("sun_colour", sun_colour, "sun radiance (linear RGB)");
+    v.field("hdri", hdri, "equirectangular HDR sky (EXR/HDR), relative to the recipe");
+    v.field("sky_strength", sky_strength, "multiplier on the sky radiance", params::at_least(0));
+    v.field("sky_resolution", sky_resolution, "sky cube-map face size (px); 0 = preset",
+            params::between(0, 8192));
+    v.field("frames", frames, "frame range a-b[:step] (1-based)");
+    v.field("shot", shot, "shot name: frames go to render/<shot>/");
+    v.field("preview", preview, "write a tone-mapped PNG preview per frame");
+    v.section("camera", camera, "camera source");
+  }
 };
 
 }  // namespace sylva

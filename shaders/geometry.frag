@@ -1,0 +1,49 @@
+#version 450 core
+// Geometry pass: fills the G-buffer.
+//   0 albedo (RGBA8): rgb albedo, a specular strength
+//   1 shading normal (RGBA16F): world space, normal-mapped
+//   2 surface normal (RGBA16F): world space, interpolated mesh normal (ground truth)
+//   3 ids (RG32UI): semantic class, instance id
+// Two-sided surfaces (leaves, billboards) negate the normal on back faces; alpha-tested
+// foliage discards texels with coverage < 0.5. Depth is the 32-bit float depth buffer
+// (reversed Z), from which positions are reconstructed later.
+in vec3 v_normal;
+in vec4 v_tangent;
+in vec2 v_uv;
+flat in uint v_instance_id;
+
+layout(binding = 0) uniform sampler2DArray u_albedo_maps;
+layout(binding = 1) uniform sampler2DArray u_normal_maps;
+
+uniform vec3 u_albedo;
+uniform float u_specular;
+uniform uint u_class;
+uniform int u_layer;
+uniform int u_flags;  // 1 alpha test, 2 two-sided, 4 normal map, 8 texture
+
+layout(location = 0) out vec4 o_albedo;
+layout(location = 1) out vec4 o_shading_normal;
+layout(location = 2) out vec4 o_surface_normal;
+layout(location = 3) out uvec2 o_ids;
+
+void main() {
+  vec4 tex = vec4(1.0);
+  if ((u_flags & 8) != 0) tex = texture(u_albedo_maps, vec3(v_uv, float(u_layer)));
+  if ((u_flags & 1) != 0 && tex.a < 0.5) discard;
+  vec3 n = normalize(v_normal);
+  if ((u_flags & 2) != 0 && !gl_FrontFacing) n = -n;
+  vec3 shading = n;
+  if ((u_flags & 4) != 0) {
+    vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
+    if (dot(t, t) > 1e-12) {
+      t = normalize(t);
+      vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
+      vec3 tn = texture(u_normal_maps, vec3(v_uv, float(u_layer))).xyz * 2.0 - 1.0;
+      shading = normalize(mat3(t, b, n) * tn);
+    }
+  }
+  o_albedo = vec4(u_albedo * tex.rgb, u_specular);
+  o_shading_normal = vec4(shading, 0.0);
+  o_surface_normal = vec4(n, 0.0);
+  o_ids = uvec2(u_class, v_instance_id);
+}

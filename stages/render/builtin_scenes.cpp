@@ -1,0 +1,338 @@
+#include "stages/render/builtin_scenes.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "pipeline/core/error.h"
+#include "pipeline/core/hash.h"
+#include "pipeline/core/rng.h"
+
+namespace sylva::render {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+void add_quad(MeshPrimitive& p, glm::vec3 a, glm::vec3 b, glm::vec3 c, glm::vec3 d, glm::vec3 n,
+              glm::vec3 t) {
+  uint32_t base = static_cast<uint32_t>(p.positions.size());
+  for (glm::vec3 v : {a, b, c, d}) p.positions.push_back(v), p.normals.push_back(n);
+  for (int i = 0; i < 4; ++i) p.tangents.emplace_back(t, 1.0f);
+  p.uvs.insert(p.uvs.end(), {{0, 0}, {1, 0}, {1, 1}, {0, 1}});
+  p.indices.insert(p.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+}
+
+// Open tapered cylinder along +y (outward normals, CCW from outside).
+void add_cylinder(MeshPrimitive& p, const glm::mat4& m, double r0, double r1, double h, int sides,
+                  int rings = 1) {
+  uint32_t base = static_cast<uint32_t>(p.positions.size());
+  glm::mat3 nm(m);
+  for (int j = 0; j <= rings; ++j) {
+    double v = double(j) / rings, r = r0 + (r1 - r0) * v;
+    for (int i = 0; i <= sides; ++i) {
+      double a = 2 * kPi * i / sides;
+      glm::vec3 dir(std::sin(a), 0, std::cos(a));
+      glm::vec3 pos(glm::vec3(r * dir.x, h * v, r * dir.z));
+      p.positions.push_back(glm::vec3(m * glm::vec4(pos, 1)));
+      glm::vec3 n = glm::normalize(nm * glm::vec3(dir.x, (r0 - r1) / h, dir.z));
+      p.normals.push_back(n);
+      glm::vec3 t = glm::normalize(nm * glm::vec3(std::cos(a), 0, -std::sin(a)));
+      t = glm::normalize(t - n * glm::dot(n, t));
+      p.tangents.emplace_back(t, 1.0f);
+      p.uvs.emplace_back(float(i) / sides * 2.0f, float(h * v / (2 * kPi * std::max(r0, 0.05)) * 2.0));
+    }
+  }
+  const uint32_t row = static_cast<uint32_t>(sides + 1);
+  for (int j = 0; j < rings; ++j)
+    for (int i = 0; i < sides; ++i) {
+      uint32_t a = base + j * row + i, b = a + 1, c = a + row, d = c + 1;
+      p.indices.insert(p.indices.end(), {a, b, d, a, d, c});
+    }
+}
+
+MeshPrimitive primitive(const std::string& material) {
+  MeshPrimitive p;
+  p.material = material;
+  return p;
+}
+
+RenderMesh plane_mesh(double half, double y, const std::string& material) {
+  RenderMesh rm;
+  rm.mesh.name = "plane";
+  MeshPrimitive p = primitive(material);
+  float h = static_cast<float>(half), yy = static_cast<float>(y);
+  add_quad(p, {-h, yy, h}, {h, yy, h}, {h, yy, -h}, {-h, yy, -h}, {0, 1, 0}, {1, 0, 0});
+  rm.mesh.primitives.push_back(std::move(p));
+  return rm;
+}
+
+double terrain_height(double x, double z) {
+  return 1.6 * std::sin(0.061 * x + 0.3) * std::cos(0.047 * z - 0.2) +
+         0.7 * std::sin(0.13 * x - 0.11 * z + 1.1) + 0.25 * std::sin(0.37 * x + 0.29 * z);
+}
+glm::vec3 terrain_normal(double x, double z) {
+  const double e = 0.05;
+  double dx = (terrain_height(x + e, z) - terrain_height(x - e, z)) / (2 * e);
+  double dz = (terrain_height(x, z + e) - terrain_height(x, z - e)) / (2 * e);
+  return glm::normalize(glm::vec3(-dx, 1, -dz));
+}
+
+RenderMesh terrain_tile(double x0, double z0, double w, int nv, int index) {
+  RenderMesh rm;
+  rm.mesh.name = "tile_" + std::to_string(index);
+  MeshPrimitive p = primitive("terrain");
+  for (int j = 0; j < nv; ++j)
+    for (int i = 0; i < nv; ++i) {
+      double x = x0 + w * i / (nv - 1), z = z0 + w * j / (nv - 1);
+      p.positions.emplace_back(x, terrain_height(x, z), z);
+      glm::vec3 n = terrain_normal(x, z);
+      p.normals.push_back(n);
+      glm::vec3 t = glm::normalize(glm::vec3(1, 0, 0) - n * n.x);
+      p.tangents.emplace_back(t, 1.0f);
+      p.uvs.emplace_back(x * 0.25, z * 0.25);
+    }
+  for (int j = 0; j + 1 < nv; ++j)
+    for (int i = 0; i + 1 < nv; ++i) {
+      uint32_t a = j * nv + i, b = a + 1, c = a + nv, d = c + 1;
+      // CCW seen from above (+y): a(x,z) → c(x,z+1) → b(x+1,z)
+      p.indices.insert(p.indices.end(), {a, c, b, b, c, d});
+    }
+  rm.mesh.primitives.push_back(std::move(p));
+  return rm;
+}
+
+// A synthetic tree: tapered trunk, a few branches, leaf cards in an ellipsoidal crown.
+RenderMesh tree_mesh(uint64_t seed, int variant, bool high) {
+  RandomStream rs(seed, {hash64("render.builtin.tree"), static_cast<uint64_t>(variant)});
+  RenderMesh rm;
+  rm.mesh.name = "tree_" + std::to_string(variant) + (high ? "_lod0" : "_lod1");
+  MeshPrimitive bark = primitive("bark"), leaves = primitive("leaf");
+  const double height = 9 + 5 * rs.next_double(), radius = 0.22 + 0.1 * rs.next_double();
+  const int sides = high ? 16 : 6;
+  add_cylinder(bark, glm::mat4(1), radius, radius * 0.25, height, sides, high ? 6 : 2);
+  const double crown_y = height * 0.62, crown_h = height * 0.5, crown_r = 2.2 + 1.3 * rs.next_double();
+  const int branches = 7;
+  for (int b = 0; b < branches; ++b) {
+    double y = height * (0.4 + 0.45 * b / branches), yaw = 2 * kPi * rs.next_double();
+    glm::mat4 m = glm::translate(glm::mat4(1), glm::vec3(0, y, 0));
+    m = glm::rotate(m, float(yaw), glm::vec3(0, 1, 0));
+    m = glm::rotate(m, float(0.9 + 0.4 * rs.next_double()), glm::vec3(1, 0, 0));
+    add_cylinder(bark, m, radius * 0.35, radius * 0.08, crown_r * 0.9, high ? 8 : 4, 1);
+  }
+  const int leaf_count = high ? 5000 : 1600;
+  const float leaf_size = high ? 0.22f : 0.36f;
+  for (int i = 0; i < leaf_count; ++i) {
+    // uniform in the crown ellipsoid
+    glm::dvec3 q;
+    do q = {rs.uniform(-1, 1), rs.uniform(-1, 1), rs.uniform(-1, 1)};
+    while (glm::dot(q, q) > 1);
+    glm::vec3 c(q.x * crown_r, crown_y + q.y * crown_h * 0.5, q.z * crown_r);
+    double a = 2 * kPi * rs.next_double(), e = rs.uniform(-0.8, 0.8);
+    glm::vec3 n(std::cos(e) * std::sin(a), std::sin(e), std::cos(e) * std::cos(a));
+    glm::vec3 t = glm::normalize(glm::cross(glm::vec3(0, 1, 0), n) + glm::vec3(0.001f, 0, 0));
+    glm::vec3 bt = glm::cross(n, t);
+    float s = leaf_size * static_cast<float>(0.8 + 0.4 * rs.next_double());
+    add_quad(leaves, c - t * s * 0.5f, c + t * s * 0.5f, c + t * s * 0.5f + bt * s * 1.6f,
+             c - t * s * 0.5f + bt * s * 1.6f, n, t);
+  }
+  leaves.double_sided = leaves.alpha_mask = true;
+  rm.mesh.primitives.push_back(std::move(bark));
+  rm.mesh.primitives.push_back(std::move(leaves));
+  return rm;
+}
+
+// Crossed billboards: `boards` upright quads rotated about y (the seed's grass/ferns).
+RenderMesh crossed_board(const std::string& material, int boards, float w, float h) {
+  RenderMesh rm;
+  rm.mesh.name = material + "_boards";
+  MeshPrimitive p = primitive(material);
+  for (int i = 0; i < boards; ++i) {
+    double a = kPi * i / boards;
+    glm::vec3 t(std::cos(a), 0, -std::sin(a)), n(std::sin(a), 0, std::cos(a));
+    add_quad(p, -t * w * 0.5f, t * w * 0.5f, t * w * 0.5f + glm::vec3(0, h, 0),
+             -t * w * 0.5f + glm::vec3(0, h, 0), n, t);
+  }
+  p.double_sided = p.alpha_mask = true;
+  rm.mesh.primitives.push_back(std::move(p));
+  return rm;
+}
+
+RenderMesh rock_mesh() {
+  RenderMesh rm;
+  rm.mesh.name = "rock";
+  MeshPrimitive p = primitive("rock");
+  const int rings = 6, sides = 10;
+  for (int j = 0; j <= rings; ++j)
+    for (int i = 0; i <= sides; ++i) {
+      double th = kPi * 0.5 * j / rings, ph = 2 * kPi * i / sides;
+      glm::vec3 n(std::cos(th) * std::sin(ph), std::sin(th), std::cos(th) * std::cos(ph));
+      p.positions.push_back(n * glm::vec3(0.5f, 0.35f, 0.4f));
+      p.normals.push_back(glm::normalize(n / glm::vec3(0.5f, 0.35f, 0.4f)));
+      glm::vec3 t(std::cos(ph), 0, -std::sin(ph));
+      glm::vec3 nn = p.normals.back();
+      p.tangents.emplace_back(glm::normalize(t - nn * glm::dot(nn, t) + glm::vec3(1e-4f)), 1.0f);
+      p.uvs.emplace_back(float(i) / sides * 2, float(j) / rings);
+    }
+  for (int j = 0; j < rings; ++j)
+    for (int i = 0; i < sides; ++i) {
+      uint32_t a = j * (sides + 1) + i, b = a + 1, c = a + sides + 1, d = c + 1;
+      p.indices.insert(p.indices.end(), {a, b, d, a, d, c});
+    }
+  rm.mesh.primitives.push_back(std::move(p));
+  return rm;
+}
+
+RenderMesh fallen_leaf_mesh() {
+  RenderMesh rm;
+  rm.mesh.name = "fallen_leaf";
+  MeshPrimitive p = primitive("fallen_leaf");
+  add_quad(p, {-0.06f, 0.01f, -0.1f}, {0.06f, 0.01f, -0.1f}, {0.06f, 0.01f, 0.1f},
+           {-0.06f, 0.01f, 0.1f}, {0, 1, 0}, {1, 0, 0});
+  std::swap(p.indices[1], p.indices[2]);  // face +y
+  std::swap(p.indices[4], p.indices[5]);
+  p.double_sided = p.alpha_mask = true;
+  rm.mesh.primitives.push_back(std::move(p));
+  return rm;
+}
+
+glm::mat4 placement(double x, double y, double z, double yaw, double scale) {
+  glm::mat4 m = glm::translate(glm::mat4(1), glm::vec3(x, y, z));
+  m = glm::rotate(m, float(yaw), glm::vec3(0, 1, 0));
+  return glm::scale(m, glm::vec3(float(scale)));
+}
+
+}  // namespace
+
+RenderScene make_plane_scene(double half_size, double y) {
+  RenderScene s;
+  s.name = "builtin:plane";
+  s.meshes.push_back(plane_mesh(half_size, y, "plain"));
+  DrawBatch b;
+  b.kind = BatchKind::kTerrain;
+  b.lods = {0};
+  b.world_from_object = {glm::mat4(1)};
+  b.instance_ids = {kTerrainIdBase};
+  s.batches.push_back(b);
+  s.finalize();
+  return s;
+}
+
+RenderScene make_trunk_scene(const glm::dvec3& base, double radius, double height, uint32_t id, int sides) {
+  RenderScene s = make_plane_scene(2000);
+  s.name = "builtin:trunk";
+  RenderMesh rm;
+  rm.mesh.name = "trunk";
+  MeshPrimitive p = primitive("bark");
+  add_cylinder(p, glm::mat4(1), radius, radius, height, sides, 1);
+  rm.mesh.primitives.push_back(std::move(p));
+  s.meshes.push_back(std::move(rm));
+  DrawBatch b;
+  b.kind = BatchKind::kTree;
+  b.lods = {1};
+  b.world_from_object = {glm::translate(glm::mat4(1), glm::vec3(base))};
+  b.instance_ids = {id};
+  s.batches.push_back(b);
+  s.trunks.push_back({glm::vec3(base), float(radius), float(height)});
+  s.finalize();
+  return s;
+}
+
+RenderScene make_forest_scene(const ForestSpec& spec, uint64_t seed) {
+  RenderScene s;
+  s.name = "builtin:forest";
+  const double half = spec.width / 2, tw = spec.width / spec.tiles_per_side;
+  // terrain tiles: one mesh each, one instance each
+  DrawBatch tiles;
+  for (int j = 0; j < spec.tiles_per_side; ++j)
+    for (int i = 0; i < spec.tiles_per_side; ++i) {
+      int index = j * spec.tiles_per_side + i;
+      s.meshes.push_back(terrain_tile(-half + i * tw, -half + j * tw, tw, spec.tile_vertices, index));
+      DrawBatch b;
+      b.kind = BatchKind::kTerrain;
+      b.lods = {static_cast<uint32_t>(s.meshes.size() - 1)};
+      b.world_from_object = {glm::mat4(1)};
+      b.instance_ids = {kTerrainIdBase + static_cast<uint32_t>(index)};
+      s.batches.push_back(std::move(b));
+    }
+  // heightfield for camera placement
+  const int hn = 201;
+  s.ground.x0 = s.ground.z0 = -half;
+  s.ground.dx = s.ground.dz = spec.width / (hn - 1);
+  s.ground.nx = s.ground.nz = hn;
+  for (int j = 0; j < hn; ++j)
+    for (int i = 0; i < hn; ++i)
+      s.ground.heights.push_back(static_cast<float>(terrain_height(-half + i * s.ground.dx, -half + j * s.ground.dz)));
+  // trees: pooled variants × 2 LODs, instances spread with a minimum spacing
+  std::vector<DrawBatch> tree_batches(static_cast<size_t>(spec.tree_variants));
+  for (int v = 0; v < spec.tree_variants; ++v) {
+    s.meshes.push_back(tree_mesh(seed, v, true));
+    s.meshes.push_back(tree_mesh(seed, v, false));
+    tree_batches[v].kind = BatchKind::kTree;
+    tree_batches[v].lods = {static_cast<uint32_t>(s.meshes.size() - 2), static_cast<uint32_t>(s.meshes.size() - 1)};
+  }
+  RandomStream trees(seed, {hash64("render.builtin.trees")});
+  std::vector<glm::dvec2> placed;
+  for (int id = 0; id < spec.trees; ++id) {
+    glm::dvec2 p;
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      p = {trees.uniform(-half + 2, half - 2), trees.uniform(-half + 2, half - 2)};
+      bool ok = true;
+      for (const auto& q : placed) ok = ok && glm::length(p - q) > 4.0;
+      if (ok) break;
+    }
+    placed.push_back(p);
+    int v = static_cast<int>(trees.uniform_int(0, spec.tree_variants - 1));
+    double scale = 0.7 + 0.5 * trees.next_double(), yaw = 2 * kPi * trees.next_double();
+    double y = terrain_height(p.x, p.y) - 0.1;
+    tree_batches[v].world_from_object.push_back(placement(p.x, y, p.y, yaw, scale));
+    tree_batches[v].instance_ids.push_back(static_cast<uint32_t>(id));
+    s.trunks.push_back({glm::vec3(p.x, y, p.y), float(0.32 * scale), float(12 * scale)});
+  }
+  for (auto& b : tree_batches) s.batches.push_back(std::move(b));
+  // ground cover
+  uint32_t cover_id = kCoverIdBase;
+  auto scatter = [&](const char* what, RenderMesh mesh, int count, double smin, double smax, bool shadow) {
+    s.meshes.push_back(std::move(mesh));
+    DrawBatch b;
+    b.kind = BatchKind::kCover;
+    b.lods = {static_cast<uint32_t>(s.meshes.size() - 1)};
+    b.casts_shadow = shadow;
+    RandomStream rs(seed, {hash64(what)});
+    for (int i = 0; i < count; ++i) {
+      double x = rs.uniform(-half, half), z = rs.uniform(-half, half);
+      b.world_from_object.push_back(placement(x, terrain_height(x, z), z, 2 * kPi * rs.next_double(),
+                                              rs.uniform(smin, smax)));
+      b.instance_ids.push_back(cover_id++);
+    }
+    s.batches.push_back(std::move(b));
+  };
+  scatter("render.builtin.grass", crossed_board("grass", 3, 0.7f, 0.45f), spec.grass, 0.75, 1.25, false);
+  scatter("render.builtin.fern", crossed_board("fern", 4, 0.9f, 0.8f), spec.ferns, 0.75, 1.25, false);
+  scatter("render.builtin.rock", rock_mesh(), spec.rocks, 0.5, 1.5, true);
+  scatter("render.builtin.fallen", fallen_leaf_mesh(), spec.fallen_leaves, 0.75, 1.25, false);
+  s.finalize();
+  return s;
+}
+
+RenderScene make_builtin_scene(const std::string& name, uint64_t seed) {
+  if (name == "builtin:plane") return make_plane_scene(2000);
+  if (name == "builtin:trunk") return make_trunk_scene({0, 0, 6}, 0.5, 20, 42);
+  if (name == "builtin:forest") return make_forest_scene(ForestSpec{}, seed);
+  if (name == "builtin:forest-small") {
+    ForestSpec small;
+    small.width = 30, small.tiles_per_side = 4, small.tile_vertices = 40, small.trees = 12;
+    small.tree_variants = 3, small.grass = 4000, small.ferns = 200, small.rocks = 20;
+    small.fallen_leaves = 1500;
+    RenderScene s = make_forest_scene(small, seed);
+    s.name = name;
+    return s;
+  }
+  throw InputError(SourceLoc{"--scene", 0, 0},
+                   "unknown scene '" + name +
+                       "' (expected builtin:plane, builtin:trunk, builtin:forest or builtin:forest-small)");
+}
+
+}  // namespace sylva::render

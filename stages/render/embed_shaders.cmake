@@ -1,0 +1,27 @@
+# Build-time step: embeds every GLSL source of shaders/ into one C++ file so that
+# sylva-render needs no shader files at run time.
+#   cmake -DSHADER_DIR=... -DOUTPUT=... -P embed_shaders.cmake
+file(GLOB _files RELATIVE ${SHADER_DIR} ${SHADER_DIR}/*.vert ${SHADER_DIR}/*.frag ${SHADER_DIR}/*.glsl)
+list(SORT _files)
+set(_out "// Generated from shaders/ by stages/render/embed_shaders.cmake. Do not edit.\n")
+string(APPEND _out "#include \"stages/render/shader_sources.h\"\n\nnamespace sylva::render {\n\n")
+string(APPEND _out "const std::vector<ShaderSource>& shader_sources() {\n")
+string(APPEND _out "  static const std::vector<ShaderSource> sources = {\n")
+foreach(_f IN LISTS _files)
+  file(READ ${SHADER_DIR}/${_f} _text)
+  string(FIND "${_text}" ")sylva_glsl\"" _bad)
+  if(NOT _bad EQUAL -1)
+    message(FATAL_ERROR "${_f} contains the raw-string delimiter")
+  endif()
+  string(APPEND _out "    {\"${_f}\", R\"sylva_glsl(${_text})sylva_glsl\"},\n")
+endforeach()
+string(APPEND _out "  };\n  return sources;\n}\n\n}  // namespace sylva::render\n")
+# Write only when changed so that the library is not rebuilt needlessly.
+if(EXISTS ${OUTPUT})
+  file(READ ${OUTPUT} _old)
+else()
+  set(_old "")
+endif()
+if(NOT _old STREQUAL _out)
+  file(WRITE ${OUTPUT} "${_out}")
+endif()

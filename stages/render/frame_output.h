@@ -1,0 +1,64 @@
+#pragma once
+// The dataset contract of one shot folder (render/<shot>/):
+//
+//   frame.####.exr   single-part scanline EXR, ZIP, channels
+//                      R, G, B, A   half    linear HDR colour (A = 1)
+//                      Z            float   planar view-space depth in metres (distance
+//                                           along the optical axis, not along the ray);
+//                                           +inf on sky pixels
+//                      N.X N.Y N.Z  half    world-space unit surface normal (interpolated
+//                                           mesh normal, no normal map), facing the camera
+//                                           on two-sided surfaces; 0 on sky
+//                      class        uint    SemanticClass (classes.json)
+//                      instanceId   uint    render_scene.h ranges; 4294967295 on sky
+//                    header: worldToCamera, worldToNDC (M44f, Imath row-vector convention
+//                    p' = p·M; camera space x right, y up, +z forward as OpenEXR/RenderMan;
+//                    NDC = OpenGL after the divide, x, y in [-1, 1] with (-1, -1) at the
+//                    bottom-left, z reversed in [0, 1], 1 at near), intrinsics as
+//                    sylva:focalLength (V2f fx, fy) and sylva:principalPoint (V2f cx, cy),
+//                    pixels (camera.h), sylva:frame (int), sylva:seed,
+//                    sylva:recipeHash, sylva:generator, sylva:fingerprint (strings),
+//                    sylva:depth, sylva:normals (descriptions).
+//   frame.####.png   tone-mapped, gamma-encoded RGB8 preview
+//   cameras.json     intrinsics and extrinsics per frame, OpenCV and OpenGL forms
+//   classes.json     the class legend and instance-id ranges
+//
+// Every file is written atomically. Nothing depends on the wall clock, so the same frame
+// is byte-identical in any run or chunk.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "pipeline/core/hash.h"
+#include "stages/render/camera.h"
+#include "stages/render/renderer.h"
+
+namespace sylva::render {
+
+struct FrameMeta {
+  int frame = 1;
+  uint64_t seed = 0;
+  std::string recipe_hash;  // hex
+  std::string fingerprint;  // hex: what the frame was rendered from
+  CameraView view;
+};
+
+std::string frame_stem(int frame);  // "frame.0001"
+
+void write_frame_exr(const std::filesystem::path& file, const FrameImage& image, const FrameMeta& meta);
+void write_preview_png(const std::filesystem::path& file, const FrameImage& image);
+
+// True when `file` is a complete EXR whose sylva:fingerprint equals `fingerprint`.
+bool frame_is_current(const std::filesystem::path& file, const std::string& fingerprint);
+
+// cameras.json: {"convention": ..., "frames": [{frame, file, width, height, fx, fy, cx, cy,
+//   K, world_from_camera_opencv, world_from_camera_opengl, camera_from_world_opencv,
+//   pose: {position, yaw, pitch, roll, fov}}]} — matrices row-major, nested lists.
+void write_cameras_json(const std::filesystem::path& file, const std::vector<FrameMeta>& frames);
+// One frame's entry of cameras.json (also the pose of a stdin-mode JSON line).
+std::string camera_json(const FrameMeta& meta);
+void write_classes_json(const std::filesystem::path& file);
+
+}  // namespace sylva::render

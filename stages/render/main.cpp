@@ -1,0 +1,34 @@
+// sylva-render: headless deferred renderer → EXR frames with ground truth (see render.h).
+#include "pipeline/core/cli.h"
+#include "stages/render/render.h"
+
+int main(int argc, char** argv) {
+  sylva::cli::Common common;
+  sylva::render::RunOptions opt;
+  CLI::App app{"Renders frames of the forest into multi-layer EXR files with ground truth",
+               "sylva-render"};
+  sylva::cli::add_common(app, common, {.seed = true});
+  std::string recipe, camera;
+  app.add_option("--recipe", recipe, "recipe or recipe.lock.yaml (default: built-in defaults)");
+  app.add_option("--scene", opt.scene,
+                 "scene file of sylva-quadtree, or builtin:forest | builtin:forest-small | builtin:plane | builtin:trunk")
+      ->capture_default_str();
+  app.add_option("--frames", opt.frames, "frames A-B[:STEP] (default: render.frames)");
+  app.add_option("--chunk", opt.chunk, "render only chunk N of M of the frames: N/M");
+  app.add_option("--camera", camera, "camera keyframe file (selects render.camera.mode file)");
+  app.add_flag("--stdin", opt.stdin_mode, "drive the camera from stdin, one line per frame");
+  app.add_option("--backend", opt.backend, "GL context: osmesa (llvmpipe) | egl")
+      ->check(CLI::IsMember({"osmesa", "egl"}))
+      ->capture_default_str();
+  app.add_flag("--debug-gl", opt.debug_gl, "check glGetError after every pass");
+  return sylva::cli::run(app, argc, argv, common, [&] {
+    opt.recipe = recipe;
+    opt.camera_file = camera;
+    opt.sets = common.sets;
+    opt.seed = common.seed;
+    opt.seed_given = common.seed_given;
+    opt.threads = common.threads;
+    opt.out = common.out;
+    sylva::render::run(opt, std::cin, std::cout);
+  });
+}

@@ -1,0 +1,396 @@
+#include "stages/render/passes.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+#include <glm/geometric.hpp>
+
+#include "pipeline/core/error.h"
+#include "stages/render/materials.h"
+
+namespace sylva::render {
+
+namespace {
+
+struct Vertex {
+  glm::vec3 position;
+  glm::vec3 normal;
+  glm::vec4 tangent;
+  glm::vec2 uv;
+};
+static_assert(sizeof(Vertex) == 48);
+static_assert(sizeof(InstanceRecord) == 80);
+
+constexpr int kTextureSize = 128;
+constexpr int kTextureLevels = 8;  // 128 → 1
+
+glm::vec4 fallback_tangent(const glm::vec3& n) {
+  glm::vec3 a = std::abs(n.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+  return glm::vec4(glm::normalize(glm::cross(a, n)), 1.0f);
+}
+
+int material_flags(const Material& m) {
+  int f = 0;
+  if (m.alpha_mask && m.texture != BuiltinTexture::kNone) f |= 1;
+  if (m.double_sided) f |= 2;
+  if (has_normal_map(m.texture)) f |= 4;
+  if (m.texture != BuiltinTexture::kNone) f |= 8;
+  return f;
+}
+
+}  // namespace
+
+// ---- GpuScene -----------------------------------------------------------------------
+
+GpuScene::GpuScene(const RenderScene& scene) {
+  instance_capacity_ = std::max<size_t>(1, scene.instance_count());
+  instances_ = make_buffer();
+  glNamedBufferStorage(instances_.get(), static_cast<GLsizeiptr>(instance_capacity_ * sizeof(InstanceRecord)),
+                       nullptr, GL_DYNAMIC_STORAGE_BIT);
+
+  std::vector<Vertex> vertices;
+  std::vector<uint32_t> indices;
+  for (const RenderMesh& rm : scene.meshes) {
+    GpuMesh gm;
+    vertices.clear(), indices.clear();
+    for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
+      const MeshPrimitive& p = rm.mesh.primitives[pi];
+      Primitive prim;
+      prim.first_index = static_cast<uint32_t>(indices.size());
+      prim.index_count = static_cast<uint32_t>(p.indices.size());
+      prim.base_vertex = static_cast<int32_t>(vertices.size());
+      prim.material = rm.materials.at(pi);
+      for (size_t i = 0; i < p.positions.size(); ++i) {
+        Vertex v;
+        v.position = p.positions[i];
+        v.normal = p.normals.empty() ? glm::vec3(0, 1, 0) : p.normals[i];
+        v.tangent = p.tangents.size() == p.positions.size() ? p.tangents[i] : fallback_tangent(v.normal);
+        v.uv = p.uvs.size() == p.positions.size() ? p.uvs[i] : glm::vec2(0);
+        vertices.push_back(v);
+      }
+      indices.insert(indices.end(), p.indices.begin(), p.indices.end());
+      gm.primitives.push_back(prim);
+    }
+    gm.vao = make_vertex_array();
+    gm.vertices = make_buffer();
+    gm.indices = make_buffer();
+    glNamedBufferStorage(gm.vertices.get(), static_cast<GLsizeiptr>(std::max<size_t>(1, vertices.size()) * sizeof(Vertex)),
+                         vertices.empty() ? nullptr : vertices.data(), 0);
+    glNamedBufferStorage(gm.indices.get(), static_cast<GLsizeiptr>(std::max<size_t>(1, indices.size()) * sizeof(uint32_t)),
+                         indices.empty() ? nullptr : indices.data(), 0);
+    GLuint vao = gm.vao.get();
+    glVertexArrayVertexBuffer(vao, 0, gm.vertices.get(), 0, sizeof(Vertex));
+    glVertexArrayElementBuffer(vao, gm.indices.get());
+    const GLuint offsets[4] = {offsetof(Vertex, position), offsetof(Vertex, normal),
+                               offsetof(Vertex, tangent), offsetof(Vertex, uv)};
+    const GLint sizes[4] = {3, 3, 4, 2};
+    for (GLuint a = 0; a < 4; ++a) {
+      glEnableVertexArrayAttrib(vao, a);
+      glVertexArrayAttribFormat(vao, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+      glVertexArrayAttribBinding(vao, a, 0);
+    }
+    glVertexArrayVertexBuffer(vao, 1, instances_.get(), 0, sizeof(InstanceRecord));
+    glVertexArrayBindingDivisor(vao, 1, 1);
+    for (GLuint c = 0; c < 4; ++c) {
+      glEnableVertexArrayAttrib(vao, 4 + c);
+      glVertexArrayAttribFormat(vao, 4 + c, 4, GL_FLOAT, GL_FALSE, c * 16);
+      glVertexArrayAttribBinding(vao, 4 + c, 1);
+    }
+    glEnableVertexArrayAttrib(vao, 8);
+    glVertexArrayAttribIFormat(vao, 8, 1, GL_UNSIGNED_INT, offsetof(InstanceRecord, id));
+    glVertexArrayAttribBinding(vao, 8, 1);
+    meshes_.push_back(std::move(gm));
+  }
+
+  // built-in textures: one array layer per BuiltinTexture value
+  albedo_maps_ = make_texture(GL_TEXTURE_2D_ARRAY);
+  normal_maps_ = make_texture(GL_TEXTURE_2D_ARRAY);
+  for (GLuint t : {albedo_maps_.get(), normal_maps_.get()}) {
+    glTextureStorage3D(t, kTextureLevels, GL_RGBA8, kTextureSize, kTextureSize, kBuiltinTextureCount);
+    glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTextureParameteri(t, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    glTextureParameteri(t, GL_TEXTURE_WRAP_T, GL_REPEAT);
+  }
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  for (int layer = 0; layer < kBuiltinTextureCount; ++layer) {
+    auto bt = static_cast<BuiltinTexture>(layer);
+    TextureImage a = builtin_albedo(bt, kTextureSize), n = builtin_normal(bt, kTextureSize);
+    const double coverage = alpha_coverage(a);
+    for (int level = 0; level < kTextureLevels; ++level) {
+      glTextureSubImage3D(albedo_maps_.get(), level, 0, 0, layer, a.size, a.size, 1, GL_RGBA,
+                          GL_UNSIGNED_BYTE, a.rgba.data());
+      glTextureSubImage3D(normal_maps_.get(), level, 0, 0, layer, n.size, n.size, 1, GL_RGBA,
+                          GL_UNSIGNED_BYTE, n.rgba.data());
+      a = next_mip(a, true, coverage);
+      n = next_mip(n, false, 0);
+    }
+  }
+  check_gl("scene upload");
+}
+
+void GpuScene::upload_instances(const DrawList& list) {
+  SYLVA_CHECK_LE(list.instances.size(), instance_capacity_);
+  if (!list.instances.empty())
+    glNamedBufferSubData(instances_.get(), 0,
+                         static_cast<GLsizeiptr>(list.instances.size() * sizeof(InstanceRecord)),
+                         list.instances.data());
+}
+
+void GpuScene::bind_textures() const {
+  glBindTextureUnit(0, albedo_maps_.get());
+  glBindTextureUnit(1, normal_maps_.get());
+}
+
+uint64_t GpuScene::draw(const DrawList& list, GLuint program, bool shadow_pass) {
+  const GLint loc_albedo = glGetUniformLocation(program, "u_albedo");
+  const GLint loc_specular = glGetUniformLocation(program, "u_specular");
+  const GLint loc_class = glGetUniformLocation(program, "u_class");
+  const GLint loc_layer = glGetUniformLocation(program, "u_layer");
+  const GLint loc_flags = glGetUniformLocation(program, "u_flags");
+  uint64_t triangles = 0;
+  bool culling = true;
+  glEnable(GL_CULL_FACE);
+  for (const DrawRange& r : list.draws) {
+    if (r.count == 0) continue;
+    const GpuMesh& m = meshes_.at(r.mesh);
+    glBindVertexArray(m.vao.get());
+    for (const Primitive& p : m.primitives) {
+      if (p.index_count == 0) continue;
+      const Material& mat = p.material;
+      bool cull = !mat.double_sided && !shadow_pass;
+      if (cull != culling) {
+        cull ? glEnable(GL_CULL_FACE) : glDisable(GL_CULL_FACE);
+        culling = cull;
+      }
+      if (loc_albedo >= 0) glProgramUniform3f(program, loc_albedo, mat.albedo.r, mat.albedo.g, mat.albedo.b);
+      if (loc_specular >= 0) glProgramUniform1f(program, loc_specular, mat.specular);
+      if (loc_class >= 0) glProgramUniform1ui(program, loc_class, static_cast<GLuint>(mat.cls));
+      if (loc_layer >= 0) glProgramUniform1i(program, loc_layer, static_cast<GLint>(mat.texture));
+      if (loc_flags >= 0) glProgramUniform1i(program, loc_flags, material_flags(mat));
+      glDrawElementsInstancedBaseVertexBaseInstance(
+          GL_TRIANGLES, static_cast<GLsizei>(p.index_count), GL_UNSIGNED_INT,
+          reinterpret_cast<const void*>(static_cast<uintptr_t>(p.first_index) * sizeof(uint32_t)),
+          static_cast<GLsizei>(r.count), p.base_vertex, r.first);
+      triangles += static_cast<uint64_t>(p.index_count / 3) * r.count;
+    }
+  }
+  glBindVertexArray(0);
+  glEnable(GL_CULL_FACE);
+  return triangles;
+}
+
+// ---- G-buffer -------------------------------------------------------------------------
+
+GBuffer::GBuffer(int w, int h) : width(w), height(h) {
+  albedo = make_texture_2d(GL_RGBA8, w, h);
+  shading_normal = make_texture_2d(GL_RGBA16F, w, h);
+  surface_normal = make_texture_2d(GL_RGBA16F, w, h);
+  ids = make_texture_2d(GL_RG32UI, w, h);
+  depth = make_texture_2d(GL_DEPTH_COMPONENT32F, w, h);
+  fbo = make_framebuffer();
+  glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT0, albedo.get(), 0);
+  glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT1, shading_normal.get(), 0);
+  glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT2, surface_normal.get(), 0);
+  glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT3, ids.get(), 0);
+  glNamedFramebufferTexture(fbo.get(), GL_DEPTH_ATTACHMENT, depth.get(), 0);
+  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                          GL_COLOR_ATTACHMENT3};
+  glNamedFramebufferDrawBuffers(fbo.get(), 4, bufs);
+  if (glCheckNamedFramebufferStatus(fbo.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw InternalError("the G-buffer framebuffer is incomplete");
+}
+
+// ---- shadow ---------------------------------------------------------------------------
+
+ShadowPass::ShadowPass(int size) : size_(std::max(1, size)) {
+  map_ = make_texture_2d(GL_DEPTH_COMPONENT32F, size_, size_);
+  glTextureParameteri(map_.get(), GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+  glTextureParameteri(map_.get(), GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+  fbo_ = make_framebuffer();
+  glNamedFramebufferTexture(fbo_.get(), GL_DEPTH_ATTACHMENT, map_.get(), 0);
+  glNamedFramebufferDrawBuffer(fbo_.get(), GL_NONE);
+  glNamedFramebufferReadBuffer(fbo_.get(), GL_NONE);
+  if (glCheckNamedFramebufferStatus(fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw InternalError("the shadow-map framebuffer is incomplete");
+  program_ = make_program("geometry.vert", "shadow.frag");
+  // a map that was never rendered reads as "lit"
+  const float one = 1.0f;
+  glClearNamedFramebufferfv(fbo_.get(), GL_DEPTH, 0, &one);
+}
+
+uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world) {
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.get());
+  glViewport(0, 0, size_, size_);
+  glEnable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  const float one = 1.0f;
+  glClearNamedFramebufferfv(fbo_.get(), GL_DEPTH, 0, &one);
+  glUseProgram(program_.get());
+  set_uniform(program_.get(), "u_clip_from_world", light_from_world);
+  scene.bind_textures();
+  scene.upload_instances(casters);
+  uint64_t tris = scene.draw(casters, program_.get(), true);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_gl("shadow pass");
+  return tris;
+}
+
+// ---- geometry -------------------------------------------------------------------------
+
+GeometryPass::GeometryPass() { program_ = make_program("geometry.vert", "geometry.frag"); }
+
+uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
+                           const glm::mat4& clip_from_world) {
+  glBindFramebuffer(GL_FRAMEBUFFER, g.fbo.get());
+  glViewport(0, 0, g.width, g.height);
+  glEnable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_GREATER);  // reversed Z: 1 at near, 0 at far
+  const float zero4[4] = {0, 0, 0, 0};
+  const GLuint ids_clear[4] = {static_cast<GLuint>(SemanticClass::kSky), kNoInstance, 0, 0};
+  const float depth_clear = 0.0f;
+  glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 0, zero4);
+  glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 1, zero4);
+  glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 2, zero4);
+  glClearNamedFramebufferuiv(g.fbo.get(), GL_COLOR, 3, ids_clear);
+  glClearNamedFramebufferfv(g.fbo.get(), GL_DEPTH, 0, &depth_clear);
+  glUseProgram(program_.get());
+  set_uniform(program_.get(), "u_clip_from_world", clip_from_world);
+  scene.bind_textures();
+  scene.upload_instances(list);
+  uint64_t tris = scene.draw(list, program_.get(), false);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_gl("geometry pass");
+  return tris;
+}
+
+// ---- sky ------------------------------------------------------------------------------
+
+SkyCube::SkyCube(const EquirectImage& image, int face_size) {
+  SYLVA_CHECK(image.width > 0 && image.height > 0);
+  Texture equirect = make_texture(GL_TEXTURE_2D);
+  glTextureStorage2D(equirect.get(), 1, GL_RGB32F, image.width, image.height);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTextureSubImage2D(equirect.get(), 0, 0, 0, image.width, image.height, GL_RGB, GL_FLOAT,
+                      image.rgb.data());
+  glTextureParameteri(equirect.get(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(equirect.get(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(equirect.get(), GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTextureParameteri(equirect.get(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+
+  cube_ = make_texture(GL_TEXTURE_CUBE_MAP);
+  glTextureStorage2D(cube_.get(), 1, GL_RGBA16F, face_size, face_size);
+  glTextureParameteri(cube_.get(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(cube_.get(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(cube_.get(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(cube_.get(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(cube_.get(), GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+  glEnable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
+
+  Program program = make_program("fullscreen.vert", "equirect_to_cube.frag");
+  Framebuffer fbo = make_framebuffer();
+  VertexArray vao = make_vertex_array();
+  glUseProgram(program.get());
+  set_uniform(program.get(), "u_size", face_size);
+  glBindTextureUnit(0, equirect.get());
+  glBindVertexArray(vao.get());
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glViewport(0, 0, face_size, face_size);
+  for (int face = 0; face < 6; ++face) {
+    glNamedFramebufferTextureLayer(fbo.get(), GL_COLOR_ATTACHMENT0, cube_.get(), 0, face);
+    glNamedFramebufferDrawBuffer(fbo.get(), GL_COLOR_ATTACHMENT0);
+    if (glCheckNamedFramebufferStatus(fbo.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw InternalError("the sky cube-map framebuffer is incomplete");
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo.get());
+    set_uniform(program.get(), "u_face", face);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  glBindVertexArray(0);
+  glEnable(GL_CULL_FACE);
+  glFinish();  // the temporaries above are deleted on return
+  check_gl("sky cube map");
+}
+
+// ---- lighting -------------------------------------------------------------------------
+
+LightingPass::LightingPass(int width, int height) {
+  hdr_ = make_texture_2d(GL_RGBA16F, width, height);
+  fbo_ = make_framebuffer();
+  glNamedFramebufferTexture(fbo_.get(), GL_COLOR_ATTACHMENT0, hdr_.get(), 0);
+  glNamedFramebufferDrawBuffer(fbo_.get(), GL_COLOR_ATTACHMENT0);
+  glNamedFramebufferReadBuffer(fbo_.get(), GL_COLOR_ATTACHMENT0);
+  if (glCheckNamedFramebufferStatus(fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw InternalError("the lighting framebuffer is incomplete");
+  program_ = make_program("fullscreen.vert", "lighting.frag");
+}
+
+void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderSettings& s,
+                       GLuint empty_vao) {
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.get());
+  glViewport(0, 0, g.width, g.height);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  GLuint p = program_.get();
+  glUseProgram(p);
+  set_uniform(p, "u_world_from_clip", in.world_from_clip);
+  set_uniform(p, "u_light_from_world", in.light_from_world);
+  set_uniform(p, "u_eye", in.eye);
+  set_uniform(p, "u_sun_direction", glm::vec3(glm::normalize(s.sun_direction)));
+  set_uniform(p, "u_sun_colour", glm::vec3(s.sun_colour));
+  set_uniform(p, "u_ambient", static_cast<float>(s.ambient));
+  set_uniform(p, "u_specular_power", static_cast<float>(s.specular_power));
+  set_uniform(p, "u_shadow_bias", static_cast<float>(s.shadow_bias));
+  set_uniform(p, "u_shadow_texel", 1.0f / static_cast<float>(in.shadow_size));
+  set_uniform(p, "u_sky_strength", static_cast<float>(s.sky_strength));
+  set_uniform(p, "u_shadows", s.shadow_map_size > 0 ? 1 : 0);
+  glProgramUniform2f(p, glGetUniformLocation(p, "u_viewport"), static_cast<float>(g.width),
+                     static_cast<float>(g.height));
+  glBindTextureUnit(0, g.depth.get());
+  glBindTextureUnit(1, g.albedo.get());
+  glBindTextureUnit(2, g.shading_normal.get());
+  glBindTextureUnit(3, in.shadow_map);
+  glBindTextureUnit(4, in.sky);
+  glBindVertexArray(empty_vao);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  glEnable(GL_CULL_FACE);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_gl("lighting pass");
+}
+
+// ---- tone mapping ---------------------------------------------------------------------
+
+TonemapPass::TonemapPass(int width, int height) : width_(width), height_(height) {
+  ldr_ = make_texture_2d(GL_RGBA8, width, height);
+  fbo_ = make_framebuffer();
+  glNamedFramebufferTexture(fbo_.get(), GL_COLOR_ATTACHMENT0, ldr_.get(), 0);
+  glNamedFramebufferDrawBuffer(fbo_.get(), GL_COLOR_ATTACHMENT0);
+  glNamedFramebufferReadBuffer(fbo_.get(), GL_COLOR_ATTACHMENT0);
+  if (glCheckNamedFramebufferStatus(fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw InternalError("the tone-mapping framebuffer is incomplete");
+  program_ = make_program("fullscreen.vert", "tonemap.frag");
+}
+
+void TonemapPass::run(GLuint hdr, const RenderSettings& s, GLuint empty_vao) {
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.get());
+  glViewport(0, 0, width_, height_);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glUseProgram(program_.get());
+  set_uniform(program_.get(), "u_exposure", static_cast<float>(s.exposure));
+  set_uniform(program_.get(), "u_gamma", static_cast<float>(s.gamma));
+  glBindTextureUnit(0, hdr);
+  glBindVertexArray(empty_vao);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  glEnable(GL_CULL_FACE);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_gl("tone-mapping pass");
+}
+
+}  // namespace sylva::render

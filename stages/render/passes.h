@@ -1,0 +1,119 @@
+#pragma once
+// The GPU side of the renderer: the uploaded scene and one class per pass. Each pass owns
+// its program and targets, created once; run() records GL commands only. New passes
+// (SSAO + blur, leaf translucency, light scattering: the lighting-effects issue) are more
+// classes of this shape, reading the G-buffer and feeding the lighting pass.
+// Internal to the render stage (includes glad).
+
+#include <cstdint>
+#include <vector>
+
+#include "stages/render/gl_util.h"
+#include "stages/render/renderer.h"
+
+namespace sylva::render {
+
+// Meshes (one VAO/VBO/EBO each), the shared instance buffer and the built-in textures.
+class GpuScene {
+ public:
+  explicit GpuScene(const RenderScene& scene);
+  // Uploads `list.instances` into the instance buffer (capacity: every instance once).
+  void upload_instances(const DrawList& list);
+  // Draws every range of `list` with `program`, setting per-primitive material uniforms.
+  // Returns the number of triangles submitted.
+  uint64_t draw(const DrawList& list, GLuint program, bool shadow_pass);
+  void bind_textures() const;
+
+ private:
+  struct Primitive {
+    uint32_t first_index = 0, index_count = 0;
+    int32_t base_vertex = 0;
+    Material material;
+  };
+  struct GpuMesh {
+    VertexArray vao;
+    Buffer vertices, indices;
+    std::vector<Primitive> primitives;
+  };
+  std::vector<GpuMesh> meshes_;
+  Buffer instances_;
+  size_t instance_capacity_ = 0;
+  Texture albedo_maps_, normal_maps_;
+};
+
+struct GBuffer {
+  int width = 0, height = 0;
+  Texture albedo, shading_normal, surface_normal, ids, depth;
+  Framebuffer fbo;
+  GBuffer(int w, int h);
+};
+
+class ShadowPass {
+ public:
+  explicit ShadowPass(int size);
+  // Renders `casters` with light matrix `light_from_world`; returns triangles drawn.
+  uint64_t run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world);
+  GLuint map() const { return map_.get(); }
+  int size() const { return size_; }
+
+ private:
+  int size_;
+  Texture map_;
+  Framebuffer fbo_;
+  Program program_;
+};
+
+class GeometryPass {
+ public:
+  GeometryPass();
+  uint64_t run(GpuScene& scene, const DrawList& list, GBuffer& g, const glm::mat4& clip_from_world);
+
+ private:
+  Program program_;
+};
+
+// Equirectangular image → cube map, once.
+class SkyCube {
+ public:
+  SkyCube(const EquirectImage& image, int face_size);
+  GLuint cube() const { return cube_.get(); }
+
+ private:
+  Texture cube_;
+};
+
+struct LightingInputs {
+  glm::mat4 world_from_clip, light_from_world;
+  glm::vec3 eye;
+  GLuint shadow_map = 0;  // 0: no shadows
+  int shadow_size = 1;
+  GLuint sky = 0;
+};
+
+class LightingPass {
+ public:
+  LightingPass(int width, int height);
+  void run(const GBuffer& g, const LightingInputs& in, const RenderSettings& s, GLuint empty_vao);
+  GLuint hdr() const { return hdr_.get(); }
+  GLuint fbo() const { return fbo_.get(); }
+
+ private:
+  Texture hdr_;
+  Framebuffer fbo_;
+  Program program_;
+};
+
+class TonemapPass {
+ public:
+  TonemapPass(int width, int height);
+  void run(GLuint hdr, const RenderSettings& s, GLuint empty_vao);
+  GLuint fbo() const { return fbo_.get(); }
+
+ private:
+  int width_, height_;
+  Texture ldr_;
+  Framebuffer fbo_;
+  Program program_;
+};
+
+}  // namespace sylva::render

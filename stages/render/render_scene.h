@@ -1,0 +1,130 @@
+#pragma once
+// The renderer's input: an in-memory scene of pooled meshes drawn by instanced batches.
+//
+// This is the seam between the renderer and the scene format (pipeline/scene, written by
+// the quadtree stage): an adapter turns a scene file into a RenderScene; tests and the
+// built-in scenes (builtin_scenes.h) build one directly.
+//
+// Coordinates: metres, right-handed, y up (glTF). Transforms map object → world.
+// Thread-safety: plain data.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+
+#include "pipeline/core/hash.h"
+#include "pipeline/formats/mesh_glb.h"
+
+namespace sylva::render {
+
+// Semantic class written to the EXR `class` channel (a dataset contract: never renumber).
+enum class SemanticClass : uint32_t {
+  kSky = 0,
+  kTerrain = 1,
+  kBark = 2,
+  kLeaves = 3,
+  kGrass = 4,
+  kFern = 5,
+  kFallenLeaf = 6,
+  kTwig = 7,
+  kRock = 8,  // rocks and other external models
+};
+inline constexpr uint32_t kClassCount = 9;
+const char* class_name(SemanticClass c);
+
+// Instance-id ranges of the EXR `instanceId` channel (a dataset contract).
+//   [0, 2^30)            trees: the plant id of ecosystem/plants.csv
+//   [2^30, 2^31)         terrain tiles: 2^30 + tile index
+//   [2^31, 2^32 - 1)     ground cover: 2^31 + ground-cover instance index (class = type)
+//   2^32 - 1             sky / nothing
+inline constexpr uint32_t kTreeIdEnd = 1u << 30;
+inline constexpr uint32_t kTerrainIdBase = 1u << 30;
+inline constexpr uint32_t kCoverIdBase = 1u << 31;
+inline constexpr uint32_t kNoInstance = 0xffffffffu;
+
+// What a mesh primitive's material slot (MeshPrimitive::material) renders as.
+enum class BuiltinTexture : uint32_t {
+  kNone = 0,      // constant albedo
+  kLeaf = 1,      // leaf-shaped alpha mask
+  kGrass = 2,     // grass blades alpha mask
+  kFern = 3,      // fern frond alpha mask
+  kBark = 4,      // bark grooves normal map
+  kGround = 5,    // soil normal map
+};
+
+struct Material {
+  SemanticClass cls = SemanticClass::kTerrain;
+  glm::vec3 albedo{0.5f};   // linear RGB, multiplied with the texture
+  float specular = 0;       // specular strength k_s
+  BuiltinTexture texture = BuiltinTexture::kNone;
+  bool double_sided = false;  // leaves, billboards: back faces drawn, normal negated
+  bool alpha_mask = false;    // texture alpha < 0.5 is discarded
+};
+
+// The material for a slot name, matched by prefix ("bark*", "leaf*" / "needle*", "terrain*" /
+// "ground*", "grass*", "fern*", "fallen_leaf*", "twig*", "rock*" / "stone*" / "model*", and
+// "plain": untextured terrain for analytic tests); the primitive's double_sided/alpha_mask
+// flags are OR-ed in.
+// Throws InputError naming the slot (and the nearest known one) when it is unknown.
+Material material_for_slot(const MeshPrimitive& primitive, const std::string& mesh_name);
+
+struct MeshBounds {
+  glm::vec3 min{0}, max{0};
+  glm::vec3 centre() const { return (min + max) * 0.5f; }
+  float radius() const;  // of the sphere around centre() enclosing the box
+};
+
+// One pooled mesh (a tree variant at one LOD, a terrain tile, a ground-cover model).
+struct RenderMesh {
+  Mesh mesh;
+  std::vector<Material> materials;  // one per primitive; filled by finalize()
+  MeshBounds bounds;                // filled by finalize()
+};
+
+enum class BatchKind : uint32_t { kTree, kTerrain, kCover };
+
+// Instances of one pooled object, drawn at one LOD each per frame.
+struct DrawBatch {
+  BatchKind kind = BatchKind::kTree;
+  std::vector<uint32_t> lods;                // mesh index per LOD; lods[0] is the finest
+  std::vector<glm::mat4> world_from_object;  // one per instance
+  std::vector<uint32_t> instance_ids;        // one per instance (ranges above)
+  bool casts_shadow = true;
+};
+
+// Trunk cylinder (for random cameras: never inside a trunk).
+struct Trunk {
+  glm::vec3 base{0};
+  float radius = 0.2f;
+  float height = 5;
+};
+
+// Terrain height for camera placement: a regular grid over [x0, x0 + (nx-1)·dx] ×
+// [z0, z0 + (nz-1)·dz], bilinear; heights row-major (z rows, x columns). Empty = flat 0.
+struct Heightfield {
+  double x0 = 0, z0 = 0, dx = 1, dz = 1;
+  int nx = 0, nz = 0;
+  std::vector<float> heights;
+  double at(double x, double z) const;
+};
+
+struct RenderScene {
+  std::string name;
+  std::vector<RenderMesh> meshes;
+  std::vector<DrawBatch> batches;
+  std::vector<Trunk> trunks;
+  Heightfield ground;
+  glm::vec3 bounds_min{0}, bounds_max{0};  // world box of everything (finalize())
+  Hash128 content_hash;                    // of meshes, materials and instances (finalize())
+
+  // Resolves materials, computes bounds and the content hash; checks every batch's
+  // indices (InputError on a bad mesh index or mismatched instance arrays).
+  void finalize();
+  size_t instance_count() const;
+};
+
+}  // namespace sylva::render

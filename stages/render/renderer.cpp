@@ -1,0 +1,289 @@
+#include "stages/render/renderer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "pipeline/core/error.h"
+#include "stages/render/passes.h"
+
+namespace sylva::render {
+
+// ---- settings -------------------------------------------------------------------------
+
+RenderSettings RenderSettings::from(const RenderParams& p) {
+  if (!(p.near < p.far))
+    throw InputError(SourceLoc{"render.near", 0, 0}, "'render.near' (" + std::to_string(p.near) +
+                                                          ") must be below 'render.far' (" +
+                                                          std::to_string(p.far) + ")");
+  if (glm::length(p.sun_direction) < 1e-9)
+    throw InputError(SourceLoc{"render.sun_direction", 0, 0}, "'render.sun_direction' must not be zero");
+  const bool high = p.quality == "high";
+  RenderSettings s;
+  s.width = p.width, s.height = p.height;
+  s.fov = p.fov, s.near = p.near, s.far = p.far;
+  s.shadow_map_size = p.shadow_map_size > 0 ? p.shadow_map_size : (high ? 4096 : 2048);
+  s.shadow_bias = p.shadow_bias;
+  s.shadow_lod = high ? 0 : 1;
+  s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 25);
+  s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
+  s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;
+  s.specular_power = p.specular_power;
+  s.sun_direction = glm::normalize(p.sun_direction);
+  s.sun_colour = p.sun_colour;
+  s.sky_strength = p.sky_strength;
+  s.sky_resolution = p.sky_resolution > 0 ? p.sky_resolution : (high ? 512 : 256);
+  return s;
+}
+
+// ---- visibility -----------------------------------------------------------------------
+
+namespace {
+
+struct Frustum {
+  glm::dvec4 planes[6];  // inside: dot(plane, (p, 1)) >= 0, normalised
+  explicit Frustum(const glm::dmat4& m) {
+    auto row = [&](int r) { return glm::dvec4(m[0][r], m[1][r], m[2][r], m[3][r]); };
+    // reversed Z in [0, 1]: far is d >= 0 (row 2), near is d <= 1 (row 3 - row 2)
+    planes[0] = row(3) + row(0);
+    planes[1] = row(3) - row(0);
+    planes[2] = row(3) + row(1);
+    planes[3] = row(3) - row(1);
+    planes[4] = row(2);
+    planes[5] = row(3) - row(2);
+    for (auto& p : planes) p /= glm::length(glm::dvec3(p));
+  }
+  bool sphere_visible(const glm::dvec3& c, double r) const {
+    for (const auto& p : planes)
+      if (glm::dot(glm::dvec3(p), c) + p.w < -r) return false;
+    return true;
+  }
+};
+
+double max_scale(const glm::mat4& m) {
+  return std::sqrt(std::max({glm::dot(glm::vec3(m[0]), glm::vec3(m[0])),
+                             glm::dot(glm::vec3(m[1]), glm::vec3(m[1])),
+                             glm::dot(glm::vec3(m[2]), glm::vec3(m[2]))}));
+}
+
+}  // namespace
+
+void InstanceVisibility::select(const RenderScene& scene, const CameraView& view,
+                                const RenderSettings& s, DrawList& out) {
+  out.clear();
+  Frustum frustum(view.clip_from_world);
+  const glm::dvec3 eye = view.pose.position;
+  for (const DrawBatch& b : scene.batches) {
+    const size_t lods = b.lods.size();
+    if (buckets_.size() < lods) buckets_.resize(lods);
+    for (size_t l = 0; l < lods; ++l) buckets_[l].clear();
+    const MeshBounds& mb = scene.meshes[b.lods[0]].bounds;
+    const glm::vec3 centre = mb.centre();
+    const double radius = mb.radius();
+    for (size_t i = 0; i < b.world_from_object.size(); ++i) {
+      const glm::mat4& m = b.world_from_object[i];
+      glm::dvec3 c(m * glm::vec4(centre, 1));
+      double r = radius * max_scale(m);
+      if (!frustum.sphere_visible(c, r)) continue;
+      double dist = std::max(0.0, glm::length(c - eye) - r);
+      size_t lod = 0;
+      if (b.kind == BatchKind::kCover && dist > s.cover_distance) continue;
+      if (b.kind != BatchKind::kTerrain && dist > s.lod_distance) lod = 1;
+      lod = std::min(lod, lods - 1);
+      buckets_[lod].push_back({m, b.instance_ids[i], {0, 0, 0}});
+    }
+    for (size_t l = 0; l < lods; ++l) {
+      if (buckets_[l].empty()) continue;
+      out.draws.push_back({b.lods[l], static_cast<uint32_t>(out.instances.size()),
+                           static_cast<uint32_t>(buckets_[l].size())});
+      out.instances.insert(out.instances.end(), buckets_[l].begin(), buckets_[l].end());
+    }
+  }
+}
+
+void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out) {
+  out.clear();
+  for (const DrawBatch& b : scene.batches) {
+    if (!b.casts_shadow || b.instance_ids.empty()) continue;
+    size_t l = std::min(static_cast<size_t>(std::max(lod, 0)), b.lods.size() - 1);
+    out.draws.push_back({b.lods[l], static_cast<uint32_t>(out.instances.size()),
+                         static_cast<uint32_t>(b.instance_ids.size())});
+    for (size_t i = 0; i < b.instance_ids.size(); ++i)
+      out.instances.push_back({b.world_from_object[i], b.instance_ids[i], {0, 0, 0}});
+  }
+}
+
+// ---- renderer -------------------------------------------------------------------------
+
+struct Renderer::Impl {
+  RenderSettings settings;
+  const RenderScene& scene;
+  GpuScene gpu;
+  GBuffer gbuffer;
+  ShadowPass shadow;
+  GeometryPass geometry;
+  SkyCube sky;
+  LightingPass lighting;
+  TonemapPass tonemap;
+  VertexArray empty_vao;
+  InstanceVisibility default_visibility;
+  Visibility* visibility;
+  DrawList list;
+  bool shadow_ready = false;
+  glm::mat4 light_from_world{1};
+  // readback staging, reused every frame
+  std::vector<uint16_t> hdr_rows, normal_rows;
+  std::vector<uint32_t> id_rows;
+  std::vector<float> depth_rows;
+  std::vector<uint8_t> ldr_rows;
+
+  Impl(const RenderSettings& s, const RenderScene& sc, const EquirectImage& sky_image, Visibility* v)
+      : settings(s), scene(sc), gpu(sc), gbuffer(s.width, s.height), shadow(s.shadow_map_size),
+        sky(sky_image, s.sky_resolution), lighting(s.width, s.height), tonemap(s.width, s.height),
+        empty_vao(make_vertex_array()), visibility(v ? v : &default_visibility) {
+    light_from_world = fit_light();
+  }
+
+  // Orthographic light box around the scene's bounding sphere (seed paper: the box is fitted
+  // to the terrain; here to everything, so tall trees at the edge still cast shadows).
+  glm::mat4 fit_light() const {
+    glm::dvec3 lo = scene.bounds_min, hi = scene.bounds_max;
+    glm::dvec3 c = (lo + hi) * 0.5;
+    double r = std::max(0.5 * glm::length(hi - lo), 1.0);
+    glm::dvec3 d = glm::normalize(settings.sun_direction);
+    glm::dvec3 up = std::abs(d.y) > 0.99 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
+    glm::dmat4 view = glm::lookAt(c + d * (r + 10.0), c, up);
+    glm::dmat4 proj = glm::orthoRH_ZO(-r, r, -r, r, 1.0, 2 * r + 20.0);
+    return glm::mat4(proj * view);
+  }
+};
+
+Renderer::Renderer(const RenderSettings& settings, const RenderScene& scene, const EquirectImage& sky,
+                   Visibility* visibility) {
+  glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
+  glFrontFace(GL_CCW);
+  glCullFace(GL_BACK);
+  glEnable(GL_CULL_FACE);
+  impl_ = std::make_unique<Impl>(settings, scene, sky, visibility);
+  check_gl("renderer set-up");
+}
+
+Renderer::~Renderer() = default;
+
+const RenderSettings& Renderer::settings() const { return impl_->settings; }
+glm::mat4 Renderer::light_from_world() const { return impl_->light_from_world; }
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+template <class T>
+void flip_rows(const std::vector<T>& src, std::vector<T>& dst, int width, int height, int channels) {
+  const size_t row = static_cast<size_t>(width) * channels;
+  dst.resize(row * height);
+  for (int y = 0; y < height; ++y)
+    std::memcpy(&dst[row * y], &src[row * (height - 1 - y)], row * sizeof(T));
+}
+}  // namespace
+
+void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times) {
+  Impl& im = *impl_;
+  const RenderSettings& s = im.settings;
+  SYLVA_CHECK_EQ(view.width, s.width);
+  SYLVA_CHECK_EQ(view.height, s.height);
+  const bool timed = times != nullptr;
+  auto start = Clock::now();
+  auto t = start;
+  auto lap = [&](double* slot) {
+    if (!timed) return;
+    glFinish();
+    *slot = ms_since(t);
+    t = Clock::now();
+  };
+  PassTimes local;
+  PassTimes& pt = timed ? *times : local;
+  pt = PassTimes{};
+
+  // shadow pre-pass (static sun: once per renderer)
+  if (!im.shadow_ready && s.shadow_map_size > 0) {
+    select_shadow_casters(im.scene, s.shadow_lod, im.list);
+    pt.shadow_triangles = im.shadow.run(im.gpu, im.list, im.light_from_world);
+    im.shadow_ready = true;
+    lap(&pt.shadow_ms);
+  }
+
+  im.visibility->select(im.scene, view, s, im.list);
+  pt.draws = im.list.draws.size();
+  pt.instances = im.list.instances.size();
+  lap(&pt.cull_ms);
+  pt.triangles = im.geometry.run(im.gpu, im.list, im.gbuffer, glm::mat4(view.clip_from_world));
+  lap(&pt.geometry_ms);
+
+  LightingInputs in;
+  in.world_from_clip = glm::mat4(glm::inverse(view.clip_from_world));
+  in.light_from_world = im.light_from_world;
+  in.eye = glm::vec3(view.pose.position);
+  in.shadow_map = im.shadow.map();
+  in.shadow_size = im.shadow.size();
+  in.sky = im.sky.cube();
+  im.lighting.run(im.gbuffer, in, s, im.empty_vao.get());
+  lap(&pt.lighting_ms);
+  im.tonemap.run(im.lighting.hdr(), s, im.empty_vao.get());
+  lap(&pt.post_ms);
+
+  // read back (GL rows are bottom-up; FrameImage rows are top-down)
+  const int w = s.width, h = s.height;
+  const size_t n = static_cast<size_t>(w) * h;
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  im.hdr_rows.resize(n * 4);
+  glNamedFramebufferReadBuffer(im.lighting.fbo(), GL_COLOR_ATTACHMENT0);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, im.lighting.fbo());
+  glReadPixels(0, 0, w, h, GL_RGBA, GL_HALF_FLOAT, im.hdr_rows.data());
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, im.gbuffer.fbo.get());
+  im.normal_rows.resize(n * 3);
+  glNamedFramebufferReadBuffer(im.gbuffer.fbo.get(), GL_COLOR_ATTACHMENT2);
+  glReadPixels(0, 0, w, h, GL_RGB, GL_HALF_FLOAT, im.normal_rows.data());
+  im.id_rows.resize(n * 2);
+  glNamedFramebufferReadBuffer(im.gbuffer.fbo.get(), GL_COLOR_ATTACHMENT3);
+  glReadPixels(0, 0, w, h, GL_RG_INTEGER, GL_UNSIGNED_INT, im.id_rows.data());
+  im.depth_rows.resize(n);
+  glReadPixels(0, 0, w, h, GL_DEPTH_COMPONENT, GL_FLOAT, im.depth_rows.data());
+  im.ldr_rows.resize(n * 3);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, im.tonemap.fbo());
+  glNamedFramebufferReadBuffer(im.tonemap.fbo(), GL_COLOR_ATTACHMENT0);
+  glReadPixels(0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, im.ldr_rows.data());
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+  check_gl("read back");
+
+  out.width = w, out.height = h;
+  flip_rows(im.hdr_rows, out.rgba, w, h, 4);
+  flip_rows(im.normal_rows, out.normal, w, h, 3);
+  flip_rows(im.ldr_rows, out.preview, w, h, 3);
+  out.cls.resize(n);
+  out.instance.resize(n);
+  out.depth.resize(n);
+  for (int y = 0; y < h; ++y) {
+    const size_t src = static_cast<size_t>(h - 1 - y) * w, dst = static_cast<size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      uint32_t cls = im.id_rows[(src + x) * 2];
+      out.cls[dst + x] = cls;
+      out.instance[dst + x] = im.id_rows[(src + x) * 2 + 1];
+      out.depth[dst + x] = cls == static_cast<uint32_t>(SemanticClass::kSky)
+                               ? std::numeric_limits<float>::infinity()
+                               : static_cast<float>(view.depth_from_buffer(im.depth_rows[src + x]));
+    }
+  }
+  if (timed) {
+    pt.readback_ms = ms_since(t);
+    pt.total_ms = ms_since(start);
+  }
+}
+
+}  // namespace sylva::render

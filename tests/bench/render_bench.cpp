@@ -1,0 +1,101 @@
+// sylva-render benchmark: per-pass times and triangles of a 1400×780 frame of the built-in
+// default-proportion forest, low and high quality, LP_NUM_THREADS 1 and 2.
+// Usage: render_bench [--frames N] [--width W --height H]
+// The parent re-runs itself once per configuration (llvmpipe reads LP_NUM_THREADS when the
+// context is created) and prints one table. Figures go to BENCHMARKS.md "## Rendering".
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "stages/render/builtin_scenes.h"
+#include "stages/render/frame_output.h"
+#include "stages/render/gl_context.h"
+#include "stages/render/renderer.h"
+
+using namespace sylva::render;
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+int child(const std::string& quality, int frames, int width, int height) {
+  GlContext gl(Backend::kOsmesa);
+  auto t0 = std::chrono::steady_clock::now();
+  RenderScene scene = make_builtin_scene("builtin:forest", 1);
+  double scene_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  sylva::RenderParams params;
+  params.width = width, params.height = height, params.quality = quality;
+  RenderSettings settings = RenderSettings::from(params);
+  EquirectImage sky = read_equirect(std::filesystem::path(SYLVA_SOURCE_DIR) / "recipes/hdri/forest.exr");
+  t0 = std::chrono::steady_clock::now();
+  Renderer renderer(settings, scene, sky);
+  double setup_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // the seed's start pose, slightly pitched down, then seeded random poses
+  std::vector<CameraView> views;
+  CameraPose start;
+  start.pitch = -5;
+  views.push_back(make_view(start, width, height, 0.1, 300));
+  RandomCameraSpec spec;
+  for (int f = 1; f < frames; ++f) views.push_back(make_view(random_camera(scene, spec, 1, f), width, height, 0.1, 300));
+  FrameImage img;
+  PassTimes first;
+  renderer.render(views[0], img, &first);  // JIT + shadow map
+  std::vector<double> geo, light, post, read, cull, total, write;
+  uint64_t tris = 0, tris_max = 0;
+  for (int rep = 0; rep < 2; ++rep)
+    for (const CameraView& v : views) {
+      PassTimes t;
+      renderer.render(v, img, &t);
+      geo.push_back(t.geometry_ms), light.push_back(t.lighting_ms), post.push_back(t.post_ms);
+      read.push_back(t.readback_ms), cull.push_back(t.cull_ms), total.push_back(t.total_ms);
+      tris += t.triangles, tris_max = std::max(tris_max, t.triangles);
+      auto w0 = std::chrono::steady_clock::now();
+      FrameMeta meta;
+      meta.view = v;
+      write_frame_exr(std::filesystem::temp_directory_path() / "sylva_render_bench.exr", img, meta);
+      write.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
+    }
+  const char* lp = std::getenv("LP_NUM_THREADS");
+  std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
+              quality.c_str(), lp ? lp : "default", first.shadow_ms, median(cull), median(geo), median(light),
+              median(post), median(read), setup_ms, median(total), median(write),
+              tris / 1e6 / static_cast<double>(total.size()), tris_max / 1e6, first.shadow_triangles / 1e6);
+  std::fprintf(stderr, "scene build %.0f ms, %zu instances, first frame %.0f ms\n", scene_ms,
+               scene.instance_count(), first.total_ms);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 4, width = 1400, height = 780;
+  std::string role, quality;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
+    else if (a == "--width" && i + 1 < argc) width = std::atoi(argv[++i]);
+    else if (a == "--height" && i + 1 < argc) height = std::atoi(argv[++i]);
+    else if (a == "--child" && i + 1 < argc) role = "child", quality = argv[++i];
+  }
+  if (role == "child") return child(quality, frames, width, height);
+  std::printf("sylva-render benchmark: %dx%d, builtin:forest, %d views x 2, medians (ms)\n", width, height, frames);
+  std::printf("| quality | LP threads | shadow (once) | cull | geometry | lighting | post | readback | set-up | total | EXR write | tris/frame | shadow tris |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::fflush(stdout);
+  for (const char* q : {"low", "high"})
+    for (const char* threads : {"1", "2"}) {
+      std::string cmd = std::string("LP_NUM_THREADS=") + threads + " " + argv[0] + " --child " + q +
+                        " --frames " + std::to_string(frames) + " --width " + std::to_string(width) +
+                        " --height " + std::to_string(height);
+      if (std::system(cmd.c_str()) != 0) return 1;
+    }
+  return 0;
+}

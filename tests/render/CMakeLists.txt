@@ -1,0 +1,19 @@
+if(NOT TARGET sylva::render)
+  return()
+endif()
+sylva_add_test(render_unit_tests
+  SOURCES camera_test.cpp stdin_commands_test.cpp
+  LIBS sylva::render)
+sylva_add_test(render_image_tests
+  SOURCES render_helpers.cpp analytic_test.cpp output_test.cpp determinism_test.cpp stdin_mode_test.cpp
+  LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+add_dependencies(render_image_tests sylva-render)
+sylva_add_test(render_gl_tests
+  SOURCES gl_hygiene_test.cpp
+  LIBS sylva::render)
+if(TARGET sylva::scene)
+  sylva_add_test(render_scene_tests
+    SOURCES render_helpers.cpp scene_adapter_test.cpp
+    LIBS sylva::render sylva::scene sylva::formats OpenImageIO::OpenImageIO)
+  add_dependencies(render_scene_tests sylva-render)
+endif()

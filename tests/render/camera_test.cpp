@@ -1,0 +1,107 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include <glm/geometric.hpp>
+
+#include "pipeline/core/error.h"
+#include "stages/render/builtin_scenes.h"
+#include "stages/render/camera.h"
+
+using namespace sylva;
+using namespace sylva::render;
+
+TEST(render_camera, frame_ranges_and_chunks) {
+  EXPECT_EQ(parse_frames("3", "t"), std::vector<int>({3}));
+  EXPECT_EQ(parse_frames("1-5", "t"), std::vector<int>({1, 2, 3, 4, 5}));
+  EXPECT_EQ(parse_frames("2-11:3", "t"), std::vector<int>({2, 5, 8, 11}));
+  EXPECT_THROW(parse_frames("5-1", "t"), InputError);
+  EXPECT_THROW(parse_frames("0-3", "t"), InputError);
+  EXPECT_THROW(parse_frames("a-b", "t"), InputError);
+  std::vector<int> all = parse_frames("1-10", "t");
+  std::vector<int> joined;
+  for (int n = 1; n <= 3; ++n) {
+    auto part = chunk_frames(all, std::to_string(n) + "/3");
+    EXPECT_GE(part.size(), 3u);
+    joined.insert(joined.end(), part.begin(), part.end());
+  }
+  EXPECT_EQ(joined, all);
+  EXPECT_THROW(chunk_frames(all, "4/3"), InputError);
+  EXPECT_THROW(chunk_frames(all, "x"), InputError);
+}
+
+TEST(render_camera, view_axes_and_reversed_depth) {
+  CameraPose p;
+  p.position = {1, 2, 3};
+  p.yaw = 90, p.pitch = 0, p.fov = 60;
+  CameraView v = make_view(p, 200, 100, 0.1, 300);
+  // yaw 90 looks along +x: a point 10 m ahead is at camera z = -10
+  glm::dvec4 c = v.camera_from_world * glm::dvec4(11, 2, 3, 1);
+  EXPECT_NEAR(c.x, 0, 1e-12);
+  EXPECT_NEAR(c.y, 0, 1e-12);
+  EXPECT_NEAR(c.z, -10, 1e-12);
+  glm::dvec4 clip = v.clip_from_world * glm::dvec4(11, 2, 3, 1);
+  EXPECT_NEAR(v.depth_from_buffer(clip.z / clip.w), 10, 1e-9);
+  glm::dvec4 near = v.clip_from_world * glm::dvec4(1.1, 2, 3, 1);
+  EXPECT_NEAR(near.z / near.w, 1, 1e-12);
+  glm::dvec4 far = v.clip_from_world * glm::dvec4(301, 2, 3, 1);
+  EXPECT_NEAR(far.z / far.w, 0, 1e-12);
+  EXPECT_NEAR(v.fy, 50 / std::tan(30 * 3.14159265358979323846 / 180), 1e-9);
+  EXPECT_DOUBLE_EQ(v.cx, 100);
+  // OpenCV form: +z forward, +y down
+  glm::dmat4 cv = v.world_from_camera_cv();
+  EXPECT_NEAR(cv[2].x, 1, 1e-12);
+  EXPECT_NEAR(cv[1].y, -1, 1e-12);
+}
+
+TEST(render_camera, keyframe_file_interpolates_and_reports_errors) {
+  auto dir = std::filesystem::temp_directory_path() / "sylva_render_camera_test";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir / "cams.yaml");
+    f << "fps: 10\nkeyframes:\n  - time: 0\n    position: [0, 2, 0]\n    yaw: 350\n"
+         "  - time: 1\n    position: [10, 2, 0]\n    look_at: [10, 2, 10]\n    fov: 60\n";
+  }
+  CameraPath path = read_camera_path(dir / "cams.yaml", 30, 45);
+  CameraPose mid = path.at_frame(6);  // t = 0.5 s
+  EXPECT_NEAR(mid.position.x, 5, 1e-12);
+  EXPECT_NEAR(mid.fov, 52.5, 1e-12);
+  // 350° → 0° (look_at +z) goes the short way through 355°
+  EXPECT_NEAR(std::fmod(mid.yaw + 720, 360), 355, 1e-9);
+  EXPECT_NEAR(path.at_frame(100).position.x, 10, 1e-12);
+  {
+    std::ofstream f(dir / "bad.yaml");
+    f << "keyframes:\n  - time: 1\n    position: [0, 2, 0]\n  - time: 0.5\n    position: [0, 2, 0]\n    fvo: 3\n";
+  }
+  try {
+    read_camera_path(dir / "bad.yaml", 30, 45);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    std::string what = e.what();
+    EXPECT_NE(what.find("bad.yaml:6:5"), std::string::npos) << what;
+    EXPECT_NE(what.find("did you mean 'fov'"), std::string::npos) << what;
+  }
+}
+
+TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
+  RenderScene scene = make_builtin_scene("builtin:forest-small", 7);
+  RandomCameraSpec spec;
+  spec.margin = 2;
+  spec.trunk_clearance = 0.5;
+  for (int frame = 1; frame <= 50; ++frame) {
+    CameraPose a = random_camera(scene, spec, 7, frame);
+    CameraPose b = random_camera(scene, spec, 7, frame);
+    EXPECT_EQ(a.position, b.position);
+    double ground = scene.ground.at(a.position.x, a.position.z);
+    EXPECT_GE(a.position.y - ground, spec.height_min - 1e-9);
+    EXPECT_LE(a.position.y - ground, spec.height_max + 1e-9);
+    EXPECT_GE(a.pitch, spec.pitch_min);
+    EXPECT_LE(a.pitch, spec.pitch_max);
+    for (const Trunk& t : scene.trunks)
+      EXPECT_GT(glm::length(glm::dvec2(a.position.x - t.base.x, a.position.z - t.base.z)),
+                t.radius + spec.trunk_clearance);
+  }
+  EXPECT_NE(random_camera(scene, spec, 7, 1).position, random_camera(scene, spec, 8, 1).position);
+}
