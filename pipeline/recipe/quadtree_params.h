@@ -1,12 +1,32 @@
 #pragma once
-// Recipe section `quadtree` (owned by the quadtree stage; see its CMake folder).
+// Recipe section `quadtree`: the scene quadtree (sylva-quadtree) and the LOD / culling
+// settings that sylva-render and sylva-export apply to it (pipeline/scene/lod.h).
+//
+// The tree's extent and depth are the terrain's (terrain.width, terrain.depth): the scene
+// quadtree is the terrain's tile quadtree, so its leaves are exactly the leaf tiles.
+// Defaults follow the reference implementation (forestgenerator.md §2.2, §6.3).
 
 #include "pipeline/core/params.h"
 
 namespace sylva {
 
 struct QuadtreeParams {
-  template <class V> void visit(V& /*v*/) {}
+  double threshold = 1.5;          // τ_d: a node stops splitting beyond τ_d × its width
+  bool frustum_culling = true;     // cull nodes whose two bounding spheres leave the frustum
+  double max_instances = 50e6;     // limit on tree + ground-cover instances in one scene
+
+  template <class V> void visit(V& v) {
+    v.field("threshold", threshold,
+            "τ_d: LOD recursion stops at a node whose centre is farther from the camera than "
+            "τ_d × the node's width (0 = never split: the whole scene at the root's LOD)",
+            params::at_least(0));
+    v.field("frustum_culling", frustum_culling,
+            "cull quadtree nodes outside the view frustum (render and export previews)");
+    v.field("max_instances", max_instances,
+            "limit on all instances (trees + ground cover) of the scene; beyond it "
+            "sylva-quadtree stops with exit code 4",
+            params::between(1, 4e9));
+  }
 };
 
 }  // namespace sylva

@@ -1,5 +1,7 @@
 #include "pipeline/recipe/recipe.h"
 
+#include <algorithm>
+
 #include "pipeline/core/yaml.h"
 #include "sylva/version.h"
 
@@ -14,9 +16,123 @@ static bool valid_name(const std::string& n) {
   return n != "." && n != "..";
 }
 
+namespace {
+
+namespace fs = std::filesystem;
+
+// Merges mapping `src` into mapping `dst` in place (keeps every node's source mark).
+void merge_into(YAML::Node dst, const YAML::Node& src) {
+  for (auto it = src.begin(); it != src.end(); ++it) {
+    std::string key = it->first.Scalar();
+    YAML::Node d = dst[key];
+    if (d && d.IsMap() && it->second.IsMap()) merge_into(d, it->second);
+    else dst[key] = it->second;
+  }
+}
+
+std::string shown_path(const fs::path& p) { return p.lexically_normal().generic_string(); }
+
+// The include entries of `root` as (path, node) pairs; malformed entries go to `sink`.
+std::vector<std::pair<std::string, YAML::Node>> include_entries(const std::string& name,
+                                                                const YAML::Node& root,
+                                                                DiagnosticSink& sink) {
+  std::vector<std::pair<std::string, YAML::Node>> out;
+  YAML::Node inc = root["include"];
+  if (!inc) return out;
+  if (inc.IsScalar()) {
+    out.emplace_back(inc.Scalar(), inc);
+  } else if (inc.IsSequence()) {
+    for (size_t i = 0; i < inc.size(); ++i) {
+      if (inc[i].IsScalar()) out.emplace_back(inc[i].Scalar(), inc[i]);
+      else sink.error(yaml_loc(name, inc[i]), "'include[" + std::to_string(i) + "]': expected a file name");
+    }
+  } else {
+    sink.error(yaml_loc(name, inc), "'include': expected a file name or a list of file names");
+  }
+  return out;
+}
+
+// Loads `file` with its includes merged beneath it. `chain` holds the files being loaded
+// (for cycle detection); `top_dir` is the directory of the recipe given by the user.
+YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node root,
+                       std::vector<fs::path>& chain, const fs::path& top_dir, bool is_top,
+                       DiagnosticSink& sink) {
+  fs::path dir = file.parent_path();
+  YAML::Node merged;
+  bool have_merged = false;  // (a default YAML::Node tests as defined)
+  for (const auto& [inc, node] : include_entries(name, root, sink)) {
+    fs::path p = dir / inc;
+    std::error_code ec;
+    fs::path canon = fs::weakly_canonical(p, ec);
+    auto cyc = std::find(chain.begin(), chain.end(), canon);
+    if (cyc != chain.end()) {
+      std::string listing;
+      for (auto it = cyc; it != chain.end(); ++it) listing += shown_path(fs::relative(*it, ec)) + " -> ";
+      sink.error(yaml_loc(name, node), "include cycle: " + listing + shown_path(fs::relative(canon, ec)));
+      continue;
+    }
+    YamlFile inc_file;
+    try {
+      inc_file = load_yaml_file(p);
+    } catch (const IoError&) {
+      sink.error(yaml_loc(name, node), "cannot read included recipe '" + inc +
+                                           "' (resolved relative to the including file: " +
+                                           shown_path(p) + ")");
+      continue;
+    } catch (const InputError& e) {
+      for (const auto& d : e.diagnostics()) sink.error(d.loc, d.message);
+      continue;
+    }
+    if (!inc_file.root.IsMap()) {
+      sink.error(yaml_loc(inc_file.name, inc_file.root), "an included recipe is a YAML mapping");
+      continue;
+    }
+    chain.push_back(canon);
+    YAML::Node sub = load_merged(p, inc_file.name, inc_file.root, chain, top_dir, false, sink);
+    chain.pop_back();
+    if (!have_merged) merged.reset(sub), have_merged = true;
+    else merge_into(merged, sub);
+  }
+  root.remove("include");
+  if (!is_top) {
+    // Checked on its own, so that errors name this file.
+    Recipe probe;
+    params::Reader r(name, root, sink);
+    probe.visit(r);
+    r.finish();
+    load_species_list(name, root["species"], dir, sink);
+    load_species_list(name, root["twig_species"], dir, sink);
+    // Species files resolve relative to this file; rewrite them relative to the top recipe.
+    for (const char* key : {"species", "twig_species"}) {
+    YAML::Node list = root[key];
+    if (list && list.IsSequence())
+      for (size_t i = 0; i < list.size(); ++i) {
+        YAML::Node e = list[i];
+        if (e.IsMap() && e["use"] && e["use"].IsScalar()) {
+          std::error_code ec;
+          fs::path abs = fs::absolute(dir / e["use"].Scalar(), ec);
+          e["use"] = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
+        }
+      }
+    }
+  }
+  if (!have_merged) return root;
+  merge_into(merged, root);
+  return merged;
+}
+
+}  // namespace
+
 LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<std::string>& sets) {
   YamlFile yf = load_yaml_file(file);
   DiagnosticSink sink;
+  if (yf.root.IsMap() && yf.root["include"]) {
+    std::error_code ec;
+    std::vector<fs::path> chain = {fs::weakly_canonical(file, ec)};
+    YAML::Node merged = load_merged(file, yf.name, yf.root, chain, file.parent_path(), true, sink);
+    sink.throw_if_any();
+    yf.root.reset(merged);  // rebind (operator= would assign into the node)
+  }
   params::Overrides overrides;
   YAML::Node root = params::apply_overrides(yf.root, sets, overrides, sink);
   LoadedRecipe out;
@@ -30,6 +146,12 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
   out.recipe.visit(r);
   r.finish();
   out.recipe.species = load_species_list(yf.name, root["species"], out.dir, sink);
+  out.recipe.twig_species = load_species_list(yf.name, root["twig_species"], out.dir, sink);
+  for (const auto& t : out.recipe.twig_species)
+    for (const auto& s : out.recipe.species)
+      if (t.name == s.name)
+        sink.error(yaml_loc(yf.name, root["twig_species"]),
+                   "'twig_species': name '" + t.name + "' is also a tree species; give one a different 'name:'");
   Recipe& rc = out.recipe;
   if (!root["sylva_recipe"])
     sink.error(SourceLoc{yf.name, 1, 1},
@@ -46,7 +168,11 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
 std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir,
                       const std::filesystem::path& lock_dir) {
   Recipe copy = recipe;
-  for (auto& s : copy.species) {
+  std::vector<Species*> all;
+  for (auto& s : copy.species) all.push_back(&s);
+  for (auto& s : copy.twig_species) all.push_back(&s);
+  for (Species* sp : all) {
+    Species& s = *sp;
     if (lock_dir.empty()) continue;
     std::error_code ec;
     auto abs_file = std::filesystem::absolute(recipe_dir / s.use, ec);

@@ -40,6 +40,9 @@ struct Recipe {
   RenderParams render;
   ExportParams exporter;  // YAML key `export`
   std::vector<Species> species;  // loaded from `use:` files by load_recipe()
+  // Twig grammars meshed for the ground cover (terrain.ground_cover.twigs), e.g.
+  // `twig_species: [{use: species/twig.yaml}]`: growth stage 0, every variant.
+  std::vector<Species> twig_species;
 
   template <class V> void visit(V& v) {
     v.field("sylva_recipe", sylva_recipe, "recipe format version (must be 1)",
@@ -54,8 +57,15 @@ struct Recipe {
     v.section("export", exporter, "glTF export");
     // The species list is read by load_recipe() (it loads each `use:` file); every other
     // visitor (lock file, hashing, help) sees the resolved entries.
-    if constexpr (std::is_same_v<V, params::Reader>) v.skip("species");
-    else v.list("species", species, "tree species: {use: species/<name>.yaml, overrides...}");
+    if constexpr (std::is_same_v<V, params::Reader>) {
+      v.skip("species");
+      v.skip("twig_species");
+      v.skip("include", "recipes merged under this one (resolved by load_recipe())");
+    } else {
+      v.list("species", species, "tree species: {use: species/<name>.yaml, overrides...}");
+      v.list("twig_species", twig_species,
+             "twig grammars for the ground cover: {use: species/twig.yaml, overrides...}");
+    }
   }
 };
 
@@ -68,6 +78,14 @@ struct LoadedRecipe {
 
 // Loads, applies `--set` overrides and validates; throws InputError listing every problem
 // with file:line:col, IoError when the file cannot be read.
+//
+// Includes: `include: base.yaml` or `include: [a.yaml, b.yaml]` (paths relative to the
+// including file) merges those recipes first, in order, then this file over them: mappings
+// merge key by key, any other value (scalars, lists such as `species`) replaces the
+// included one. Includes nest; a cycle is an error listing it. Every included file is
+// checked on its own (unknown keys, types, species files) so that errors name the file
+// they are in; an included file needs neither `sylva_recipe` nor `name`. Species `use:`
+// paths of an included file stay relative to that file.
 LoadedRecipe load_recipe(const std::filesystem::path& file,
                          const std::vector<std::string>& sets = {});
 

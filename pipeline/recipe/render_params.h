@@ -64,6 +64,67 @@ struct RenderCameraParams {
   }
 };
 
+// Lighting effects (issue 9). `enabled` "auto" takes render.quality (low: SSAO and
+// scattering off, translucency on; high: all on); numeric fields of 0 take the preset.
+struct RenderSsaoParams {
+  std::string enabled = "auto";  // auto | true | false
+  int kernel_size = 0;           // hemisphere samples; 0 = preset (high 32, low 16); max 128
+  double radius = 0.5;           // metres
+  double bias = 0.025;           // metres (view depth)
+  int blur = 4;                  // box blur side (px); 0 or 1 = none
+
+  template <class V> void visit(V& v) {
+    v.field("enabled", enabled, "screen-space ambient occlusion: auto (quality) | true | false",
+            params::one_of({"auto", "true", "false"}));
+    v.field("kernel_size", kernel_size, "SSAO hemisphere samples (max 128); 0 = preset",
+            params::at_least(0));
+    v.field("radius", radius, "SSAO sampling radius (m)", params::greater_than(0));
+    v.field("bias", bias, "SSAO depth bias (m)", params::at_least(0));
+    v.field("blur", blur, "SSAO box blur side (px); 0 or 1 = no blur", params::between(0, 16));
+  }
+};
+
+struct RenderTranslucencyParams {
+  std::string enabled = "auto";  // auto | true | false
+  double factor = 0.1;           // beta (reference translucency factor)
+
+  template <class V> void visit(V& v) {
+    v.field("enabled", enabled, "leaf translucency (HL2 basis): auto (quality) | true | false",
+            params::one_of({"auto", "true", "false"}));
+    v.field("factor", factor, "global translucency factor beta", params::at_least(0));
+  }
+};
+
+struct RenderScatteringParams {
+  std::string enabled = "auto";  // auto | true | false
+  int samples = 0;               // radial samples N; 0 = preset (high 100, low 50); max 1024
+  double density = 1.3;          // rho: the samples span 1/rho of the way to the sun
+  double decay = 0.99;           // d: weight d^i of sample i
+  double exposure = 0.0015;      // output scale
+  double max_brightness = 100;   // s_max: per-sample colour length clamp
+
+  template <class V> void visit(V& v) {
+    v.field("enabled", enabled, "volumetric light scattering: auto (quality) | true | false",
+            params::one_of({"auto", "true", "false"}));
+    v.field("samples", samples, "scattering samples per pixel (max 1024); 0 = preset",
+            params::at_least(0));
+    v.field("density", density, "scattering density rho", params::greater_than(0));
+    v.field("decay", decay, "scattering decay per sample", params::between(0, 1));
+    v.field("exposure", exposure, "scattering exposure", params::at_least(0));
+    v.field("max_brightness", max_brightness,
+            "per-sample brightness clamp s_max (colour length)", params::greater_than(0));
+  }
+};
+
+struct RenderSunParams {
+  bool from_hdri = false;  // estimate render.sun_direction from the HDRI
+
+  template <class V> void visit(V& v) {
+    v.field("from_hdri", from_hdri,
+            "estimate the sun direction from the HDRI (brightest 3x3) instead of sun_direction");
+  }
+};
+
 struct RenderParams {
   int width = 1400;                   // pixels
   int height = 780;
@@ -88,6 +149,10 @@ struct RenderParams {
   std::string shot = "shot";          // shot name (render/<shot>/)
   bool preview = true;                // write a tone-mapped PNG beside every EXR
   RenderCameraParams camera;
+  RenderSsaoParams ssao;
+  RenderTranslucencyParams translucency;
+  RenderScatteringParams scattering;
+  RenderSunParams sun;
 
   template <class V> void visit(V& v) {
     v.field("width", width, "image width (px)", params::between(1, 16384));
@@ -120,6 +185,10 @@ struct RenderParams {
     v.field("shot", shot, "shot name: frames go to render/<shot>/");
     v.field("preview", preview, "write a tone-mapped PNG preview per frame");
     v.section("camera", camera, "camera source");
+    v.section("ssao", ssao, "screen-space ambient occlusion");
+    v.section("translucency", translucency, "leaf translucency");
+    v.section("scattering", scattering, "volumetric light scattering");
+    v.section("sun", sun, "sun direction source");
   }
 };
 

@@ -98,3 +98,76 @@ TEST(recipe, species_errors_point_at_the_recipe) {
     EXPECT_NE(m.find("used twice"), std::string::npos) << m;
   }
 }
+
+// ---- includes -----------------------------------------------------------------------
+
+static fs::path include_dir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("sylva_include_" + std::to_string(getpid()) + "_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d / "species");
+  fs::create_directories(d / "base");
+  write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
+  return d;
+}
+
+TEST(recipe, includes_merge_maps_and_replace_lists) {
+  fs::path d = include_dir("merge");
+  // The base lives in another folder: its species path is relative to it.
+  write_file_atomic(d / "base/base.yaml",
+                    "sylva_recipe: 1\nname: base\nseed: 3\nlsystem: {max_modules: 77, format: text}\n"
+                    "species:\n  - use: ../species/oak.yaml\n    density: 0.9\n");
+  write_file_atomic(d / "top.yaml", "sylva_recipe: 1\ninclude: base/base.yaml\nname: top\n"
+                                    "lsystem: {max_modules: 99}\n");
+  auto r = load_recipe(d / "top.yaml");
+  EXPECT_EQ(r.recipe.name, "top");
+  EXPECT_EQ(r.recipe.seed, 3u);
+  EXPECT_EQ(r.recipe.lsystem.max_modules, 99);
+  EXPECT_EQ(r.recipe.lsystem.format, "text");  // merged, not replaced
+  ASSERT_EQ(r.recipe.species.size(), 1u);
+  EXPECT_DOUBLE_EQ(r.recipe.species[0].params.ecology.density, 0.9);
+  // A list given by the including file replaces the included one.
+  write_file_atomic(d / "top2.yaml", "include: [base/base.yaml]\nname: top2\nspecies:\n"
+                                     "  - {use: species/oak.yaml, name: a}\n  - {use: species/oak.yaml, name: b}\n");
+  auto r2 = load_recipe(d / "top2.yaml", {"seed=8"});
+  ASSERT_EQ(r2.recipe.species.size(), 2u);
+  EXPECT_DOUBLE_EQ(r2.recipe.species[0].params.ecology.density, 0.5);
+  EXPECT_EQ(r2.recipe.seed, 8u);
+  // The lock file is self-contained (no include) and reloads to the same recipe.
+  std::string lock = lock_yaml(r.recipe, r.dir, d);
+  EXPECT_EQ(lock.find("include"), std::string::npos);
+  write_file_atomic(d / "top.lock.yaml", lock);
+  auto back = load_recipe(d / "top.lock.yaml");
+  EXPECT_EQ(lock_yaml(back.recipe, d, d), lock);
+}
+
+TEST(recipe, include_errors_name_the_included_file) {
+  fs::path d = include_dir("errors");
+  write_file_atomic(d / "base/base.yaml", "lsystem:\n  max_modlues: 5\n");
+  write_file_atomic(d / "top.yaml", "sylva_recipe: 1\nname: t\ninclude:\n  - base/base.yaml\n  - nope.yaml\n");
+  try {
+    load_recipe(d / "top.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    std::string m = e.what();
+    ASSERT_EQ(e.diagnostics().size(), 2u) << m;
+    EXPECT_NE(m.find("base.yaml:2:3: unknown key 'max_modlues'"), std::string::npos) << m;
+    EXPECT_NE(m.find("top.yaml:5:5: cannot read included recipe 'nope.yaml'"), std::string::npos) << m;
+  }
+}
+
+TEST(recipe, include_cycles_are_listed) {
+  fs::path d = include_dir("cycle");
+  write_file_atomic(d / "a.yaml", "sylva_recipe: 1\nname: a\ninclude: b.yaml\n");
+  write_file_atomic(d / "b.yaml", "include: [c.yaml]\n");
+  write_file_atomic(d / "c.yaml", "include: a.yaml\n");
+  try {
+    load_recipe(d / "a.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find("c.yaml:1:10: include cycle: "), std::string::npos) << m;
+    EXPECT_NE(m.find("a.yaml -> "), std::string::npos) << m;
+    EXPECT_NE(m.find("b.yaml -> "), std::string::npos) << m;
+    EXPECT_NE(m.find("c.yaml -> "), std::string::npos) << m;
+  }
+}

@@ -1,0 +1,98 @@
+// sylva: the pipeline driver. Thin main over pipeline/driver/pipeline.h.
+#include <unistd.h>
+
+#include <climits>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "pipeline/core/error.h"
+#include "pipeline/core/log.h"
+#include "pipeline/core/signals.h"
+#include "pipeline/driver/pipeline.h"
+#include "sylva/version.h"
+
+namespace fs = std::filesystem;
+using namespace sylva;
+
+static fs::path executable_dir(const char* argv0) {
+  char buf[PATH_MAX];
+  ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n > 0) {
+    buf[n] = '\0';
+    return fs::path(buf).parent_path();
+  }
+  return fs::absolute(argv0).parent_path();
+}
+
+int main(int argc, char** argv) {
+  install_interrupt_handling();
+  driver::install_driver_interrupt_handler();
+  log::set_program("sylva");
+  driver::DriverOptions o;
+  o.bin_dir = executable_dir(argv[0]);
+  if (const char* b = std::getenv("SYLVA_BIN_DIR")) o.bin_dir = b;
+
+  CLI::App app{"Sylva: runs a recipe's stages as a graph and reruns only what is stale", "sylva"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string(kGenerator));
+  std::string progress = "auto";
+  auto add_recipe = [&](CLI::App* c, bool required) {
+    auto* opt = c->add_option("recipe", o.recipe, "recipe YAML file");
+    if (required) opt->required();
+    c->add_option("-o,--out", o.out, "dataset folder (default: out/<recipe name>)");
+    c->add_option("--set", o.sets, "override a parameter: --set key.path=value (repeatable)")
+        ->take_all();
+  };
+  CLI::App* run = app.add_subcommand("run", "build the dataset (only what is stale)");
+  add_recipe(run, true);
+  run->add_option("--threads", o.threads, "cores to use in total (default: all)")
+      ->check(CLI::Range(0, 4096));
+  run->add_option("--jobs", o.jobs, "stage processes at once (default: --threads); each gets "
+                                    "max(1, threads/jobs) threads")
+      ->check(CLI::Range(0, 4096));
+  run->add_option("--only", o.only, "run only the nodes of this stage (repeatable)");
+  run->add_option("--from", o.from, "rerun this stage and everything downstream");
+  run->add_option("--progress", progress, "auto|bar|plain")->check(CLI::IsMember({"auto", "bar", "plain"}));
+  run->add_flag("-q,--quiet", o.quiet, "no progress or summary (failures are still shown)");
+  CLI::App* status = app.add_subcommand("status", "list the stale nodes and why");
+  add_recipe(status, true);
+  status->add_option("--from", o.from, "as 'run --from': treat this stage as stale");
+  CLI::App* clean = app.add_subcommand("clean", "remove the recipe's dataset folder");
+  add_recipe(clean, true);
+  CLI::App* validate = app.add_subcommand("validate", "check the recipe; write nothing");
+  add_recipe(validate, true);
+  CLI::App* stages = app.add_subcommand("stages", "list the stages (and a recipe's graph)");
+  add_recipe(stages, false);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    log::error(e.what(), "\n  run 'sylva --help' for the commands");
+    return static_cast<int>(ExitCode::kInvalidInput);
+  }
+  o.tty = progress == "bar" ? 1 : progress == "plain" ? 0 : -1;
+  try {
+    if (*run) return driver::cmd_run(o);
+    if (*status) return driver::cmd_status(o);
+    if (*clean) return driver::cmd_clean(o);
+    if (*validate) return driver::cmd_validate(o);
+    if (*stages) return driver::cmd_stages(o);
+    return 1;
+  } catch (const InputError& e) {
+    log::error(e.diagnostics().size() == 1 ? "" : "invalid input:\n", e.what());
+    return static_cast<int>(ExitCode::kInvalidInput);
+  } catch (const Error& e) {
+    log::error(e.what());
+    return static_cast<int>(e.code());
+  } catch (const std::exception& e) {
+    log::error("internal error: ", e.what(), " (this is a bug: please report it)");
+    return static_cast<int>(ExitCode::kInternal);
+  }
+}

@@ -1,0 +1,622 @@
+#include "pipeline/driver/pipeline.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/log.h"
+#include "pipeline/core/signals.h"
+#include "pipeline/core/text.h"
+#include "pipeline/core/threads.h"
+#include "pipeline/core/yaml.h"
+#include "pipeline/driver/board.h"
+#include "pipeline/driver/process.h"
+#include "sylva/version.h"
+
+namespace sylva::driver {
+
+// ---- stages ---------------------------------------------------------------------------
+
+const std::vector<StageInfo>& stage_table() {
+  static const std::vector<StageInfo> t = {
+      {"lsystem", "sylva-lsystem", "species grammar", "lsystem/<species>/s<g>_v<v>.mods"},
+      {"mesh", "sylva-mesh", "module strings, species file",
+       "mesh/<species>/sizes.csv, mesh/<species>/s<g>_v<v>_lod{0,1,2}.glb"},
+      {"terrain", "sylva-terrain", "recipe terrain section",
+       "terrain/ (heightmap.exr, tiles, ground cover)"},
+      {"ecosystem", "sylva-ecosystem", "sizes tables, heightmap", "ecosystem/plants.csv, maps, stats"},
+      {"quadtree", "sylva-quadtree", "terrain, plants, meshes", "quadtree/scene.sylvascene"},
+  };
+  return t;
+}
+
+static const StageInfo& stage(const std::string& name) {
+  for (const auto& s : stage_table())
+    if (s.name == name) return s;
+  throw InternalError("unknown stage " + name);
+}
+
+bool stage_available(const fs::path& bin_dir, const StageInfo& s) {
+  return ::access((bin_dir / s.program).c_str(), X_OK) == 0;
+}
+
+fs::path dataset_dir(const LoadedRecipe& r, const fs::path& out) {
+  if (!out.empty()) return fs::absolute(out).lexically_normal();
+  return (fs::current_path() / "out" / r.recipe.name).lexically_normal();
+}
+
+// ---- parameters each node reads -------------------------------------------------------
+
+namespace {
+
+std::string seed_text(const Recipe& r) { return "seed = " + std::to_string(r.seed) + "\n"; }
+
+template <class S> std::string text_of(const S& s, const std::string& prefix) {
+  S copy = s;
+  return params::canonical_text(copy, prefix);
+}
+
+std::string grammar_text(const Species& s) {
+  YamlFile yf = load_yaml_file(s.file);
+  YAML::Emitter e;
+  e << yf.root["grammar"];
+  return std::string("grammar = ") + e.c_str() + "\n";
+}
+
+std::string species_geometry_text(const Species& s) {
+  return text_of(s.params.growth, "species." + s.name) +
+         text_of(s.params.geometry, "species." + s.name);
+}
+
+// Tool version: the release plus the executable's content hash, so a rebuilt stage reruns.
+std::string tool_version(const fs::path& program) {
+  static std::mutex m;
+  static std::map<std::string, std::string> cache;
+  std::lock_guard lock(m);
+  auto it = cache.find(program.string());
+  if (it != cache.end()) return it->second;
+  std::string v = std::string(kGenerator) + " " + program.filename().string();
+  try {
+    v += " " + hash_file(program).hex().substr(0, 16);
+  } catch (const IoError&) {
+  }
+  return cache[program.string()] = v;
+}
+
+std::string mods_file(const std::string& sp, int g, int v) {
+  return "lsystem/" + sp + "/s" + std::to_string(g) + "_v" + std::to_string(v) + ".mods";
+}
+std::string species_file(const std::string& sp) { return "lsystem/" + sp + "/species.yaml"; }
+
+int growth_stages(const Species& s) {
+  return s.params.growth.max_iterations - s.params.growth.min_iterations + 1;
+}
+
+struct GraphContext {
+  const LoadedRecipe* recipe;
+  fs::path bin;
+  std::set<std::string> available;
+};
+
+Node lsystem_node(const GraphContext& c, const Species& s, int g, int v) {
+  const Recipe& r = c.recipe->recipe;
+  fs::path exe = c.bin / stage("lsystem").program;
+  Node n;
+  n.id = "lsystem/" + s.name + "/s" + std::to_string(g) + "/v" + std::to_string(v);
+  n.stage = "lsystem";
+  n.argv = {exe.string(), species_file(s.name), "-n",
+            std::to_string(s.params.growth.min_iterations + g), "--seed", std::to_string(r.seed),
+            "--model", std::to_string(v), "--max-modules", std::to_string(r.lsystem.max_modules),
+            "--format", r.lsystem.format, "-o", mods_file(s.name, g, v)};
+  n.tool = tool_version(exe);
+  n.params = seed_text(r) + text_of(r.lsystem, "lsystem") + grammar_text(s);
+  n.outputs = {mods_file(s.name, g, v)};
+  return n;
+}
+
+Node mesh_node(const GraphContext& c, const Species& s, int g, int v) {
+  const Recipe& r = c.recipe->recipe;
+  fs::path exe = c.bin / stage("mesh").program;
+  std::string stem = "mesh/" + s.name + "/s" + std::to_string(g) + "_v" + std::to_string(v);
+  Node n;
+  n.id = "mesh/" + s.name + "/s" + std::to_string(g) + "/v" + std::to_string(v);
+  n.stage = "mesh";
+  n.argv = {exe.string(), species_file(s.name), "--modules", mods_file(s.name, g, v),
+            "--growth-stage", std::to_string(g), "--variant", std::to_string(v),
+            "--seed", std::to_string(r.seed), "-o", "mesh/" + s.name};
+  n.tool = tool_version(exe);
+  n.params = seed_text(r) + species_geometry_text(s);
+  n.inputs = {mods_file(s.name, g, v)};
+  n.outputs = {stem + "_lod0.glb", stem + "_lod1.glb", stem + "_lod2.glb", stem + ".json"};
+  n.deps = {"lsystem/" + s.name + "/s" + std::to_string(g) + "/v" + std::to_string(v)};
+  return n;
+}
+
+// (species, growth stage, variant) triples placed by plants.csv, in file order of first use.
+std::vector<std::tuple<std::string, int, int>> placed_models(const fs::path& plants_csv) {
+  std::string text = read_file(plants_csv);
+  std::vector<std::string> lines = split(text, '\n');
+  std::vector<std::tuple<std::string, int, int>> out;
+  if (lines.empty()) return out;
+  std::vector<std::string> head = split(trim(lines[0]), ',');
+  auto col = [&](const char* name) -> size_t {
+    auto it = std::find(head.begin(), head.end(), name);
+    if (it == head.end())
+      throw InputError(SourceLoc{plants_csv.string(), 1, 1},
+                       std::string("plants.csv has no '") + name + "' column");
+    return static_cast<size_t>(it - head.begin());
+  };
+  size_t cs = col("species"), cg = col("growth_stage"), cv = col("variant");
+  std::set<std::tuple<std::string, int, int>> seen;
+  for (size_t l = 1; l < lines.size(); ++l) {
+    std::string line = trim(lines[l]);
+    if (line.empty()) continue;
+    std::vector<std::string> f = split(line, ',');
+    size_t need = std::max({cs, cg, cv});
+    auto g = f.size() > need ? parse_int(f[cg]) : std::nullopt;
+    auto v = f.size() > need ? parse_int(f[cv]) : std::nullopt;
+    if (!g || !v)
+      throw InputError(SourceLoc{plants_csv.string(), static_cast<int>(l + 1), 1},
+                       "malformed plant row");
+    auto key = std::make_tuple(f[cs], static_cast<int>(*g), static_cast<int>(*v));
+    if (seen.insert(key).second) out.push_back(key);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*/,
+                              const fs::path& bin_dir, std::vector<std::string>* missing) {
+  const Recipe& r = lr.recipe;
+  auto ctx = std::make_shared<GraphContext>();
+  ctx->recipe = &lr;
+  ctx->bin = bin_dir;
+  for (const auto& s : stage_table())
+    if (stage_available(bin_dir, s)) ctx->available.insert(s.name);
+    else if (missing) missing->push_back(s.name);
+  auto has = [&](const char* s) { return ctx->available.count(s) > 0; };
+  std::vector<Node> nodes;
+  const std::string lock = "recipe.lock.yaml";
+
+  // L-system skeleton (variant 0 of every growth stage) and the sizes tables.
+  bool trees = has("lsystem") && has("mesh");
+  if (has("lsystem"))
+    for (const auto& s : r.species)
+      for (int g = 0; g < growth_stages(s); ++g) nodes.push_back(lsystem_node(*ctx, s, g, 0));
+  if (trees) {
+    fs::path exe = bin_dir / stage("mesh").program;
+    for (const auto& s : r.species) {
+      Node n;
+      n.id = "mesh/" + s.name + "/sizes";
+      n.stage = "mesh";
+      n.argv = {exe.string(), "sizes", species_file(s.name), "--modules"};
+      for (int g = 0; g < growth_stages(s); ++g) {
+        n.argv.push_back(std::to_string(g) + "=" + mods_file(s.name, g, 0));
+        n.inputs.push_back(mods_file(s.name, g, 0));
+        n.deps.push_back("lsystem/" + s.name + "/s" + std::to_string(g) + "/v0");
+      }
+      n.argv.insert(n.argv.end(), {"-o", "mesh/" + s.name + "/sizes.csv"});
+      n.tool = tool_version(exe);
+      n.params = species_geometry_text(s);
+      n.outputs = {"mesh/" + s.name + "/sizes.csv"};
+      nodes.push_back(std::move(n));
+    }
+  }
+  if (has("terrain")) {
+    fs::path exe = bin_dir / stage("terrain").program;
+    Node n;
+    n.id = "terrain";
+    n.stage = "terrain";
+    n.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed)};
+    // Twig ground cover: every variant of growth stage 0 of each twig grammar, meshed.
+    if (trees && r.terrain.ground_cover.twigs.density > 0)
+      for (const auto& t : r.twig_species)
+        for (int v = 0; v < t.params.growth.variants; ++v) {
+          nodes.push_back(lsystem_node(*ctx, t, 0, v));
+          Node m = mesh_node(*ctx, t, 0, v);
+          n.argv.insert(n.argv.end(), {"--twig-model", m.outputs[0]});
+          n.inputs.push_back(m.outputs[0]);
+          n.deps.push_back(m.id);
+          nodes.push_back(std::move(m));
+        }
+    n.argv.insert(n.argv.end(), {"-o", "terrain"});
+    n.tool = tool_version(exe);
+    n.params = seed_text(r) + text_of(r.terrain, "terrain");
+    n.outputs = {"terrain"};
+    nodes.push_back(std::move(n));
+  }
+  bool eco = has("ecosystem") && has("terrain") && (trees || r.species.empty());
+  if (eco) {
+    fs::path exe = bin_dir / stage("ecosystem").program;
+    Node n;
+    n.id = "ecosystem";
+    n.stage = "ecosystem";
+    n.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed)};
+    for (const auto& s : r.species) {
+      n.argv.insert(n.argv.end(), {"--sizes", s.name + "=mesh/" + s.name + "/sizes.csv"});
+      n.inputs.push_back("mesh/" + s.name + "/sizes.csv");
+      n.deps.push_back("mesh/" + s.name + "/sizes");
+    }
+    n.argv.insert(n.argv.end(), {"--heightmap", "terrain/heightmap.exr", "-o", "ecosystem"});
+    n.inputs.push_back("terrain/heightmap.exr");
+    n.deps.push_back("terrain");
+    n.tool = tool_version(exe);
+    n.params = seed_text(r) + text_of(r.ecosystem, "ecosystem") + "terrain.width = " +
+               format_double(r.terrain.width) + "\n";
+    for (const auto& s : r.species)
+      n.params += "species = " + s.name + "\n" + text_of(s.params.ecology, "species." + s.name) +
+                  text_of(s.params.growth, "species." + s.name);
+    n.outputs = {"ecosystem"};
+    bool scene = has("quadtree");
+    // Full meshes for exactly the placed (species, stage, variant) triples.
+    n.expand = [ctx, scene](const fs::path& dataset) {
+      std::vector<Node> more;
+      std::map<std::string, const Species*> by_name;
+      for (const auto& s : ctx->recipe->recipe.species) by_name[s.name] = &s;
+      for (const auto& [sp, g, v] : placed_models(dataset / "ecosystem/plants.csv")) {
+        auto it = by_name.find(sp);
+        if (it == by_name.end() || g < 0 || g >= growth_stages(*it->second) || v < 0 ||
+            v >= it->second->params.growth.variants)
+          throw InputError(SourceLoc{"ecosystem/plants.csv"},
+                           "plants.csv places " + sp + " stage " + std::to_string(g) +
+                               " variant " + std::to_string(v) + ", which the recipe does not define");
+        if (v != 0) more.push_back(lsystem_node(*ctx, *it->second, g, v));
+        Node m = mesh_node(*ctx, *it->second, g, v);
+        if (scene) m.feeds = {"quadtree"};
+        more.push_back(std::move(m));
+      }
+      return more;
+    };
+    nodes.push_back(std::move(n));
+  }
+  if (eco && has("quadtree")) {
+    fs::path exe = bin_dir / stage("quadtree").program;
+    Node n;
+    n.id = "quadtree";
+    n.stage = "quadtree";
+    n.argv = {exe.string(), "--recipe", lock, "--terrain", "terrain", "--plants",
+              "ecosystem/plants.csv", "--mesh", "mesh", "-o", "quadtree/scene.sylvascene"};
+    n.tool = tool_version(exe);
+    n.params = text_of(r.quadtree, "quadtree") + "terrain.width = " + format_double(r.terrain.width) +
+               "\nterrain.depth = " + std::to_string(r.terrain.depth) + "\n";
+    n.inputs = {"terrain", "ecosystem/plants.csv"};
+    n.deps = {"terrain", "ecosystem"};
+    n.outputs = {"quadtree/scene.sylvascene"};
+    nodes.push_back(std::move(n));
+  }
+  return nodes;
+}
+
+// ---- dataset inputs -------------------------------------------------------------------
+
+static void write_if_changed(const fs::path& p, const std::string& text) {
+  std::error_code ec;
+  if (fs::exists(p, ec)) {
+    try {
+      if (read_file(p) == text) return;
+    } catch (const IoError&) {
+    }
+  }
+  write_file_atomic(p, text);
+}
+
+static std::string resolved_species_yaml(const Species& s) {
+  YamlFile yf = load_yaml_file(s.file);
+  YAML::Node root = YAML::Clone(yf.root);
+  Species copy = s;
+  params::YamlWriter w;
+  copy.params.visit(w);
+  YAML::Node resolved = YAML::Load(w.str());
+  for (auto it = resolved.begin(); it != resolved.end(); ++it)
+    root[it->first.Scalar()] = it->second;
+  root["name"] = s.name;
+  YAML::Emitter e;
+  e << root;
+  return std::string("# resolved by ") + kGenerator + " from " + s.use + " and the recipe\n" +
+         e.c_str() + "\n";
+}
+
+void write_dataset_inputs(LoadedRecipe& r, const fs::path& dataset) {
+  write_if_changed(dataset / "recipe.lock.yaml", lock_yaml(r.recipe, r.dir, dataset));
+  for (const auto& s : r.recipe.species)
+    write_if_changed(dataset / species_file(s.name), resolved_species_yaml(s));
+  for (const auto& s : r.recipe.twig_species)
+    write_if_changed(dataset / species_file(s.name), resolved_species_yaml(s));
+}
+
+// ---- interrupts -----------------------------------------------------------------------
+
+void install_driver_interrupt_handler() {
+  on_interrupt([](int) {
+    Engine::request_stop();
+    signal_children(SIGTERM);
+    for (int k = 0; k < 500 && running_children() > 0; ++k)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (running_children() > 0) {
+      signal_children(SIGKILL);
+      for (int k = 0; k < 200 && running_children() > 0; ++k)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    Engine::remove_inflight_outputs();
+  });
+}
+
+// ---- commands -------------------------------------------------------------------------
+
+namespace {
+
+void check_stage_names(const DriverOptions& o) {
+  DiagnosticSink sink;
+  std::vector<std::string> names;
+  for (const auto& s : stage_table()) names.push_back(s.name);
+  auto check = [&](const std::string& flag, const std::string& v) {
+    if (std::find(names.begin(), names.end(), v) == names.end())
+      sink.error(SourceLoc{flag + " " + v}, "unknown stage '" + v + "'" + did_you_mean(v, names) +
+                                                "; stages: " + join(names, ", "));
+  };
+  for (const auto& s : o.only) check("--only", s);
+  if (!o.from.empty()) check("--from", o.from);
+  sink.throw_if_any();
+}
+
+std::vector<std::string> stage_order() {
+  std::vector<std::string> v;
+  for (const auto& s : stage_table()) v.push_back(s.name);
+  return v;
+}
+
+std::string run_id() {
+  std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[40];
+  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
+  return std::string(buf) + "-" + std::to_string(getpid());
+}
+
+// Removes temporaries a killed process left (names containing ".tmp-").
+void sweep_temporaries(const fs::path& dataset) {
+  std::error_code ec;
+  std::vector<fs::path> doomed;
+  for (auto it = fs::recursive_directory_iterator(dataset, ec); !ec && it != fs::end(it);
+       it.increment(ec))
+    if (it->path().filename().string().find(".tmp-") != std::string::npos) doomed.push_back(it->path());
+  for (const auto& p : doomed) fs::remove_all(p, ec);
+}
+
+class DatasetLock {
+ public:
+  explicit DatasetLock(const fs::path& dataset) {
+    fs::create_directories(dataset / "logs");
+    fd_ = ::open((dataset / "logs" / ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0 || flock(fd_, LOCK_EX | LOCK_NB) != 0)
+      throw IoError("another 'sylva run' is using " + dataset.string() + " (logs/.lock is held)");
+  }
+  ~DatasetLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+
+ private:
+  int fd_ = -1;
+};
+
+int cores_of(const DriverOptions& o) { return o.threads > 0 ? o.threads : hardware_threads(); }
+int jobs_of(const DriverOptions& o) {
+  int cores = cores_of(o);
+  return std::clamp(o.jobs > 0 ? o.jobs : cores, 1, cores);
+}
+
+}  // namespace
+
+int cmd_run(const DriverOptions& o) {
+  check_stage_names(o);
+  LoadedRecipe lr = load_recipe(o.recipe, o.sets);
+  fs::path dataset = dataset_dir(lr, o.out);
+  std::vector<std::string> missing;
+  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing);
+  fs::create_directories(dataset);
+  DatasetLock lock(dataset);
+  sweep_temporaries(dataset);
+  write_dataset_inputs(lr, dataset);
+  if (!missing.empty())
+    log::warn("stages not built, left out of the graph (with what depends on them): ",
+              join(missing, ", "), " (looked in ", o.bin_dir.string(), ")");
+  int cores = cores_of(o), jobs = jobs_of(o);
+  EngineOptions eo;
+  eo.dataset = dataset;
+  eo.jobs = jobs;
+  eo.child_threads = std::max(1, cores / jobs);
+  eo.only = std::set<std::string>(o.only.begin(), o.only.end());
+  eo.from = o.from;
+  eo.run_id = run_id();
+  Board board(o.console, stage_order(), jobs, o.tty, o.quiet);
+  eo.observer = &board;
+  if (!o.quiet)
+    std::fprintf(o.console, "sylva: %s -> %s (%d job%s x %d thread%s)\n", o.recipe.string().c_str(),
+                 dataset.string().c_str(), jobs, jobs == 1 ? "" : "s", eo.child_threads,
+                 eo.child_threads == 1 ? "" : "s");
+  auto t0 = std::chrono::steady_clock::now();
+  Engine engine(eo);
+  for (auto& n : nodes) engine.add(std::move(n));
+  RunSummary sum = engine.run();
+  double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  board.finish();
+  std::string table = Board::summary_table(sum, stage_order(), wall);
+  int code = 0;
+  for (const auto& n : sum.nodes) {
+    if (n.outcome != Outcome::kFailed) continue;
+    if (code == 0) code = (n.exit_code >= 2 && n.exit_code <= 4) ? n.exit_code : 1;
+    std::string tail = tail_of_file(dataset / n.log, 15);
+    std::fprintf(o.console, "\nnode %s failed: %s\n", n.id.c_str(), n.reason.c_str());
+    if (!tail.empty()) {
+      std::istringstream in(tail);
+      std::string line;
+      while (std::getline(in, line)) std::fprintf(o.console, "  | %s\n", line.c_str());
+    }
+    std::fprintf(o.console, "  full log: %s\n  rerun by hand: %s\n", (dataset / n.log).c_str(),
+                 n.command.c_str());
+  }
+  int blocked = sum.count(Outcome::kBlocked);
+  if (blocked)
+    std::fprintf(o.console, "%d node(s) not run: an upstream node failed or was excluded\n", blocked);
+  for (const auto& n : sum.nodes)
+    if (n.outcome == Outcome::kNotRun && code == 0 && !sum.interrupted &&
+        n.reason.rfind("excluded by --only", 0) != 0) {
+      std::fprintf(o.console, "node %s not run: %s\n", n.id.c_str(), n.reason.c_str());
+      code = 1;
+    }
+  if (!o.quiet) std::fprintf(o.console, "\n%s", table.c_str());
+  // reports/sylva.json: the run's summary (not part of the dataset's content).
+  nlohmann::json rep = {{"run", eo.run_id}, {"recipe", lr.recipe.name}, {"jobs", jobs},
+                        {"threads_per_job", eo.child_threads}, {"wall_seconds", wall},
+                        {"nodes", nlohmann::json::array()}};
+  for (const auto& n : sum.nodes)
+    rep["nodes"].push_back({{"id", n.id}, {"stage", n.stage}, {"outcome", outcome_name(n.outcome)},
+                            {"reason", n.reason}, {"seconds", n.seconds},
+                            {"output_bytes", n.output_bytes}});
+  write_file_atomic(dataset / "reports" / "sylva.json", rep.dump(1) + "\n");
+  if (code == 0 && !o.quiet) std::fprintf(o.console, "dataset: %s\n", dataset.c_str());
+  return code;
+}
+
+int cmd_status(const DriverOptions& o) {
+  check_stage_names(o);
+  LoadedRecipe lr = load_recipe(o.recipe, o.sets);
+  fs::path dataset = dataset_dir(lr, o.out);
+  std::vector<std::string> missing;
+  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing);
+  std::FILE* out = stdout;
+  std::fprintf(out, "dataset %s\n", dataset.c_str());
+  std::error_code ec;
+  if (!fs::exists(dataset, ec)) {
+    std::fprintf(out, "not built yet: every node is stale (%zu nodes before the mesh expansion)\n",
+                 nodes.size());
+    return 0;
+  }
+  {
+    std::string lock = lock_yaml(lr.recipe, lr.dir, dataset);
+    std::string old;
+    try {
+      old = read_file(dataset / "recipe.lock.yaml");
+    } catch (const IoError&) {
+    }
+    if (old != lock) std::fprintf(out, "recipe.lock.yaml: parameters differ from the last run\n");
+  }
+  EngineOptions eo;
+  eo.dataset = dataset;
+  eo.dry_run = true;
+  eo.jobs = 1;
+  eo.from = o.from;
+  Engine engine(eo);
+  for (auto& n : nodes) engine.add(std::move(n));
+  RunSummary sum = engine.run();
+  std::map<std::string, std::pair<int, int>> per_stage;  // up to date, stale
+  for (const auto& n : sum.nodes) {
+    auto& c = per_stage[n.stage];
+    if (n.outcome == Outcome::kSkipped) {
+      c.first++;
+    } else {
+      c.second++;
+      std::fprintf(out, "  stale  %-28s %s\n", n.id.c_str(), n.reason.c_str());
+    }
+  }
+  for (const auto& st : stage_order()) {
+    auto it = per_stage.find(st);
+    if (it == per_stage.end()) continue;
+    std::fprintf(out, "%-10s %4d up to date, %4d stale\n", st.c_str(), it->second.first,
+                 it->second.second);
+  }
+  bool eco_stale = false;
+  for (const auto& n : sum.nodes)
+    if (n.id == "ecosystem" && n.outcome != Outcome::kSkipped) eco_stale = true;
+  if (eco_stale)
+    std::fprintf(out, "(the meshes of placed trees are known once the ecosystem node has run)\n");
+  if (!missing.empty())
+    std::fprintf(out, "stages not built (left out): %s\n", join(missing, ", ").c_str());
+  return 0;
+}
+
+int cmd_clean(const DriverOptions& o) {
+  LoadedRecipe lr = load_recipe(o.recipe, o.sets);
+  fs::path dataset = dataset_dir(lr, o.out);
+  std::error_code ec;
+  if (!fs::exists(dataset, ec)) {
+    std::printf("nothing to clean: %s does not exist\n", dataset.c_str());
+    return 0;
+  }
+  bool ours = fs::exists(dataset / "recipe.lock.yaml", ec);
+  for (const auto& s : stage_table()) ours = ours || fs::exists(dataset / s.name / "_stage.json", ec);
+  if (!ours)
+    throw InputError(SourceLoc{dataset.string()},
+                     "not removed: it does not look like a Sylva dataset (no recipe.lock.yaml)");
+  DatasetLock lock(dataset);
+  uint64_t bytes = 0;
+  for (auto it = fs::recursive_directory_iterator(dataset, ec); !ec && it != fs::end(it); it.increment(ec))
+    if (it->is_regular_file(ec)) bytes += it->file_size(ec);
+  fs::remove_all(dataset, ec);
+  if (ec) throw IoError("cannot remove " + dataset.string() + ": " + ec.message());
+  std::printf("removed %s (%s)\n", dataset.c_str(), human_bytes(bytes).c_str());
+  return 0;
+}
+
+int cmd_validate(const DriverOptions& o) {
+  check_stage_names(o);
+  LoadedRecipe lr = load_recipe(o.recipe, o.sets);
+  fs::path dataset = dataset_dir(lr, o.out);
+  std::vector<std::string> missing;
+  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing);
+  const Recipe& r = lr.recipe;
+  int stages = 0, variants = 0;
+  for (const auto& s : r.species) {
+    stages += s.params.growth.max_iterations - s.params.growth.min_iterations + 1;
+    variants += (s.params.growth.max_iterations - s.params.growth.min_iterations + 1) *
+                s.params.growth.variants;
+  }
+  std::printf("%s: valid recipe '%s' (seed %llu)\n", o.recipe.c_str(), r.name.c_str(),
+              static_cast<unsigned long long>(r.seed));
+  std::printf("  %zu species, %d growth stages, up to %d models (species x stage x variant)\n",
+              r.species.size(), stages, variants);
+  std::printf("  terrain %s m, quadtree depth %d (%lld leaf tiles)\n",
+              format_double(r.terrain.width).c_str(), r.terrain.depth,
+              static_cast<long long>(int64_t{1} << (2 * r.terrain.depth)));
+  std::printf("  graph: %zu nodes before the mesh expansion; output %s\n", nodes.size(),
+              dataset.c_str());
+  if (!missing.empty())
+    std::printf("  note: stages not built (left out of the graph): %s\n", join(missing, ", ").c_str());
+  return 0;
+}
+
+int cmd_stages(const DriverOptions& o) {
+  std::printf("%-10s %-16s %-10s %-30s %s\n", "stage", "executable", "status", "reads", "writes");
+  for (const auto& s : stage_table())
+    std::printf("%-10s %-16s %-10s %-30s %s\n", s.name.c_str(), s.program.c_str(),
+                stage_available(o.bin_dir, s) ? "built" : "missing", s.reads.c_str(),
+                s.writes.c_str());
+  std::printf("render and export join the graph when their stages are integrated.\n");
+  if (o.recipe.empty()) return 0;
+  LoadedRecipe lr = load_recipe(o.recipe, o.sets);
+  std::vector<Node> nodes = build_graph(lr, dataset_dir(lr, o.out), o.bin_dir, nullptr);
+  std::printf("\ngraph of %s (%zu nodes; placed meshes are added after the ecosystem):\n",
+              o.recipe.c_str(), nodes.size());
+  for (const auto& n : nodes) {
+    std::printf("  %-28s", n.id.c_str());
+    if (!n.deps.empty()) std::printf(" <- %s", join(n.deps, ", ").c_str());
+    std::printf("\n");
+  }
+  return 0;
+}
+
+}  // namespace sylva::driver

@@ -1,0 +1,31 @@
+# A small scene for the tests: seconds, not minutes. 20 m square, depth 2, two species with
+# few iterations and two variants, a short simulation and sparse ground cover.
+sylva_recipe: 1
+name: ci
+seed: 5
+terrain:
+  width: 20
+  depth: 2
+  tiles:
+    leaf_vertices: 9
+  ground_cover:
+    grass: {density: 0.5}
+    fern1: {density: 0.2}
+    fern2: {density: 0.0}
+    fallen_leaves: {density: 0.2}
+    twigs: {density: 0.0}
+ecosystem:
+  steps: 40
+  year_length: 10
+  map_size: 128
+species:
+  - use: species/branching.yaml
+    min_iterations: 2
+    max_iterations: 3
+    variants: 2
+    density: 2.0
+  - use: species/pine.yaml
+    min_iterations: 3
+    max_iterations: 4
+    variants: 2
+    density: 2.0

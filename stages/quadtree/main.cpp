@@ -1,0 +1,45 @@
+// sylva-quadtree: assembles the scene quadtree. Thin main over quadtree_stage.h.
+//
+//   sylva-quadtree --recipe R --terrain DIR [--plants FILE] [--mesh DIR] -o SCENE [--format F]
+//   sylva-quadtree --summary SCENE      counts per level, unique meshes, instances, memory
+//   sylva-quadtree --text SCENE         the scene's text twin on standard output
+#include <cstdio>
+#include <iostream>
+
+#include "pipeline/core/cli.h"
+#include "stages/quadtree/quadtree_stage.h"
+
+int main(int argc, char** argv) {
+  sylva::cli::Common common;
+  sylva::quadtree::Options o;
+  std::string format = "binary", summary, text;
+  CLI::App app{"Assembles the scene: a complete quadtree of depth terrain.depth with terrain "
+               "tiles, ground cover and tree instances referencing pooled LOD meshes",
+               "sylva-quadtree"};
+  sylva::cli::add_common(app, common);
+  app.add_option("--recipe", o.recipe, "recipe or recipe.lock.yaml (terrain, quadtree, species)");
+  app.add_option("--terrain", o.terrain, "sylva-terrain output folder");
+  app.add_option("--plants", o.plants, "ecosystem plants.csv (omit for a scene without trees)");
+  app.add_option("--mesh", o.mesh, "sylva-mesh output folder (<species>/s<g>_v<v>_lod<k>.glb)");
+  app.add_option("--format", format, "scene file form")->check(CLI::IsMember({"binary", "text"}));
+  app.add_option("--summary", summary, "print the summary of a scene file and exit");
+  app.add_option("--text", text, "print a scene file's text twin and exit");
+  return sylva::cli::run(app, argc, argv, common, [&] {
+    if (!summary.empty()) {
+      sylva::scene::Scene s = sylva::scene::read_scene_file(summary);
+      std::error_code ec;
+      uint64_t bytes = std::filesystem::file_size(summary, ec);
+      std::fputs(sylva::scene::summary(s, bytes).c_str(), stdout);
+      return;
+    }
+    if (!text.empty()) {
+      std::fputs(sylva::scene::encode_scene_text(sylva::scene::read_scene_file(text)).c_str(), stdout);
+      return;
+    }
+    if (o.recipe.empty()) throw sylva::InputError(sylva::SourceLoc{"--recipe"}, "missing --recipe FILE");
+    o.sets = common.sets;
+    o.out = common.out;
+    o.format = format == "text" ? sylva::scene::SceneFormat::kText : sylva::scene::SceneFormat::kBinary;
+    sylva::quadtree::run(o);
+  });
+}

@@ -1,0 +1,57 @@
+#pragma once
+// sylva-quadtree: assembles the scene (pipeline/scene/scene.h) from the terrain stage's
+// tiles and ground-cover instance lists, the ecosystem's plant list and the mesh pool.
+//
+// Inputs (paths as given; the driver runs in the dataset folder):
+//   --terrain DIR   heightmap.exr, tiles/L<d>_<i>_<j>.glb, instances/L<D>_<i>_<j>.inst,
+//                   ground_cover/*.glb, terrain.json (skirt depth)
+//   --plants FILE   ecosystem/plants.csv (id, species, x, y, z, age, growth_stage, variant,
+//                   scale, yaw, height, crown_radius, ...)
+//   --mesh DIR      <species>/s<g>_v<v>_lod{0,1,2}.glb for every placed model
+// Output: the scene file; every path inside it is relative to the scene file's folder.
+//
+// Node bounds: the heightmap samples under the node (minus the tile skirt) ∪ the world
+// bounds of every instance below it, each computed from its model's coarsest LOD mesh.
+// A tree's world_from_model = translate(x, y, z) · rotate_y(yaw) · scale (the meshes are in
+// metres with the species scale applied, so `scale` is the plant's scale factor).
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "pipeline/scene/scene.h"
+
+namespace sylva::quadtree {
+
+struct Options {
+  std::filesystem::path recipe;        // --recipe (terrain.width/depth, quadtree.*, species)
+  std::vector<std::string> sets;       // --set
+  std::filesystem::path terrain;       // --terrain DIR
+  std::filesystem::path plants;        // --plants FILE (optional: no trees)
+  std::filesystem::path mesh;          // --mesh DIR
+  std::filesystem::path out;           // -o scene file
+  scene::SceneFormat format = scene::SceneFormat::kBinary;
+};
+
+// Builds the scene in memory (no output written). InputError / IoError / LimitError.
+scene::Scene build(const Options& options);
+// build() + atomic write; logs the summary.
+void run(const Options& options);
+
+// One row of plants.csv as the scene needs it.
+struct PlantRow {
+  uint32_t id = 0;
+  std::string species;
+  double x = 0, y = 0, z = 0;
+  double age = 0;
+  int growth_stage = 0;
+  int variant = 0;
+  double scale = 1;
+  double yaw = 0;  // radians about +y
+  double height = 0, crown_radius = 0;
+};
+// Parses plants.csv by its header (extra columns are ignored); InputError with line numbers.
+std::vector<PlantRow> parse_plants_csv(const std::string& text, const std::string& name);
+
+}  // namespace sylva::quadtree

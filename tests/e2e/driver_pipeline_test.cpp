@@ -1,0 +1,276 @@
+// `sylva run` on recipes/ci.yaml with the real stage executables: incremental reruns
+// asserted from the manifests, SIGKILL at several points then resume, thread/job counts
+// that do not change a byte, failure isolation, status.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <thread>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/hash.h"
+#include "pipeline/driver/engine.h"
+#include "pipeline/driver/pipeline.h"
+
+namespace fs = std::filesystem;
+using namespace sylva;
+
+namespace {
+
+fs::path bin_dir() {
+  const char* b = std::getenv("SYLVA_BIN_DIR");
+  return b ? fs::path(b) : fs::path(SYLVA_BINARY_DIR "/bin");
+}
+
+const fs::path kCi = fs::path(SYLVA_SOURCE_DIR) / "recipes/ci.yaml";
+
+// Skips unless every stage of the graph is built.
+#define REQUIRE_STAGES()                                                                     \
+  do {                                                                                       \
+    for (const auto& s : driver::stage_table())                                              \
+      if (!driver::stage_available(bin_dir(), s))                                            \
+        GTEST_SKIP() << s.program << " is not built in " << bin_dir();                       \
+  } while (0)
+
+fs::path root() {
+  static fs::path r = [] {
+    fs::path d = fs::temp_directory_path() / ("sylva_pipeline_" + std::to_string(getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+  }();
+  return r;
+}
+
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<std::string> argv = {(bin_dir() / "sylva").string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = std::fopen(log.c_str(), "w");
+    if (f) {
+      dup2(fileno(f), 1);
+      dup2(fileno(f), 2);
+    }
+    std::vector<char*> a;
+    for (auto& s : argv) a.push_back(s.data());
+    a.push_back(nullptr);
+    execv(a[0], a.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_for(pid_t pid) {
+  int st = 0;
+  waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+struct Result {
+  int code;
+  std::string output;
+  double seconds;
+};
+
+Result run_sylva(const std::vector<std::string>& args) {
+  fs::path log = root() / ("log_" + std::to_string(std::rand()) + ".txt");
+  auto t0 = std::chrono::steady_clock::now();
+  int rc = wait_for(spawn(args, log));
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return {rc, read_file(log), s};
+}
+
+// Node ids whose manifest record was written by the run `run_id`.
+std::set<std::string> ran(const fs::path& ds) {
+  auto rep = nlohmann::json::parse(read_file(ds / "reports/sylva.json"));
+  std::string id = rep["run"];
+  std::set<std::string> out;
+  for (const auto& st : driver::stage_table()) {
+    auto m = driver::read_manifest(ds, st.name);
+    if (!m.contains("nodes")) continue;
+    for (auto& [node, rec] : m["nodes"].items())
+      if (rec.value("run", "") == id) out.insert(node);
+  }
+  return out;
+}
+
+// Every dataset file except bookkeeping (manifests, logs, reports) → content hash.
+std::map<std::string, std::string> contents(const fs::path& ds) {
+  std::map<std::string, std::string> out;
+  for (auto& e : fs::recursive_directory_iterator(ds)) {
+    if (!e.is_regular_file()) continue;
+    std::string rel = fs::relative(e.path(), ds).generic_string();
+    if (rel.rfind("logs/", 0) == 0 || rel.rfind("reports/", 0) == 0 ||
+        e.path().filename() == "_stage.json")
+      continue;
+    out[rel] = hash_file(e.path()).hex();
+  }
+  return out;
+}
+
+// A reference dataset built once with the defaults.
+const fs::path& reference() {
+  static fs::path ds = [] {
+    fs::path d = root() / "ref";
+    Result r = run_sylva({"run", kCi.string(), "-o", d.string(), "--progress", "plain"});
+    EXPECT_EQ(r.code, 0) << r.output;
+    return d;
+  }();
+  return ds;
+}
+
+bool starts_with(const std::string& s, const std::string& p) { return s.rfind(p, 0) == 0; }
+
+}  // namespace
+
+TEST(e2e_pipeline, cold_run_builds_the_scene_and_a_rerun_does_nothing) {
+  REQUIRE_STAGES();
+  const fs::path& ds = reference();
+  EXPECT_TRUE(fs::exists(ds / "recipe.lock.yaml"));
+  EXPECT_TRUE(fs::exists(ds / "quadtree/scene.sylvascene"));
+  EXPECT_TRUE(fs::exists(ds / "ecosystem/plants.csv"));
+  EXPECT_TRUE(fs::exists(ds / "terrain/heightmap.exr"));
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--progress", "plain"});
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(ran(ds).empty()) << r.output;
+  EXPECT_NE(r.output.find("total"), std::string::npos) << r.output;  // the summary table
+  // Only placed (species, stage, variant) meshes were built: one .json per mesh node.
+  auto plants = read_file(ds / "ecosystem/plants.csv");
+  std::set<std::string> placed;
+  size_t meshes = 0;
+  for (auto& e : fs::recursive_directory_iterator(ds / "mesh"))
+    if (e.path().extension() == ".json" && e.path().filename() != "_stage.json") ++meshes;
+  auto m = driver::read_manifest(ds, "mesh");
+  size_t mesh_nodes = 0;
+  for (auto& [id, rec] : m["nodes"].items())
+    if (id.find("/sizes") == std::string::npos) ++mesh_nodes;
+  EXPECT_EQ(meshes, mesh_nodes);
+  EXPECT_GT(mesh_nodes, 0u);
+  Result st = run_sylva({"status", kCi.string(), "-o", ds.string()});
+  EXPECT_EQ(st.code, 0);
+  EXPECT_EQ(st.output.find("stale  "), std::string::npos) << st.output;
+}
+
+TEST(e2e_pipeline, parameter_changes_rerun_exactly_what_reads_them) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "incremental";
+  fs::copy(reference(), ds, fs::copy_options::recursive);
+  // Render-only parameter: nothing to do (render is not in the graph or reads only it).
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "render.exposure=0.9"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(ran(ds).empty()) << r.output;
+  // Ecosystem-only parameter: the ecosystem and what depends on it; never the L-systems of
+  // variant 0, the sizes tables or the terrain.
+  Result st = run_sylva({"status", kCi.string(), "-o", ds.string(), "--set", "ecosystem.steps=20"});
+  EXPECT_NE(st.output.find("stale  ecosystem"), std::string::npos) << st.output;
+  EXPECT_EQ(st.output.find("stale  terrain"), std::string::npos) << st.output;
+  r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "ecosystem.steps=20"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::set<std::string> eco = ran(ds);
+  EXPECT_TRUE(eco.count("ecosystem")) << r.output;
+  for (const auto& id : eco) {
+    EXPECT_FALSE(id == "terrain" || id.find("/sizes") != std::string::npos) << id;
+    if (starts_with(id, "lsystem/")) { EXPECT_EQ(id.find("/v0"), std::string::npos) << id; }
+  }
+  // One species changed (a geometry parameter of pine): only pine's nodes and downstream.
+  fs::path recipe = root() / "ci_pine.yaml";
+  std::string sp = std::string(SYLVA_SOURCE_DIR) + "/recipes/species/";
+  write_file_atomic(recipe, "sylva_recipe: 1\ninclude: " + kCi.string() + "\nspecies:\n"
+                            "  - {use: " + sp + "branching.yaml, min_iterations: 2, max_iterations: 3, variants: 2, density: 2.0}\n"
+                            "  - {use: " + sp + "pine.yaml, min_iterations: 3, max_iterations: 4, variants: 2, density: 2.0, edges: 5}\n");
+  r = run_sylva({"run", recipe.string(), "-o", ds.string(), "--set", "ecosystem.steps=20"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::set<std::string> pine = ran(ds);
+  EXPECT_FALSE(pine.empty());
+  for (const auto& id : pine) {
+    EXPECT_EQ(id.find("branching"), std::string::npos) << id;
+    EXPECT_NE(id, "terrain");
+    if (starts_with(id, "lsystem/")) { ADD_FAILURE() << "a geometry change reran " << id; }
+  }
+  EXPECT_TRUE(pine.count("mesh/pine/sizes"));
+}
+
+TEST(e2e_pipeline, sigkill_at_several_points_then_rerun_gives_identical_outputs) {
+  REQUIRE_STAGES();
+  auto ref = contents(reference());
+  // Measure a cold run once to place the kill points.
+  fs::path probe = root() / "probe";
+  Result cold = run_sylva({"run", kCi.string(), "-o", probe.string(), "-q"});
+  ASSERT_EQ(cold.code, 0) << cold.output;
+  EXPECT_EQ(contents(probe), ref);
+  fs::path ds = root() / "killed";
+  for (double f : {0.1, 0.35, 0.6, 0.85}) {
+    pid_t pid = spawn({"run", kCi.string(), "-o", ds.string(), "-q"}, root() / "killed.log");
+    std::this_thread::sleep_for(std::chrono::duration<double>(f * cold.seconds));
+    kill(pid, SIGKILL);
+    wait_for(pid);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // children die with the driver
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(contents(ds), ref);
+  // SIGTERM: children stopped, exit 143, and the next run completes identically.
+  fs::path t = root() / "terminated";
+  pid_t pid = spawn({"run", kCi.string(), "-o", t.string(), "-q"}, root() / "term.log");
+  std::this_thread::sleep_for(std::chrono::duration<double>(0.4 * cold.seconds));
+  kill(pid, SIGTERM);
+  int rc = wait_for(pid);
+  if (rc != 0) { EXPECT_EQ(rc, 143) << read_file(root() / "term.log"); }
+  r = run_sylva({"run", kCi.string(), "-o", t.string(), "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(contents(t), ref);
+}
+
+TEST(e2e_pipeline, one_thread_one_job_gives_the_same_bytes) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "serial";
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--threads", "1", "--jobs", "1", "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(contents(ds), contents(reference()));
+}
+
+TEST(e2e_pipeline, a_failing_node_shows_its_log_and_blocks_only_its_dependents) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "failing";
+  // Far too few modules allowed: every L-system fails with exit code 4.
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "lsystem.max_modules=3",
+                    "--progress", "plain"});
+  EXPECT_EQ(r.code, 4) << r.output;
+  EXPECT_NE(r.output.find("rerun by hand: (cd "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sylva-lsystem"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("  | "), std::string::npos) << r.output;  // the stderr tail
+  // The terrain branch finished; nothing downstream of the L-systems ran.
+  auto rep = nlohmann::json::parse(read_file(ds / "reports/sylva.json"));
+  for (const auto& n : rep["nodes"]) {
+    std::string id = n["id"], outcome = n["outcome"];
+    if (id == "terrain") { EXPECT_EQ(outcome, "ran"); }
+    if (id == "ecosystem" || id == "quadtree" || id.find("/sizes") != std::string::npos) {
+      EXPECT_EQ(outcome, "blocked") << id;
+    }
+  }
+  EXPECT_FALSE(fs::exists(ds / "ecosystem/plants.csv"));
+}
+
+TEST(e2e_pipeline, only_and_from_select_stages) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "select";
+  fs::copy(reference(), ds, fs::copy_options::recursive);
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--from", "ecosystem", "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::set<std::string> from = ran(ds);
+  EXPECT_TRUE(from.count("ecosystem"));
+  EXPECT_TRUE(from.count("quadtree"));
+  EXPECT_FALSE(from.count("terrain"));
+  r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--only", "terrain", "--set",
+             "terrain.noise.octaves=3", "-q"});
+  // terrain reruns; its stale dependents are excluded (reported, not an error).
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ran(ds), (std::set<std::string>{"terrain"}));
+}

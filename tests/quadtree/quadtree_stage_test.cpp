@@ -1,0 +1,175 @@
+// sylva-quadtree's library on synthetic inputs: a terrain folder (heightmap, tiles,
+// instance lists), meshes and a plant list written by the test.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "pipeline/formats/instance_list.h"
+#include "pipeline/formats/mesh_glb.h"
+#include "pipeline/terrain/heightfield.h"
+#include "pipeline/terrain/quadtree_grid.h"
+#include "stages/quadtree/quadtree_stage.h"
+
+namespace fs = std::filesystem;
+using namespace sylva;
+
+namespace {
+
+Mesh box_mesh(glm::vec3 lo, glm::vec3 hi) {
+  Mesh m;
+  m.name = "box";
+  MeshPrimitive p;
+  p.material = "bark";
+  p.positions = {lo, {hi.x, lo.y, lo.z}, {lo.x, hi.y, lo.z}, hi};
+  p.indices = {0, 1, 2, 1, 3, 2};
+  m.primitives.push_back(p);
+  return m;
+}
+
+struct Fixture {
+  fs::path dir;
+  Fixture(int depth, const std::string& plants) {
+    dir = fs::temp_directory_path() / ("sylva_qt_" + std::to_string(getpid()) + "_" +
+                                       std::to_string(depth) + "_" + std::to_string(plants.size()));
+    fs::remove_all(dir);
+    fs::create_directories(dir / "species");
+    write_file_atomic(dir / "species/oak.yaml", "grammar: {axiom: A}\nmin_iterations: 2\nmax_iterations: 4\nvariants: 2\n");
+    write_file_atomic(dir / "recipe.yaml",
+                      "sylva_recipe: 1\nname: qt\nterrain: {width: 40, depth: " + std::to_string(depth) +
+                          "}\nspecies:\n  - use: species/oak.yaml\n");
+    // Heightmap: h = x / 10 on a 2^D·4 + 1 grid.
+    int n = (1 << depth) * 4 + 1;
+    terrain::Heightfield hf(40, n);
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) hf.at(i, j) = static_cast<float>(hf.grid_coord(i) / 10);
+    write_heightmap_exr(dir / "terrain/heightmap.exr", hf);
+    terrain::QuadtreeGrid grid(40, depth);
+    for (int64_t k = 0; k < grid.node_count(); ++k)
+      write_mesh_glb(dir / "terrain/tiles" / (grid.key(k).name() + ".glb"),
+                     box_mesh({0, 0, 0}, {1, 0, 1}));
+    write_file_atomic(dir / "terrain/terrain.json", "{\"tiles\": {\"skirt_depth\": 0.5}}\n");
+    write_mesh_glb(dir / "terrain/ground_cover/grass_lod0.glb", box_mesh({-0.5f, 0, -0.5f}, {0.5f, 0.4f, 0.5f}));
+    // One grass instance in leaf (0, 0) and two in the last leaf.
+    int last = (1 << depth) - 1;
+    for (auto [i, j, count] : {std::tuple{0, 0, 1}, std::tuple{last, last, 2}}) {
+      InstanceList l;
+      l.tile_level = depth, l.tile_i = i, l.tile_j = j;
+      l.kinds = {"billboard"};
+      l.models = {{0, "grass", {"ground_cover/grass_lod0.glb"}}};
+      terrain::Bounds2 b = grid.bounds({depth, i, j});
+      for (int c = 0; c < count; ++c) {
+        Instance in;
+        in.id = static_cast<uint32_t>(i * 10 + c);
+        in.position = {float(b.centre_x()), 0.f, float(b.centre_z())};
+        in.scale = glm::vec3(2.0f);
+        l.instances.push_back(in);
+      }
+      write_instance_file(dir / "terrain/instances" / (terrain::TileKey{depth, i, j}.name() + ".inst"), l,
+                          InstanceFormat::kBinary);
+    }
+    for (const char* s : {"s0_v0", "s2_v1"})
+      for (int lod = 0; lod < 3; ++lod)
+        write_mesh_glb(dir / "mesh/oak" / (std::string(s) + "_lod" + std::to_string(lod) + ".glb"),
+                       box_mesh({-1, 0, -1}, {1, 8, 1}));
+    write_file_atomic(dir / "ecosystem/plants.csv", plants);
+  }
+  quadtree::Options options() const {
+    quadtree::Options o;
+    o.recipe = dir / "recipe.yaml";
+    o.terrain = dir / "terrain";
+    o.plants = dir / "ecosystem/plants.csv";
+    o.mesh = dir / "mesh";
+    o.out = dir / "quadtree/scene.sylvascene";
+    return o;
+  }
+};
+
+const char* kHeader =
+    "id,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,"
+    "crown_radius,crown_bottom,crown_top,trunk_radius\n";
+
+}  // namespace
+
+TEST(quadtree_stage, assembles_tiles_cover_and_trees) {
+  std::string plants = std::string(kHeader) +
+                       "3,oak,-15,-1.5,-15,10,0,2,0,1,0,0.5,8,1,1,8,0.1\n"
+                       "7,oak,15,1.5,15,150,2,4,1,0.5,1.5707963267948966,0.5,4,0.5,1,4,0.1\n";
+  Fixture f(2, plants);
+  quadtree::run(f.options());
+  scene::Scene s = scene::read_scene_file(f.dir / "quadtree/scene.sylvascene");
+  EXPECT_EQ(s.depth, 2);
+  EXPECT_EQ(s.nodes.size(), 21u);
+  ASSERT_EQ(s.trees.size(), 2u);
+  ASSERT_EQ(s.cover.size(), 3u);
+  ASSERT_EQ(s.models.size(), 3u);  // grass, oak s0_v0, oak s2_v1
+  // Paths are relative to the scene file's folder.
+  EXPECT_EQ(s.nodes[0].tile, "../terrain/tiles/L0_0_0.glb");
+  for (const auto& m : s.models) {
+    EXPECT_EQ(m.lods[0].rfind("../", 0), 0u) << m.lods[0];
+    if (m.kind == scene::ModelKind::kTree) { EXPECT_EQ(m.lods.size(), 3u); }
+  }
+  // The second plant: yaw 90° turns +x into -z; scale 0.5; its 8 m box becomes 4 m.
+  const scene::TreeInstance* t7 = nullptr;
+  for (const auto& t : s.trees)
+    if (t.plant_id == 7) t7 = &t;
+  ASSERT_NE(t7, nullptr);
+  glm::dvec3 x = t7->rotation * glm::dvec3(1, 0, 0);
+  EXPECT_NEAR(x.z, -1, 1e-12);
+  EXPECT_DOUBLE_EQ(t7->scale, 0.5);
+  EXPECT_EQ(s.models[t7->model].name, "oak/s2_v1");
+  // Node bounds: the last leaf holds plant 7 (top at 1.5 + 4) and terrain up to 2 m.
+  int64_t leaf = scene::Scene::index(2, 3, 3);
+  const auto& b = s.nodes[static_cast<size_t>(leaf)].bounds;
+  EXPECT_NEAR(b.max.y, 5.5, 1e-6);
+  EXPECT_EQ(s.nodes[static_cast<size_t>(leaf)].tree_count, 1u);
+  EXPECT_EQ(s.nodes[static_cast<size_t>(leaf)].cover_count, 2u);
+  // Heights: h = x/10 → leaf (0, *) spans x in [-20, -10]: min -2 minus the 0.5 m skirt.
+  const auto& b0 = s.nodes[static_cast<size_t>(scene::Scene::index(2, 0, 1))].bounds;
+  EXPECT_NEAR(b0.min.y, -2.5, 1e-6);
+  EXPECT_NEAR(b0.max.y, -1.0, 1e-6);
+  // The root covers everything.
+  EXPECT_NEAR(s.nodes[0].bounds.max.y, 6.5, 1e-6);  // plant 3: -1.5 + 8
+  EXPECT_NEAR(s.nodes[0].bounds.min.y, -2.5, 1e-6);
+}
+
+TEST(quadtree_stage, missing_mesh_and_bad_rows_are_input_errors) {
+  {
+    Fixture f(1, std::string(kHeader) + "1,oak,0,0,0,1,1,3,0,1,0,0.5,1,1,1,1,0.1\n");
+    try {
+      quadtree::build(f.options());
+      FAIL();
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("missing mesh of oak growth stage 1 variant 0"), std::string::npos) << e.what();
+    }
+  }
+  {
+    Fixture f(1, std::string(kHeader) + "1,oak,0,0,0,1,0,2,0,1,0,0.5,1,1,1,1,0.1\n2,oak,x,0,0,1,0,2,0\n");
+    try {
+      quadtree::build(f.options());
+      FAIL();
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("plants.csv:3:1"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(quadtree_stage, instance_limit_is_a_limit_error) {
+  Fixture f(1, std::string(kHeader) + "1,oak,0,0,0,1,0,2,0,1,0,0.5,1,1,1,1,0.1\n");
+  quadtree::Options o = f.options();
+  o.sets = {"quadtree.max_instances=2"};
+  EXPECT_THROW(quadtree::build(o), LimitError);
+  o.sets = {};
+  EXPECT_NO_THROW(quadtree::build(o));
+}
+
+TEST(quadtree_stage, output_is_deterministic) {
+  Fixture f(2, std::string(kHeader) + "1,oak,0,0,0,1,0,2,0,1,0,0.5,1,1,1,1,0.1\n");
+  std::string a = scene::encode_scene_binary(quadtree::build(f.options()));
+  std::string b = scene::encode_scene_binary(quadtree::build(f.options()));
+  EXPECT_EQ(a, b);
+}
