@@ -171,14 +171,23 @@ std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir,
   std::vector<Species*> all;
   for (auto& s : copy.species) all.push_back(&s);
   for (auto& s : copy.twig_species) all.push_back(&s);
-  for (Species* sp : all) {
-    Species& s = *sp;
-    if (lock_dir.empty()) continue;
+  // Every recipe-relative path is rewritten relative to the lock file's folder, so the
+  // lock reads the same files from where it lives (and no absolute path is written).
+  auto rebase = [&](std::string& path) {
+    if (lock_dir.empty() || path.empty() || std::filesystem::path(path).is_absolute()) return;
     std::error_code ec;
-    auto abs_file = std::filesystem::absolute(recipe_dir / s.use, ec);
+    auto abs_file = std::filesystem::absolute(recipe_dir / path, ec);
     auto abs_lock = std::filesystem::absolute(lock_dir, ec);
-    s.use = std::filesystem::relative(abs_file, abs_lock, ec).generic_string();
-  }
+    auto rel = std::filesystem::relative(abs_file, abs_lock, ec);
+    if (!ec && !rel.empty()) path = rel.generic_string();
+  };
+  for (Species* sp : all) rebase(sp->use);
+  for (auto& m : copy.terrain.ground_cover.models) rebase(m.path);
+  rebase(copy.render.camera.file);
+  // The HDRI may also be found in the source tree's recipes/ (the renderer's fallback):
+  // rebase it only when it exists beside the recipe.
+  if (!copy.render.hdri.empty() && std::filesystem::exists(recipe_dir / copy.render.hdri))
+    rebase(copy.render.hdri);
   params::YamlWriter w;
   w.raw_line(std::string("# resolved by ") + kGenerator + "; rerunnable as a recipe");
   copy.visit(w);
