@@ -1,7 +1,7 @@
 #version 450 core
 // Geometry pass: fills the G-buffer.
 //   0 albedo (RGBA8): rgb albedo, a specular strength
-//   1 shading normal (RGBA16F): world space, normal-mapped
+//   1 shading normal (RGBA16F): world space, normal-mapped; a = leaf translucency tau
 //   2 surface normal (RGBA16F): world space, interpolated mesh normal (ground truth)
 //   3 ids (RG32UI): semantic class, instance id
 // Two-sided surfaces (leaves, billboards) negate the normal on back faces; alpha-tested
@@ -19,7 +19,9 @@ uniform vec3 u_albedo;
 uniform float u_specular;
 uniform uint u_class;
 uniform int u_layer;
-uniform int u_flags;  // 1 alpha test, 2 two-sided, 4 normal map, 8 texture
+uniform int u_flags;  // 1 alpha test, 2 two-sided, 4 normal map, 8 texture, 16 translucent
+uniform vec3 u_sun_direction;  // unit, towards the sun
+uniform vec3 u_hl2_weights;    // half-life-2 basis map value (constant: no basis maps yet)
 
 layout(location = 0) out vec4 o_albedo;
 layout(location = 1) out vec4 o_shading_normal;
@@ -33,17 +35,30 @@ void main() {
   vec3 n = normalize(v_normal);
   if ((u_flags & 2) != 0 && !gl_FrontFacing) n = -n;
   vec3 shading = n;
+  vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
+  bool has_tangent = dot(t, t) > 1e-12;
+  t = has_tangent ? normalize(t) : normalize(cross(abs(n.y) < 0.99 ? vec3(0, 1, 0) : vec3(1, 0, 0), n));
+  vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
+  // Leaf translucency (Habel et al. 2007): tau = sum_i hl_i (l_TS . H_i), with the HL2
+  // basis pointing into the back hemisphere of the viewed side (n faces the viewer here),
+  // so tau > 0 only when the sun is behind the visible side.
+  float tau = 0.0;
+  if ((u_flags & 16) != 0) {
+    vec3 l = vec3(dot(u_sun_direction, t), dot(u_sun_direction, b), dot(u_sun_direction, n));
+    const vec3 h1 = vec3(-0.40824829, -0.70710678, -0.57735027);
+    const vec3 h2 = vec3(-0.40824829, 0.70710678, -0.57735027);
+    const vec3 h3 = vec3(0.81649658, 0.0, -0.57735027);
+    tau = max(u_hl2_weights.x * dot(l, h1) + u_hl2_weights.y * dot(l, h2) +
+              u_hl2_weights.z * dot(l, h3), 0.0);
+  }
   if ((u_flags & 4) != 0) {
-    vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
-    if (dot(t, t) > 1e-12) {
-      t = normalize(t);
-      vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
+    if (has_tangent) {
       vec3 tn = texture(u_normal_maps, vec3(v_uv, float(u_layer))).xyz * 2.0 - 1.0;
       shading = normalize(mat3(t, b, n) * tn);
     }
   }
   o_albedo = vec4(u_albedo * tex.rgb, u_specular);
-  o_shading_normal = vec4(shading, 0.0);
+  o_shading_normal = vec4(shading, tau);
   o_surface_normal = vec4(n, 0.0);
   o_ids = uvec2(u_class, v_instance_id);
 }

@@ -2,13 +2,14 @@
 // Lighting pass: Blinn-Phong with the sun as a directional light and a 3×3 PCF shadow
 // lookup, positions reconstructed from the 32-bit depth buffer; sky pixels (depth 0,
 // reversed Z) take the HDRI radiance along the view ray. Output: linear HDR.
-// The lighting-effects passes (SSAO, translucency, scattering) are separate passes that
-// will feed extra inputs into this one (see stages/render/passes.h).
+// Effects: the blurred SSAO scales the ambient term; the leaf translucency tau (G-buffer
+// shading-normal alpha) adds a shadowed back-lighting term; scattering is a later pass.
 layout(binding = 0) uniform sampler2D u_depth;
 layout(binding = 1) uniform sampler2D u_albedo;
 layout(binding = 2) uniform sampler2D u_shading_normal;
 layout(binding = 3) uniform sampler2DShadow u_shadow_map;
 layout(binding = 4) uniform samplerCube u_sky;
+layout(binding = 5) uniform sampler2D u_ao;   // blurred SSAO (read when u_ssao != 0)
 
 uniform mat4 u_world_from_clip;
 uniform mat4 u_light_from_world;   // shadow map clip space (orthographic, depth 0..1)
@@ -22,6 +23,8 @@ uniform float u_shadow_texel;      // 1 / shadow map size
 uniform float u_sky_strength;
 uniform int u_shadows;             // 0 = no shadow map
 uniform vec2 u_viewport;
+uniform int u_ssao;                // 1: ambient term alpha * L_ao * c_d
+uniform float u_translucency;      // beta * sqrt(3 / (2 pi)); 0 = off
 
 out vec4 o_hdr;
 
@@ -59,7 +62,13 @@ void main() {
   vec3 l = u_sun_direction;
   vec3 h = normalize(l + v);
   float s = shadow_factor(world, n);
-  vec3 c = u_ambient * albedo.rgb;
+  float ao = u_ssao != 0 ? texelFetch(u_ao, px, 0).r : 1.0;
+  vec3 c = u_ambient * ao * albedo.rgb;
+  // leaf translucency: beta sqrt(3/2pi) tau c_t c_S, attenuated by the shadow map seen from
+  // the lit (back) side of the leaf; c_t = the leaf albedo (no translucency maps yet)
+  float tau = texelFetch(u_shading_normal, px, 0).a;
+  if (u_translucency > 0.0 && tau > 0.0)
+    c += u_translucency * tau * (1.0 - shadow_factor(world, -n)) * u_sun_colour * albedo.rgb;
   c += (1.0 - s) * max(dot(n, l), 0.0) * u_sun_colour * albedo.rgb;
   c += (1.0 - s) * pow(max(dot(n, h), 0.0), u_specular_power) * u_sun_colour * albedo.a;
   o_hdr = vec4(c, 1.0);

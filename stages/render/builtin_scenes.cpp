@@ -317,7 +317,69 @@ RenderScene make_forest_scene(const ForestSpec& spec, uint64_t seed) {
   return s;
 }
 
+RenderScene make_corner_scene() {
+  RenderScene s;
+  s.name = "builtin:corner";
+  RenderMesh rm;
+  rm.mesh.name = "corner";
+  MeshPrimitive p = primitive("plain");
+  p.double_sided = true;
+  // floor 20 m square, walls 6 m long and 3 m high along +x (z = 0) and +z (x = 0)
+  add_quad(p, {-10, 0, 10}, {10, 0, 10}, {10, 0, -10}, {-10, 0, -10}, {0, 1, 0}, {1, 0, 0});
+  add_quad(p, {0, 0, 0}, {6, 0, 0}, {6, 3, 0}, {0, 3, 0}, {0, 0, 1}, {1, 0, 0});
+  add_quad(p, {0, 0, 6}, {0, 0, 0}, {0, 3, 0}, {0, 3, 6}, {1, 0, 0}, {0, 0, -1});
+  rm.mesh.primitives.push_back(std::move(p));
+  s.meshes.push_back(std::move(rm));
+  DrawBatch b;
+  b.kind = BatchKind::kTerrain;
+  b.lods = {0};
+  b.world_from_object = {glm::mat4(1)};
+  b.instance_ids = {kTerrainIdBase};
+  s.batches.push_back(b);
+  s.finalize();
+  return s;
+}
+
+RenderScene make_leaf_scene(bool occluder) {
+  RenderScene s;
+  s.name = occluder ? "builtin:leaf-shadowed" : "builtin:leaf";
+  RenderMesh leaf;
+  leaf.mesh.name = "leaf";
+  MeshPrimitive p = primitive("leaf");
+  p.double_sided = true;
+  add_quad(p, {0.5f, 1.5f, 0}, {-0.5f, 1.5f, 0}, {-0.5f, 2.5f, 0}, {0.5f, 2.5f, 0}, {0, 0, -1},
+           {-1, 0, 0});
+  leaf.mesh.primitives.push_back(std::move(p));
+  s.meshes.push_back(std::move(leaf));
+  DrawBatch b;
+  b.kind = BatchKind::kTree;
+  b.lods = {0};
+  b.world_from_object = {glm::mat4(1)};
+  b.instance_ids = {7};
+  s.batches.push_back(b);
+  if (occluder) {
+    RenderMesh board;
+    board.mesh.name = "board";
+    MeshPrimitive q = primitive("plain");
+    q.double_sided = true;
+    add_quad(q, {3, 1.5f, 3}, {-3, 1.5f, 3}, {-3, 5.5f, 3}, {3, 5.5f, 3}, {0, 0, -1}, {-1, 0, 0});
+    board.mesh.primitives.push_back(std::move(q));
+    s.meshes.push_back(std::move(board));
+    DrawBatch o;
+    o.kind = BatchKind::kTree;
+    o.lods = {1};
+    o.world_from_object = {glm::mat4(1)};
+    o.instance_ids = {8};
+    s.batches.push_back(o);
+  }
+  s.finalize();
+  return s;
+}
+
 RenderScene make_builtin_scene(const std::string& name, uint64_t seed) {
+  if (name == "builtin:corner") return make_corner_scene();
+  if (name == "builtin:leaf") return make_leaf_scene(false);
+  if (name == "builtin:leaf-shadowed") return make_leaf_scene(true);
   if (name == "builtin:plane") return make_plane_scene(2000);
   if (name == "builtin:trunk") return make_trunk_scene({0, 0, 6}, 0.5, 20, 42);
   if (name == "builtin:forest") return make_forest_scene(ForestSpec{}, seed);
@@ -332,7 +394,8 @@ RenderScene make_builtin_scene(const std::string& name, uint64_t seed) {
   }
   throw InputError(SourceLoc{"--scene", 0, 0},
                    "unknown scene '" + name +
-                       "' (expected builtin:plane, builtin:trunk, builtin:forest or builtin:forest-small)");
+                       "' (expected builtin:plane, builtin:trunk, builtin:corner, builtin:leaf, "
+                       "builtin:leaf-shadowed, builtin:forest or builtin:forest-small)");
 }
 
 }  // namespace sylva::render

@@ -36,6 +36,13 @@ struct ForestSpec {
 // Deterministic in (spec, seed).
 RenderScene make_forest_scene(const ForestSpec& spec, uint64_t seed);
 
+// Effect test scenes: "builtin:corner" (20 m floor at y = 0 and two 3 m walls meeting at
+// the origin along +x and +z), "builtin:leaf" (a 1 m leaf quad at z = 0 centred at
+// (0, 2, 0), front facing -z, instance 7) and "builtin:leaf-shadowed" (plus an opaque 6 × 4 m
+// board at z = 3, y 1.5..5.5, instance 8, shading the leaf from a sun towards +z and up).
+RenderScene make_corner_scene();
+RenderScene make_leaf_scene(bool occluder);
+
 // "builtin:plane" (4 km square at y = 0), "builtin:trunk" (the plane plus a bark cylinder
 // of radius 0.5 m and height 20 m standing at (0, 0, 6), instance id 42), "builtin:forest"
 // (the default proportions) or "builtin:forest-small" (30 m, 16 tiles, 12 trees: tests);

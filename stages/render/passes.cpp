@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <utility>
 
 #include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/rng.h"
 #include "stages/render/materials.h"
 
 namespace sylva::render {
@@ -36,6 +39,7 @@ int material_flags(const Material& m) {
   if (m.double_sided) f |= 2;
   if (has_normal_map(m.texture)) f |= 4;
   if (m.texture != BuiltinTexture::kNone) f |= 8;
+  if (m.cls == SemanticClass::kLeaves) f |= 16;  // translucent leaf
   return f;
 }
 
@@ -189,6 +193,11 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
   surface_normal = make_texture_2d(GL_RGBA16F, w, h);
   ids = make_texture_2d(GL_RG32UI, w, h);
   depth = make_texture_2d(GL_DEPTH_COMPONENT32F, w, h);
+  // SSAO samples depth bilinearly (texelFetch elsewhere ignores the filter)
+  glTextureParameteri(depth.get(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTextureParameteri(depth.get(), GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(depth.get(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(depth.get(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   fbo = make_framebuffer();
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT0, albedo.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT1, shading_normal.get(), 0);
@@ -243,7 +252,8 @@ uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::ma
 GeometryPass::GeometryPass() { program_ = make_program("geometry.vert", "geometry.frag"); }
 
 uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
-                           const glm::mat4& clip_from_world) {
+                           const glm::mat4& clip_from_world, const glm::vec3& sun_direction,
+                           bool translucency) {
   glBindFramebuffer(GL_FRAMEBUFFER, g.fbo.get());
   glViewport(0, 0, g.width, g.height);
   glEnable(GL_DEPTH_TEST);
@@ -259,6 +269,10 @@ uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
   glClearNamedFramebufferfv(g.fbo.get(), GL_DEPTH, 0, &depth_clear);
   glUseProgram(program_.get());
   set_uniform(program_.get(), "u_clip_from_world", clip_from_world);
+  set_uniform(program_.get(), "u_sun_direction", sun_direction);
+  // no half-life-2 basis maps in the built-in textures: the reference's constant 0.5
+  const float hl = translucency ? 0.5f : 0.0f;
+  set_uniform(program_.get(), "u_hl2_weights", glm::vec3(hl));
   scene.bind_textures();
   scene.upload_instances(list);
   uint64_t tris = scene.draw(list, program_.get(), false);
@@ -348,6 +362,10 @@ void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderS
   set_uniform(p, "u_shadow_texel", 1.0f / static_cast<float>(in.shadow_size));
   set_uniform(p, "u_sky_strength", static_cast<float>(s.sky_strength));
   set_uniform(p, "u_shadows", s.shadow_map_size > 0 ? 1 : 0);
+  set_uniform(p, "u_ssao", in.ao != 0 ? 1 : 0);
+  // Habel et al.'s normalisation sqrt(3 / (2 pi)) (the reference omits it)
+  const double translucency = s.translucency ? s.translucency_factor * std::sqrt(3.0 / (2.0 * 3.14159265358979323846)) : 0.0;
+  set_uniform(p, "u_translucency", static_cast<float>(translucency));
   glProgramUniform2f(p, glGetUniformLocation(p, "u_viewport"), static_cast<float>(g.width),
                      static_cast<float>(g.height));
   glBindTextureUnit(0, g.depth.get());
@@ -355,12 +373,148 @@ void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderS
   glBindTextureUnit(2, g.shading_normal.get());
   glBindTextureUnit(3, in.shadow_map);
   glBindTextureUnit(4, in.sky);
+  glBindTextureUnit(5, in.ao);
   glBindVertexArray(empty_vao);
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glBindVertexArray(0);
   glEnable(GL_CULL_FACE);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   check_gl("lighting pass");
+}
+
+// ---- SSAO -----------------------------------------------------------------------------
+
+std::vector<glm::vec4> make_ssao_kernel(int kernel_size) {
+  SYLVA_CHECK(kernel_size >= 1 && kernel_size <= kMaxSsaoKernel);
+  std::vector<glm::vec4> k(kMaxSsaoKernel, glm::vec4(0));
+  RandomStream rng(0x55a0'6e12ULL, {static_cast<uint64_t>(kernel_size)});
+  for (int i = 0; i < kernel_size; ++i) {
+    glm::dvec3 d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0, 1));
+    if (glm::length(d) < 1e-6) d = {0, 0, 1};
+    d = glm::normalize(d) * rng.next_double();
+    double f = static_cast<double>(i) / kernel_size;
+    d *= 0.1 + 0.9 * f * f;  // more samples near the centre
+    k[i] = glm::vec4(glm::vec3(d), 0.0f);
+  }
+  return k;
+}
+
+SsaoPass::SsaoPass(int width, int height, int kernel_size)
+    : width_(width), height_(height), kernel_size_(kernel_size) {
+  raw_ = make_texture_2d(GL_R16F, width, height);
+  blurred_ = make_texture_2d(GL_R16F, width, height);
+  raw_fbo_ = make_framebuffer();
+  blurred_fbo_ = make_framebuffer();
+  for (auto [fbo, tex] : {std::pair{raw_fbo_.get(), raw_.get()}, std::pair{blurred_fbo_.get(), blurred_.get()}}) {
+    glNamedFramebufferTexture(fbo, GL_COLOR_ATTACHMENT0, tex, 0);
+    glNamedFramebufferDrawBuffer(fbo, GL_COLOR_ATTACHMENT0);
+    if (glCheckNamedFramebufferStatus(fbo, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw InternalError("the SSAO framebuffer is incomplete");
+  }
+  const std::vector<glm::vec4> kernel = make_ssao_kernel(kernel_size);
+  kernel_ = make_buffer();
+  glNamedBufferStorage(kernel_.get(), static_cast<GLsizeiptr>(kernel.size() * sizeof(glm::vec4)),
+                       kernel.data(), 0);
+  // 4x4 rotations: (cos a, sin a), a from a stream per texel
+  std::vector<float> noise(16 * 2);
+  for (int i = 0; i < 16; ++i) {
+    RandomStream rng(0x55a0'0015eULL, {static_cast<uint64_t>(i)});
+    double a = rng.uniform(0, 2 * 3.14159265358979323846);
+    noise[i * 2] = static_cast<float>(std::cos(a));
+    noise[i * 2 + 1] = static_cast<float>(std::sin(a));
+  }
+  noise_ = make_texture_2d(GL_RG32F, 4, 4);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTextureSubImage2D(noise_.get(), 0, 0, 0, 4, 4, GL_RG, GL_FLOAT, noise.data());
+  program_ = make_program("fullscreen.vert", "ssao.frag");
+  blur_program_ = make_program("fullscreen.vert", "ssao_blur.frag");
+  check_gl("SSAO set-up");
+}
+
+void SsaoPass::run(const GBuffer& g, const glm::mat4& clip_from_world, const RenderSettings& s,
+                   GLuint empty_vao) {
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glViewport(0, 0, width_, height_);
+  glBindVertexArray(empty_vao);
+  GLuint p = program_.get();
+  glBindFramebuffer(GL_FRAMEBUFFER, raw_fbo_.get());
+  glUseProgram(p);
+  set_uniform(p, "u_kernel_size", kernel_size_);
+  set_uniform(p, "u_radius", static_cast<float>(s.ssao_radius));
+  set_uniform(p, "u_bias", static_cast<float>(s.ssao_bias));
+  set_uniform(p, "u_clip_from_world", clip_from_world);
+  set_uniform(p, "u_world_from_clip", glm::inverse(clip_from_world));
+  glProgramUniform2f(p, glGetUniformLocation(p, "u_viewport"), static_cast<float>(width_),
+                     static_cast<float>(height_));
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, kernel_.get());
+  glBindTextureUnit(0, g.depth.get());
+  glBindTextureUnit(1, g.surface_normal.get());
+  glBindTextureUnit(2, noise_.get());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindFramebuffer(GL_FRAMEBUFFER, blurred_fbo_.get());
+  glUseProgram(blur_program_.get());
+  set_uniform(blur_program_.get(), "u_size", s.ssao_blur);
+  glBindTextureUnit(0, raw_.get());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindBufferBase(GL_UNIFORM_BUFFER, 0, 0);
+  glBindVertexArray(0);
+  glEnable(GL_CULL_FACE);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_gl("SSAO pass");
+}
+
+// ---- scattering -----------------------------------------------------------------------
+
+ScatterPass::ScatterPass(int width, int height) {
+  hdr_ = make_texture_2d(GL_RGBA16F, width, height);
+  fbo_ = make_framebuffer();
+  glNamedFramebufferTexture(fbo_.get(), GL_COLOR_ATTACHMENT0, hdr_.get(), 0);
+  glNamedFramebufferDrawBuffer(fbo_.get(), GL_COLOR_ATTACHMENT0);
+  glNamedFramebufferReadBuffer(fbo_.get(), GL_COLOR_ATTACHMENT0);
+  if (glCheckNamedFramebufferStatus(fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw InternalError("the scattering framebuffer is incomplete");
+  occlusion_ = make_texture_2d(GL_RGBA16F, width, height);
+  glTextureParameteri(occlusion_.get(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_BORDER);
+  glTextureParameteri(occlusion_.get(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_BORDER);
+  const float black[4] = {0, 0, 0, 0};
+  glTextureParameterfv(occlusion_.get(), GL_TEXTURE_BORDER_COLOR, black);
+  occlusion_fbo_ = make_framebuffer();
+  glNamedFramebufferTexture(occlusion_fbo_.get(), GL_COLOR_ATTACHMENT0, occlusion_.get(), 0);
+  glNamedFramebufferDrawBuffer(occlusion_fbo_.get(), GL_COLOR_ATTACHMENT0);
+  if (glCheckNamedFramebufferStatus(occlusion_fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+    throw InternalError("the scattering occlusion framebuffer is incomplete");
+  program_ = make_program("fullscreen.vert", "scatter.frag");
+  occlusion_program_ = make_program("fullscreen.vert", "occlusion.frag");
+}
+
+void ScatterPass::run(GLuint hdr, const GBuffer& g, const glm::vec2& sun_pixel,
+                      const RenderSettings& s, GLuint empty_vao) {
+  glViewport(0, 0, g.width, g.height);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glBindVertexArray(empty_vao);
+  glBindFramebuffer(GL_FRAMEBUFFER, occlusion_fbo_.get());
+  glUseProgram(occlusion_program_.get());
+  set_uniform(occlusion_program_.get(), "u_max_brightness", static_cast<float>(s.scatter_max_brightness));
+  glBindTextureUnit(0, hdr);
+  glBindTextureUnit(1, g.depth.get());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.get());
+  GLuint p = program_.get();
+  glUseProgram(p);
+  glProgramUniform2f(p, glGetUniformLocation(p, "u_sun"), sun_pixel.x, sun_pixel.y);
+  set_uniform(p, "u_samples", s.scatter_samples);
+  set_uniform(p, "u_density", static_cast<float>(s.scatter_density));
+  set_uniform(p, "u_decay", static_cast<float>(s.scatter_decay));
+  set_uniform(p, "u_exposure", static_cast<float>(s.scatter_exposure));
+  glBindTextureUnit(0, hdr);
+  glBindTextureUnit(1, occlusion_.get());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  glEnable(GL_CULL_FACE);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  check_gl("scattering pass");
 }
 
 // ---- tone mapping ---------------------------------------------------------------------

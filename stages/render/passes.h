@@ -66,7 +66,10 @@ class ShadowPass {
 class GeometryPass {
  public:
   GeometryPass();
-  uint64_t run(GpuScene& scene, const DrawList& list, GBuffer& g, const glm::mat4& clip_from_world);
+  // `sun_direction` (unit, towards the sun) feeds the leaf translucency factor tau written
+  // into the shading normal's alpha (0 when `translucency` is off).
+  uint64_t run(GpuScene& scene, const DrawList& list, GBuffer& g, const glm::mat4& clip_from_world,
+               const glm::vec3& sun_direction, bool translucency);
 
  private:
   Program program_;
@@ -88,6 +91,7 @@ struct LightingInputs {
   GLuint shadow_map = 0;  // 0: no shadows
   int shadow_size = 1;
   GLuint sky = 0;
+  GLuint ao = 0;  // blurred SSAO; 0: no SSAO
 };
 
 class LightingPass {
@@ -101,6 +105,41 @@ class LightingPass {
   Texture hdr_;
   Framebuffer fbo_;
   Program program_;
+};
+
+// SSAO into a single-channel target, then the box blur into a second one. The kernel
+// (kernel_size <= kMaxSsaoKernel samples in a 128-entry std140 uniform block) and the 4x4
+// rotation noise are fixed at construction from RandomStreams keyed by constant ids.
+class SsaoPass {
+ public:
+  SsaoPass(int width, int height, int kernel_size);
+  void run(const GBuffer& g, const glm::mat4& clip_from_world, const RenderSettings& s,
+           GLuint empty_vao);
+  GLuint result() const { return blurred_.get(); }
+
+ private:
+  int width_, height_, kernel_size_;
+  Texture raw_, blurred_, noise_;
+  Framebuffer raw_fbo_, blurred_fbo_;
+  Buffer kernel_;
+  Program program_, blur_program_;
+};
+
+// Volumetric light scattering (Mitchell 2007): the occlusion buffer (sky only, clamped to
+// s_max), then the radial blur towards the sun added to the lit HDR image.
+class ScatterPass {
+ public:
+  ScatterPass(int width, int height);
+  // `sun_pixel`: the projected sun in window pixels (caller checks that it is in front).
+  void run(GLuint hdr, const GBuffer& g, const glm::vec2& sun_pixel, const RenderSettings& s,
+           GLuint empty_vao);
+  GLuint hdr() const { return hdr_.get(); }
+  GLuint fbo() const { return fbo_.get(); }
+
+ private:
+  Texture hdr_, occlusion_;
+  Framebuffer fbo_, occlusion_fbo_;
+  Program program_, occlusion_program_;
 };
 
 class TonemapPass {

@@ -243,6 +243,11 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
   }
   fs::path hdri = resolve_hdri(st.params().hdri, st.loaded.dir);
   EquirectImage sky = read_equirect(hdri);
+  if (settings.sun_from_hdri) {
+    settings.sun_direction = sun_from_sky(sky);
+    log::info("sun from ", hdri.string(), ": (", settings.sun_direction.x, ", ",
+              settings.sun_direction.y, ", ", settings.sun_direction.z, ")");
+  }
   std::vector<int> frames;
   if (!opt.stdin_mode) {
     frames = parse_frames(opt.frames.empty() ? st.params().frames : opt.frames,

@@ -38,6 +38,27 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   s.sun_colour = p.sun_colour;
   s.sky_strength = p.sky_strength;
   s.sky_resolution = p.sky_resolution > 0 ? p.sky_resolution : (high ? 512 : 256);
+  auto on = [&](const std::string& v, bool preset) { return v == "auto" ? preset : v == "true"; };
+  // presets: low switches the two costly screen-space effects off; translucency is one term
+  s.ssao = on(p.ssao.enabled, high);
+  s.ssao_kernel = p.ssao.kernel_size > 0 ? p.ssao.kernel_size : (high ? 32 : 16);
+  if (s.ssao_kernel > kMaxSsaoKernel)
+    throw InputError(SourceLoc{"render.ssao.kernel_size", 0, 0},
+                     "'render.ssao.kernel_size' (" + std::to_string(s.ssao_kernel) +
+                         ") exceeds the supported maximum of " + std::to_string(kMaxSsaoKernel));
+  s.ssao_radius = p.ssao.radius, s.ssao_bias = p.ssao.bias, s.ssao_blur = p.ssao.blur;
+  s.translucency = on(p.translucency.enabled, true);
+  s.translucency_factor = p.translucency.factor;
+  s.scattering = on(p.scattering.enabled, high);
+  s.scatter_samples = p.scattering.samples > 0 ? p.scattering.samples : (high ? 100 : 50);
+  if (s.scatter_samples > kMaxScatterSamples)
+    throw InputError(SourceLoc{"render.scattering.samples", 0, 0},
+                     "'render.scattering.samples' (" + std::to_string(s.scatter_samples) +
+                         ") exceeds the supported maximum of " + std::to_string(kMaxScatterSamples));
+  s.scatter_density = p.scattering.density, s.scatter_decay = p.scattering.decay;
+  s.scatter_exposure = p.scattering.exposure;
+  s.scatter_max_brightness = p.scattering.max_brightness;
+  s.sun_from_hdri = p.sun.from_hdri;
   return s;
 }
 
@@ -130,6 +151,8 @@ struct Renderer::Impl {
   SkyCube sky;
   LightingPass lighting;
   TonemapPass tonemap;
+  std::unique_ptr<SsaoPass> ssao;        // when settings.ssao
+  std::unique_ptr<ScatterPass> scatter;  // when settings.scattering
   VertexArray empty_vao;
   InstanceVisibility default_visibility;
   Visibility* visibility;
@@ -146,6 +169,8 @@ struct Renderer::Impl {
       : settings(s), scene(sc), gpu(sc), gbuffer(s.width, s.height), shadow(s.shadow_map_size),
         sky(sky_image, s.sky_resolution), lighting(s.width, s.height), tonemap(s.width, s.height),
         empty_vao(make_vertex_array()), visibility(v ? v : &default_visibility) {
+    if (s.ssao) ssao = std::make_unique<SsaoPass>(s.width, s.height, s.ssao_kernel);
+    if (s.scattering) scatter = std::make_unique<ScatterPass>(s.width, s.height);
     light_from_world = fit_light();
   }
 
@@ -223,8 +248,14 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   pt.draws = im.list.draws.size();
   pt.instances = im.list.instances.size();
   lap(&pt.cull_ms);
-  pt.triangles = im.geometry.run(im.gpu, im.list, im.gbuffer, glm::mat4(view.clip_from_world));
+  const glm::mat4 clip_from_world(view.clip_from_world);
+  const glm::vec3 sun(glm::normalize(s.sun_direction));
+  pt.triangles = im.geometry.run(im.gpu, im.list, im.gbuffer, clip_from_world, sun, s.translucency);
   lap(&pt.geometry_ms);
+  if (im.ssao) {
+    im.ssao->run(im.gbuffer, clip_from_world, s, im.empty_vao.get());
+    lap(&pt.ssao_ms);
+  }
 
   LightingInputs in;
   in.world_from_clip = glm::mat4(glm::inverse(view.clip_from_world));
@@ -233,9 +264,22 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   in.shadow_map = im.shadow.map();
   in.shadow_size = im.shadow.size();
   in.sky = im.sky.cube();
+  in.ao = im.ssao ? im.ssao->result() : 0;
   im.lighting.run(im.gbuffer, in, s, im.empty_vao.get());
   lap(&pt.lighting_ms);
-  im.tonemap.run(im.lighting.hdr(), s, im.empty_vao.get());
+  GLuint final_hdr = im.lighting.hdr(), final_fbo = im.lighting.fbo();
+  if (im.scatter) {
+    // the sun as a point at infinity; no rays when it is behind the camera (clip w <= 0)
+    const glm::dvec4 c = view.clip_from_world * glm::dvec4(glm::normalize(s.sun_direction), 0.0);
+    if (c.w > 0) {
+      const glm::vec2 sun_pixel(static_cast<float>((c.x / c.w * 0.5 + 0.5) * s.width),
+                                static_cast<float>((c.y / c.w * 0.5 + 0.5) * s.height));
+      im.scatter->run(final_hdr, im.gbuffer, sun_pixel, s, im.empty_vao.get());
+      final_hdr = im.scatter->hdr(), final_fbo = im.scatter->fbo();
+    }
+    lap(&pt.scatter_ms);
+  }
+  im.tonemap.run(final_hdr, s, im.empty_vao.get());
   lap(&pt.post_ms);
 
   // read back (GL rows are bottom-up; FrameImage rows are top-down)
@@ -243,8 +287,8 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   const size_t n = static_cast<size_t>(w) * h;
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   im.hdr_rows.resize(n * 4);
-  glNamedFramebufferReadBuffer(im.lighting.fbo(), GL_COLOR_ATTACHMENT0);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, im.lighting.fbo());
+  glNamedFramebufferReadBuffer(final_fbo, GL_COLOR_ATTACHMENT0);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, final_fbo);
   glReadPixels(0, 0, w, h, GL_RGBA, GL_HALF_FLOAT, im.hdr_rows.data());
   glBindFramebuffer(GL_READ_FRAMEBUFFER, im.gbuffer.fbo.get());
   im.normal_rows.resize(n * 3);

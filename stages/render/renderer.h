@@ -4,7 +4,14 @@
 //               quadtree's selection through the scene library)
 //   shadow      orthographic depth map fitted to the scene box, rendered once (static sun)
 //   geometry    instanced pooled meshes into float G-buffers + a 32-bit float depth buffer
-//   lighting    Blinn-Phong sun + ambient + 3×3 PCF shadows; HDRI sky on empty pixels
+//   ssao        (render.ssao) normal-oriented hemisphere kernel (<= 128 samples, uniform
+//               block), 4×4 noise rotation, box blur → L_ao in the ambient term α·L_ao·c_d
+//   lighting    Blinn-Phong sun + ambient + 3×3 PCF shadows; HDRI sky on empty pixels;
+//               leaf translucency (render.translucency) β·√(3/2π)·τ·c_t·c_S·(1 − s), τ from
+//               the HL2 basis in the geometry pass (G-buffer shading-normal alpha)
+//   scattering  (render.scattering) Mitchell's radial blur of the sky-only occlusion towards
+//               the projected sun, per-sample clamp to s_max; skipped when the sun is behind
+//               the camera (clip w <= 0)
 //   post        exposure tone mapping 1 - exp(-E c) and gamma for the preview
 //   readback    colour, depth, normals, class, instance id into a FrameImage
 // Every GL object is created in the constructor and deleted in the destructor; render()
@@ -16,6 +23,7 @@
 #include <vector>
 
 #include <glm/mat4x4.hpp>
+#include <glm/vec4.hpp>
 
 #include "pipeline/recipe/render_params.h"
 #include "stages/render/camera.h"
@@ -23,6 +31,15 @@
 #include "stages/render/render_scene.h"
 
 namespace sylva::render {
+
+// Size of the SSAO kernel buffer (a std140 uniform block of vec4): kernels up to this size.
+inline constexpr int kMaxSsaoKernel = 128;
+inline constexpr int kMaxScatterSamples = 1024;
+
+// The SSAO kernel as uploaded: kMaxSsaoKernel vec4 (xyz, w = 0), the first `kernel_size`
+// used: hemisphere (z >= 0) directions of length U[0,1) x lerp(0.1, 1, (i/n)^2), from a
+// RandomStream keyed by the kernel size (deterministic, thread-independent).
+std::vector<glm::vec4> make_ssao_kernel(int kernel_size);
 
 // RenderParams with the quality preset applied (fields that were 0 take the preset value).
 struct RenderSettings {
@@ -36,6 +53,18 @@ struct RenderSettings {
   glm::dvec3 sun_direction{0.25, 1, -0.25}, sun_colour{3.8, 3.3, 3.2};
   double sky_strength = 1;
   int sky_resolution = 512;
+  // lighting effects (issue 9); the presets are in RenderSettings::from
+  bool ssao = true;
+  int ssao_kernel = 32;  // <= kMaxSsaoKernel
+  double ssao_radius = 0.5, ssao_bias = 0.025;
+  int ssao_blur = 4;
+  bool translucency = true;
+  double translucency_factor = 0.1;
+  bool scattering = true;
+  int scatter_samples = 100;  // <= kMaxScatterSamples
+  double scatter_density = 1.3, scatter_decay = 0.99, scatter_exposure = 0.0015,
+         scatter_max_brightness = 100;
+  bool sun_from_hdri = false;
 
   // Throws InputError naming the keys when constraints across fields fail (near < far).
   static RenderSettings from(const RenderParams& p);
@@ -81,7 +110,7 @@ void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out);
 
 struct PassTimes {
   double shadow_ms = 0, geometry_ms = 0, lighting_ms = 0, post_ms = 0, readback_ms = 0,
-         cull_ms = 0, total_ms = 0;
+         cull_ms = 0, total_ms = 0, ssao_ms = 0, scatter_ms = 0;
   uint64_t triangles = 0, draws = 0, instances = 0;         // geometry pass
   uint64_t shadow_triangles = 0;                            // shadow pass (when it ran)
 };

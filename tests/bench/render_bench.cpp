@@ -1,5 +1,8 @@
 // sylva-render benchmark: per-pass times and triangles of a 1400×780 frame of the built-in
-// default-proportion forest, low and high quality, LP_NUM_THREADS 1 and 2.
+// default-proportion forest, low and high quality (and high with every effect off, so the
+// effect passes can be compared), LP_NUM_THREADS 1 and 2. The sun is low and ahead of the
+// start view (0.2, 0.4, 1) so that the scattering pass runs there; its median is over the
+// frames where the sun was in front.
 // Usage: render_bench [--frames N] [--width W --height H]
 // The parent re-runs itself once per configuration (llvmpipe reads LP_NUM_THREADS when the
 // context is created) and prints one table. Figures go to BENCHMARKS.md "## Rendering".
@@ -32,7 +35,11 @@ int child(const std::string& quality, int frames, int width, int height) {
   RenderScene scene = make_builtin_scene("builtin:forest", 1);
   double scene_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   sylva::RenderParams params;
-  params.width = width, params.height = height, params.quality = quality;
+  const bool effects_off = quality == "high-off";
+  params.width = width, params.height = height, params.quality = effects_off ? "high" : quality;
+  params.sun_direction = {0.2, 0.4, 1.0};
+  if (effects_off)
+    params.ssao.enabled = params.translucency.enabled = params.scattering.enabled = "false";
   RenderSettings settings = RenderSettings::from(params);
   EquirectImage sky = read_equirect(std::filesystem::path(SYLVA_SOURCE_DIR) / "recipes/hdri/forest.exr");
   t0 = std::chrono::steady_clock::now();
@@ -48,7 +55,7 @@ int child(const std::string& quality, int frames, int width, int height) {
   FrameImage img;
   PassTimes first;
   renderer.render(views[0], img, &first);  // JIT + shadow map
-  std::vector<double> geo, light, post, read, cull, total, write;
+  std::vector<double> geo, light, post, read, cull, total, write, ssao, scatter;
   uint64_t tris = 0, tris_max = 0;
   for (int rep = 0; rep < 2; ++rep)
     for (const CameraView& v : views) {
@@ -56,6 +63,8 @@ int child(const std::string& quality, int frames, int width, int height) {
       renderer.render(v, img, &t);
       geo.push_back(t.geometry_ms), light.push_back(t.lighting_ms), post.push_back(t.post_ms);
       read.push_back(t.readback_ms), cull.push_back(t.cull_ms), total.push_back(t.total_ms);
+      ssao.push_back(t.ssao_ms);
+      if (t.scatter_ms > 0.5) scatter.push_back(t.scatter_ms);
       tris += t.triangles, tris_max = std::max(tris_max, t.triangles);
       auto w0 = std::chrono::steady_clock::now();
       FrameMeta meta;
@@ -64,8 +73,9 @@ int child(const std::string& quality, int frames, int width, int height) {
       write.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
     }
   const char* lp = std::getenv("LP_NUM_THREADS");
-  std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
-              quality.c_str(), lp ? lp : "default", first.shadow_ms, median(cull), median(geo), median(light),
+  std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
+              quality.c_str(), lp ? lp : "default", first.shadow_ms, median(cull), median(geo),
+              median(ssao), median(light), median(scatter),
               median(post), median(read), setup_ms, median(total), median(write),
               tris / 1e6 / static_cast<double>(total.size()), tris_max / 1e6, first.shadow_triangles / 1e6);
   std::fprintf(stderr, "scene build %.0f ms, %zu instances, first frame %.0f ms\n", scene_ms,
@@ -87,10 +97,10 @@ int main(int argc, char** argv) {
   }
   if (role == "child") return child(quality, frames, width, height);
   std::printf("sylva-render benchmark: %dx%d, builtin:forest, %d views x 2, medians (ms)\n", width, height, frames);
-  std::printf("| quality | LP threads | shadow (once) | cull | geometry | lighting | post | readback | set-up | total | EXR write | tris/frame | shadow tris |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| quality | LP threads | shadow (once) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | EXR write | tris/frame | shadow tris |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
-  for (const char* q : {"low", "high"})
+  for (const char* q : {"low", "high-off", "high"})
     for (const char* threads : {"1", "2"}) {
       std::string cmd = std::string("LP_NUM_THREADS=") + threads + " " + argv[0] + " --child " + q +
                         " --frames " + std::to_string(frames) + " --width " + std::to_string(width) +

@@ -8,6 +8,13 @@ sylva_add_test(render_image_tests
   SOURCES render_helpers.cpp analytic_test.cpp output_test.cpp determinism_test.cpp stdin_mode_test.cpp
   LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
 add_dependencies(render_image_tests sylva-render)
+sylva_add_test(render_effects_unit_tests
+  SOURCES effects_unit_test.cpp
+  LIBS sylva::render)
+sylva_add_test(render_effects_tests
+  SOURCES render_helpers.cpp effects_test.cpp
+  LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+add_dependencies(render_effects_tests sylva-render)
 sylva_add_test(render_gl_tests
   SOURCES gl_hygiene_test.cpp
   LIBS sylva::render)

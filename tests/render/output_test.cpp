@@ -40,6 +40,8 @@ TEST(render_output, tone_mapping_of_a_constant_sky_equals_the_formula) {
   const double exposure = 0.75, gamma = 2.2;
   ASSERT_EQ(run_render("--scene builtin:plane " + kSmall +
                            "--set render.camera.mode=fixed --set render.camera.start_pitch=80 "
+                           // the scattering term adds light to the sky: this checks the tone map
+                           "--set render.scattering.enabled=false "
                            "--set render.exposure=0.75 --set render.hdri=" + (dir / "constant.exr").string() +
                            " -o " + (dir / "shot").string(), "", dir / "log.txt"), 0)
       << read_bytes(dir / "log.txt");
