@@ -18,6 +18,15 @@ ecosystem:
   steps: 40
   year_length: 10
   map_size: 128
+# A tiny shot: 4 frames at 160x90, low quality (sub-second frames on llvmpipe).
+render:
+  width: 160
+  height: 90
+  quality: low
+  shadow_map_size: 512
+  sky_resolution: 64
+  frames: "1-4"
+  shot: ci
 species:
   - use: species/branching.yaml
     min_iterations: 2

@@ -13,6 +13,10 @@ ecosystem:
   steps: 400
 quadtree:
   threshold: 1.5
+# A short shot at the default resolution (1400x780, high quality) from random cameras.
+render:
+  frames: "1-4"
+  shot: main
 species:
   - use: species/branching.yaml
   - use: species/oak.yaml

@@ -1,5 +1,7 @@
 #include "pipeline/driver/engine.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -27,6 +29,7 @@ std::atomic<bool> g_stop{false};
 std::mutex g_inflight_mutex;
 std::map<std::string, std::pair<fs::path, std::vector<std::string>>> g_inflight;
 void remove_output(const fs::path& dataset, const std::string& rel);
+void remove_temporaries(const fs::path& dataset, const std::string& rel);
 
 struct FileStat {
   uint64_t size = 0;
@@ -72,19 +75,27 @@ std::vector<std::string> files_of(const fs::path& dataset, const std::string& re
   return out;
 }
 
+// Temporaries of a killed writer beside a file output: "<stem>.tmp-<pid>-<n><ext>".
+void remove_temporaries(const fs::path& dataset, const std::string& rel) {
+  fs::path p = dataset / rel;
+  std::error_code ec;
+  if (p.has_parent_path() && fs::is_directory(p.parent_path(), ec)) {
+    std::string prefix = p.stem().string() + ".tmp-";
+    std::vector<fs::path> doomed;
+    for (auto& e : fs::directory_iterator(p.parent_path(), ec))
+      if (e.path().filename().string().rfind(prefix, 0) == 0) doomed.push_back(e.path());
+    for (const auto& d : doomed) fs::remove(d, ec);
+  }
+}
+
 void remove_output(const fs::path& dataset, const std::string& rel) {
   fs::path p = dataset / rel;
   std::error_code ec;
-  // Temporaries of a killed writer beside a file output: "<stem>.tmp-<pid>-<n><ext>".
-  if (p.has_parent_path() && fs::is_directory(p.parent_path(), ec)) {
-    std::string prefix = p.stem().string() + ".tmp-";
-    for (auto& e : fs::directory_iterator(p.parent_path(), ec))
-      if (e.path().filename().string().rfind(prefix, 0) == 0) fs::remove(e.path(), ec);
-  }
+  remove_temporaries(dataset, rel);
   if (fs::is_directory(p, ec)) {
     // Keep the stage manifest when the output is the stage directory itself.
     for (auto& e : fs::directory_iterator(p, ec)) {
-      if (e.path().filename() == "_stage.json") continue;
+      if (e.path().filename() == "_stage.json" || e.path().filename() == ".manifest.lock") continue;
       fs::remove_all(e.path(), ec);
     }
   } else {
@@ -113,7 +124,7 @@ int RunSummary::failed() const { return count(Outcome::kFailed); }
 
 bool is_bookkeeping_file(const fs::path& name) {
   std::string n = name.filename().string();
-  return n == "_stage.json" || n.find(".tmp-") != std::string::npos;
+  return n == "_stage.json" || n == ".manifest.lock" || n.find(".tmp-") != std::string::npos;
 }
 
 Hash128 hash_path(const fs::path& path) {
@@ -194,6 +205,35 @@ struct Engine::Impl {
       }
     }
     return manifests.emplace(stage, std::move(m)).first->second;
+  }
+
+  // Sets (rec non-null) or erases the record of node `id` in memory and on disk, merging
+  // with the manifest on disk under an flock (other drivers may write it concurrently).
+  void update_record(const std::string& stage, const std::string& id, nlohmann::json rec) {
+    // Caller holds `mutex`.
+    auto& mem = manifest(stage)["nodes"];
+    auto apply = [&] {
+      if (rec.is_null()) mem.erase(id);
+      else mem[id] = rec;
+    };
+    if (opt.dry_run) return apply();
+    std::error_code ec;
+    fs::create_directories(opt.dataset / stage, ec);
+    int fd = ::open((opt.dataset / stage / ".manifest.lock").c_str(),
+                    O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd >= 0) ::flock(fd, LOCK_EX);
+    // The disk holds every record this driver wrote (each write is immediate) and the
+    // other drivers' latest ones: start from it, then apply this node's change.
+    nlohmann::json disk = read_manifest(opt.dataset, stage);
+    if (!disk.empty()) mem = disk["nodes"];
+    apply();
+    try {
+      write_manifest(stage);
+    } catch (...) {
+      if (fd >= 0) ::close(fd);
+      throw;
+    }
+    if (fd >= 0) ::close(fd);
   }
 
   void write_manifest(const std::string& stage) {
@@ -449,17 +489,14 @@ struct Engine::Impl {
     {
       std::lock_guard lock(mutex);
       auto& nodes = manifest(n.stage)["nodes"];
-      if (nodes.contains(n.id)) {
-        nodes.erase(n.id);
-        write_manifest(n.stage);
-      }
+      if (nodes.contains(n.id)) update_record(n.stage, n.id, nullptr);
       if (g_stop.load()) {
         rep.outcome = Outcome::kNotRun;
         rep.reason = "interrupted";
         return false;
       }
     }
-    {
+    if (!n.incremental) {
       std::lock_guard lock(g_inflight_mutex);
       g_inflight[n.id] = {opt.dataset, n.outputs};
     }
@@ -470,7 +507,11 @@ struct Engine::Impl {
         g_inflight.erase(id);
       }
     } inflight_guard{n.id};
-    for (const auto& o : n.outputs) remove_output(opt.dataset, o);
+    // An incremental node keeps its finished outputs; only a killed writer's temporaries go
+    // (no other driver writes this node's outputs at the same time).
+    for (const auto& o : n.outputs)
+      if (n.incremental) remove_temporaries(opt.dataset, o);
+      else remove_output(opt.dataset, o);
     std::error_code ec;
     fs::remove(opt.dataset / rep.log, ec);
     if (opt.observer) {
@@ -479,7 +520,10 @@ struct Engine::Impl {
     }
     ProcessResult pr;
     try {
-      pr = run_process(command_of(n), opt.dataset, opt.dataset / rep.log);
+      std::vector<std::string> env = n.env;
+      // llvmpipe (the renderer's OSMesa backend) sizes its thread pool from LP_NUM_THREADS.
+      if (n.threaded) env.push_back("LP_NUM_THREADS=" + std::to_string(opt.child_threads));
+      pr = run_process(command_of(n), opt.dataset, opt.dataset / rep.log, env);
     } catch (const Error& e) {
       pr.exit_code = 127;
       rep.reason = e.what();
@@ -487,7 +531,8 @@ struct Engine::Impl {
     rep.seconds = pr.seconds;
     rep.exit_code = pr.exit_code;
     if (g_stop.load()) {
-      for (const auto& o : n.outputs) remove_output(opt.dataset, o);
+      if (!n.incremental)
+        for (const auto& o : n.outputs) remove_output(opt.dataset, o);
       rep.outcome = Outcome::kNotRun;
       rep.reason = "interrupted";
       return false;
@@ -531,8 +576,7 @@ struct Engine::Impl {
         rep.reason = "interrupted";
         return false;
       }
-      manifest(n.stage)["nodes"][n.id] = std::move(rec);
-      write_manifest(n.stage);
+      update_record(n.stage, n.id, std::move(rec));
     }
     rep.outcome = Outcome::kRan;
     return true;

@@ -6,7 +6,9 @@
 // exactly the parameters it reads (canonical text), its command line (without --threads)
 // and the hashes of its input files. A node is skipped only when the record in its stage's
 // manifest (<dataset>/<stage>/_stage.json) matches all of them and its recorded outputs are
-// still on disk unchanged. A record is removed before its node reruns and written
+// still on disk unchanged. Several drivers may share a manifest (farm render tasks run in
+// parallel on one dataset): each record write locks <stage>/.manifest.lock and merges
+// into the manifest on disk, so no driver loses another's records. A record is removed before its node reruns and written
 // (atomically) only after the node succeeded, so a killed run leaves stale-but-consistent
 // state and the next run redoes exactly the unfinished nodes.
 //
@@ -50,6 +52,11 @@ struct Node {
   std::vector<std::string> deps;     // ids of nodes that must be up to date first
   std::vector<std::string> feeds;    // (expanded nodes only) existing nodes that wait for this one
   Expander expand;                   // optional
+  std::vector<std::string> env;      // extra child environment, "NAME=value"
+  // The stage skips its own up-to-date outputs and writes each one atomically (the
+  // renderer's frames): its outputs are not removed before it reruns or when it is
+  // interrupted, so a killed run keeps every finished output.
+  bool incremental = false;
 };
 
 enum class Outcome { kPending, kRan, kSkipped, kFailed, kBlocked, kNotRun };
@@ -128,7 +135,8 @@ Hash128 hash_path(const fs::path& path);
 // The manifest of one stage, as stored ({} when absent or unreadable).
 nlohmann::json read_manifest(const fs::path& dataset, const std::string& stage);
 
-// True for names the driver never treats as outputs: _stage.json and "*.tmp-*" files.
+// True for names the driver never treats as outputs: _stage.json, .manifest.lock and
+// "*.tmp-*" files.
 bool is_bookkeeping_file(const fs::path& name);
 
 }  // namespace sylva::driver

@@ -53,11 +53,43 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 4096));
   run->add_option("--only", o.only, "run only the nodes of this stage (repeatable)");
   run->add_option("--from", o.from, "rerun this stage and everything downstream");
+  run->add_option("--skip", o.skip, "leave out this stage and what depends on it (repeatable)");
+  run->add_option("--frames", o.frames, "render only these frames of the shot: A-B[:STEP][,..]");
+  run->add_option("--render-chunk", o.render_chunk, "frames per render node (default 10)")
+      ->check(CLI::Range(1, 1000000));
   run->add_option("--progress", progress, "auto|bar|plain")->check(CLI::IsMember({"auto", "bar", "plain"}));
   run->add_flag("-q,--quiet", o.quiet, "no progress or summary (failures are still shown)");
   CLI::App* status = app.add_subcommand("status", "list the stale nodes and why");
   add_recipe(status, true);
   status->add_option("--from", o.from, "as 'run --from': treat this stage as stale");
+  status->add_option("--skip", o.skip, "as 'run --skip'");
+  status->add_option("--frames", o.frames, "as 'run --frames'");
+  status->add_option("--render-chunk", o.render_chunk, "as 'run --render-chunk'")
+      ->check(CLI::Range(1, 1000000));
+  fs::path view_dataset;
+  int view_port = 0;
+  CLI::App* view = app.add_subcommand("view", "serve DATASET/export/forest.glb (sylva-export view)");
+  view->add_option("DATASET", view_dataset, "dataset folder")->required();
+  view->add_option("--port", view_port, "HTTP port")->check(CLI::Range(1, 65535));
+  driver::FarmOptions fo;
+  CLI::App* farm = app.add_subcommand("farm", "render on a cluster (Slurm job arrays)");
+  farm->require_subcommand(1);
+  CLI::App* fsubmit = farm->add_subcommand("submit", "generate the dataset and render its shot as jobs");
+  add_recipe(fsubmit, true);
+  fsubmit->add_option("--scheduler", fo.scheduler, "scheduler (slurm)")->required();
+  fsubmit->add_option("--chunk", fo.chunk, "frames per array task (default 10)")
+      ->check(CLI::Range(1, 1000000));
+  fsubmit->add_option("--partition", fo.partition, "Slurm partition");
+  fsubmit->add_option("--time", fo.time, "time limit per job, e.g. 01:00:00");
+  fsubmit->add_option("--cpus-per-task", fo.cpus_per_task, "CPUs per job (default 2)")
+      ->check(CLI::Range(1, 4096));
+  fsubmit->add_flag("--dry-run", fo.dry_run, "write the job scripts, print the sbatch commands");
+  CLI::App* fstatus = farm->add_subcommand("status", "frames done / missing / failed");
+  add_recipe(fstatus, true);
+  CLI::App* fresume = farm->add_subcommand("resume", "resubmit the chunks with missing frames");
+  add_recipe(fresume, true);
+  bool resume_dry = false;
+  fresume->add_flag("--dry-run", resume_dry, "print the sbatch command only");
   CLI::App* clean = app.add_subcommand("clean", "remove the recipe's dataset folder");
   add_recipe(clean, true);
   CLI::App* validate = app.add_subcommand("validate", "check the recipe; write nothing");
@@ -84,6 +116,10 @@ int main(int argc, char** argv) {
     if (*clean) return driver::cmd_clean(o);
     if (*validate) return driver::cmd_validate(o);
     if (*stages) return driver::cmd_stages(o);
+    if (*view) return driver::cmd_view(o.bin_dir, view_dataset, view_port);
+    if (*fsubmit) return driver::cmd_farm_submit(o, fo);
+    if (*fstatus) return driver::cmd_farm_status(o);
+    if (*fresume) return driver::cmd_farm_resume(o, resume_dry);
     return 1;
   } catch (const InputError& e) {
     log::error(e.diagnostics().size() == 1 ? "" : "invalid input:\n", e.what());

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <ctime>
 #include <map>
@@ -15,6 +16,7 @@
 #include <thread>
 
 #include "pipeline/core/atomic_file.h"
+#include "pipeline/core/frames.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/signals.h"
 #include "pipeline/core/text.h"
@@ -37,6 +39,8 @@ const std::vector<StageInfo>& stage_table() {
        "terrain/ (heightmap.exr, tiles, ground cover)"},
       {"ecosystem", "sylva-ecosystem", "sizes tables, heightmap", "ecosystem/plants.csv, maps, stats"},
       {"quadtree", "sylva-quadtree", "terrain, plants, meshes", "quadtree/scene.sylvascene"},
+      {"export", "sylva-export", "scene, meshes", "export/forest.glb"},
+      {"render", "sylva-render", "scene, HDRI", "render/<shot>/frame.####.exr (+ .png)"},
   };
   return t;
 }
@@ -176,16 +180,38 @@ std::vector<std::tuple<std::string, int, int>> placed_models(const fs::path& pla
   return out;
 }
 
+#ifndef SYLVA_RECIPES_DIR
+#define SYLVA_RECIPES_DIR ""
+#endif
+
+// The HDRI the renderer reads, resolved as the renderer does (beside the recipe, else the
+// shipped recipes/), canonical so that a recipe and its recipe.lock.yaml (which rebases the
+// path) name the same file; "" when it cannot be found (the renderer then reports it).
+std::string render_hdri_input(const LoadedRecipe& lr) {
+  const std::string& h = lr.recipe.render.hdri;
+  if (h.empty()) return "";
+  fs::path p(h);
+  std::error_code ec;
+  std::vector<fs::path> candidates;
+  if (p.is_absolute()) candidates = {p};
+  else candidates = {lr.dir / p, fs::path(SYLVA_RECIPES_DIR) / p};
+  for (const auto& c : candidates)
+    if (!c.empty() && fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
+  return "";
+}
+
 }  // namespace
 
 std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*/,
-                              const fs::path& bin_dir, std::vector<std::string>* missing) {
+                              const fs::path& bin_dir, std::vector<std::string>* missing,
+                              const GraphOptions& opts) {
   const Recipe& r = lr.recipe;
   auto ctx = std::make_shared<GraphContext>();
   ctx->recipe = &lr;
   ctx->bin = bin_dir;
   for (const auto& s : stage_table())
-    if (stage_available(bin_dir, s)) ctx->available.insert(s.name);
+    if (opts.skip.count(s.name)) continue;
+    else if (stage_available(bin_dir, s)) ctx->available.insert(s.name);
     else if (missing) missing->push_back(s.name);
   auto has = [&](const char* s) { return ctx->available.count(s) > 0; };
   std::vector<Node> nodes;
@@ -261,8 +287,9 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
                   text_of(s.params.growth, "species." + s.name);
     n.outputs = {"ecosystem"};
     bool scene = has("quadtree");
+    bool exporter = scene && has("export");
     // Full meshes for exactly the placed (species, stage, variant) triples.
-    n.expand = [ctx, scene](const fs::path& dataset) {
+    n.expand = [ctx, scene, exporter](const fs::path& dataset) {
       std::vector<Node> more;
       std::map<std::string, const Species*> by_name;
       for (const auto& s : ctx->recipe->recipe.species) by_name[s.name] = &s;
@@ -276,6 +303,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
         if (v != 0) more.push_back(lsystem_node(*ctx, *it->second, g, v));
         Node m = mesh_node(*ctx, *it->second, g, v);
         if (scene) m.feeds = {"quadtree"};
+        if (exporter) m.feeds.push_back("export");
         more.push_back(std::move(m));
       }
       return more;
@@ -296,6 +324,61 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     n.deps = {"terrain", "ecosystem"};
     n.outputs = {"quadtree/scene.sylvascene"};
     nodes.push_back(std::move(n));
+  }
+  const std::string scene = "quadtree/scene.sylvascene";
+  if (eco && has("quadtree") && has("export")) {
+    fs::path exe = bin_dir / stage("export").program;
+    Node n;
+    n.id = "export";
+    n.stage = "export";
+    n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "-o", "export/forest.glb"};
+    n.tool = tool_version(exe);
+    n.params = text_of(r.exporter, "export");
+    n.inputs = {scene};  // + the placed meshes, fed by the ecosystem's expansion
+    n.deps = {"quadtree"};
+    n.outputs = {"export/forest.glb"};
+    nodes.push_back(std::move(n));
+  }
+  if (eco && has("quadtree") && has("render")) {
+    fs::path exe = bin_dir / stage("render").program;
+    std::vector<int> frames = parse_frames(r.render.frames, "render.frames");
+    if (!opts.frames.empty()) {
+      std::vector<int> wanted = parse_frames(opts.frames, "--frames");
+      std::set<int> shot(frames.begin(), frames.end());
+      std::vector<int> outside;
+      for (int f : wanted)
+        if (!shot.count(f)) outside.push_back(f);
+      if (!outside.empty())
+        throw InputError(SourceLoc{"--frames " + opts.frames},
+                         "frames " + format_frames(outside) + " are not in the shot (render.frames = " +
+                             r.render.frames + ")");
+      frames = wanted;
+    }
+    std::string hdri = render_hdri_input(lr);
+    for (const auto& chunk : chunk_frames(frames, std::max(1, opts.render_chunk))) {
+      std::string spec = format_frames(chunk.frames);
+      Node n;
+      n.id = "render/" + r.render.shot + "/" + spec;
+      n.stage = "render";
+      n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "--frames", spec,
+                "-o", "render/" + r.render.shot};
+      n.tool = tool_version(exe);
+      // The section as read, but the HDRI by content (an input), not by its path text,
+      // which the lock file rebases.
+      RenderParams rp = r.render;
+      rp.hdri = hdri.empty() ? rp.hdri : "<input>";
+      n.params = text_of(rp, "render");
+      n.inputs = {scene};
+      if (!hdri.empty()) n.inputs.push_back(hdri);
+      n.deps = {"quadtree"};
+      for (int f : chunk.frames) {
+        n.outputs.push_back("render/" + r.render.shot + "/" + frame_name(f));
+        if (r.render.preview)
+          n.outputs.push_back("render/" + r.render.shot + "/" + frame_name(f, "frame.", ".png"));
+      }
+      n.incremental = true;
+      nodes.push_back(std::move(n));
+    }
   }
   return nodes;
 }
@@ -368,6 +451,7 @@ void check_stage_names(const DriverOptions& o) {
                                                 "; stages: " + join(names, ", "));
   };
   for (const auto& s : o.only) check("--only", s);
+  for (const auto& s : o.skip) check("--skip", s);
   if (!o.from.empty()) check("--from", o.from);
   sink.throw_if_any();
 }
@@ -387,22 +471,35 @@ std::string run_id() {
   return std::string(buf) + "-" + std::to_string(getpid());
 }
 
-// Removes temporaries a killed process left (names containing ".tmp-").
-void sweep_temporaries(const fs::path& dataset) {
+// Removes temporaries a killed process left (names containing ".tmp-<pid>"). With
+// `dead_only` (runs that share the dataset with other drivers), only the reports/ ones whose
+// writer process no longer exists on this machine.
+void sweep_temporaries(const fs::path& dataset, bool dead_only) {
   std::error_code ec;
   std::vector<fs::path> doomed;
   for (auto it = fs::recursive_directory_iterator(dataset, ec); !ec && it != fs::end(it);
-       it.increment(ec))
-    if (it->path().filename().string().find(".tmp-") != std::string::npos) doomed.push_back(it->path());
+       it.increment(ec)) {
+    std::string name = it->path().filename().string();
+    size_t at = name.find(".tmp-");
+    if (at == std::string::npos) continue;
+    if (dead_only) {
+      // Only the driver's own reports: a frame's temporary may be a live renderer's on
+      // another farm node (pids are per machine); render nodes clear their own.
+      if (fs::relative(it->path(), dataset, ec).begin()->string() != "reports") continue;
+      auto pid = parse_int(name.substr(at + 5, name.find_first_not_of("0123456789", at + 5) - at - 5));
+      if (!pid || *pid <= 0 || ::kill(static_cast<pid_t>(*pid), 0) == 0 || errno != ESRCH) continue;
+    }
+    doomed.push_back(it->path());
+  }
   for (const auto& p : doomed) fs::remove_all(p, ec);
 }
 
 class DatasetLock {
  public:
-  explicit DatasetLock(const fs::path& dataset) {
+  explicit DatasetLock(const fs::path& dataset, bool shared = false) {
     fs::create_directories(dataset / "logs");
     fd_ = ::open((dataset / "logs" / ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0 || flock(fd_, LOCK_EX | LOCK_NB) != 0)
+    if (fd_ < 0 || flock(fd_, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB) != 0)
       throw IoError("another 'sylva run' is using " + dataset.string() + " (logs/.lock is held)");
   }
   ~DatasetLock() {
@@ -412,6 +509,14 @@ class DatasetLock {
  private:
   int fd_ = -1;
 };
+
+GraphOptions graph_options(const DriverOptions& o) {
+  GraphOptions g;
+  g.skip = std::set<std::string>(o.skip.begin(), o.skip.end());
+  g.frames = o.frames;
+  g.render_chunk = o.render_chunk;
+  return g;
+}
 
 int cores_of(const DriverOptions& o) { return o.threads > 0 ? o.threads : hardware_threads(); }
 int jobs_of(const DriverOptions& o) {
@@ -426,10 +531,14 @@ int cmd_run(const DriverOptions& o) {
   LoadedRecipe lr = load_recipe(o.recipe, o.sets);
   fs::path dataset = dataset_dir(lr, o.out);
   std::vector<std::string> missing;
-  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing);
+  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing, graph_options(o));
   fs::create_directories(dataset);
-  DatasetLock lock(dataset);
-  sweep_temporaries(dataset);
+  // Render-only runs (farm tasks) may share the dataset with each other; they sweep only the
+  // temporaries of dead writers (the others may belong to a renderer of another task).
+  bool render_only = o.only.size() > 0 &&
+                     std::all_of(o.only.begin(), o.only.end(), [](const std::string& s) { return s == "render"; });
+  DatasetLock lock(dataset, render_only);
+  sweep_temporaries(dataset, render_only);
   write_dataset_inputs(lr, dataset);
   if (!missing.empty())
     log::warn("stages not built, left out of the graph (with what depends on them): ",
@@ -487,7 +596,13 @@ int cmd_run(const DriverOptions& o) {
     rep["nodes"].push_back({{"id", n.id}, {"stage", n.stage}, {"outcome", outcome_name(n.outcome)},
                             {"reason", n.reason}, {"seconds", n.seconds},
                             {"output_bytes", n.output_bytes}});
-  write_file_atomic(dataset / "reports" / "sylva.json", rep.dump(1) + "\n");
+  try {
+    write_file_atomic(dataset / "reports" / "sylva.json", rep.dump(1) + "\n");
+  } catch (const IoError& e) {
+    // Drivers sharing the dataset (farm tasks) race for the report; it is not an output.
+    if (!render_only) throw;
+    log::warn("report not written: ", e.what());
+  }
   if (code == 0 && !o.quiet) std::fprintf(o.console, "dataset: %s\n", dataset.c_str());
   return code;
 }
@@ -497,7 +612,7 @@ int cmd_status(const DriverOptions& o) {
   LoadedRecipe lr = load_recipe(o.recipe, o.sets);
   fs::path dataset = dataset_dir(lr, o.out);
   std::vector<std::string> missing;
-  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing);
+  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing, graph_options(o));
   std::FILE* out = stdout;
   std::fprintf(out, "dataset %s\n", dataset.c_str());
   std::error_code ec;
@@ -577,7 +692,7 @@ int cmd_validate(const DriverOptions& o) {
   LoadedRecipe lr = load_recipe(o.recipe, o.sets);
   fs::path dataset = dataset_dir(lr, o.out);
   std::vector<std::string> missing;
-  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing);
+  std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing, graph_options(o));
   const Recipe& r = lr.recipe;
   int stages = 0, variants = 0;
   for (const auto& s : r.species) {
@@ -605,10 +720,9 @@ int cmd_stages(const DriverOptions& o) {
     std::printf("%-10s %-16s %-10s %-30s %s\n", s.name.c_str(), s.program.c_str(),
                 stage_available(o.bin_dir, s) ? "built" : "missing", s.reads.c_str(),
                 s.writes.c_str());
-  std::printf("render and export join the graph when their stages are integrated.\n");
   if (o.recipe.empty()) return 0;
   LoadedRecipe lr = load_recipe(o.recipe, o.sets);
-  std::vector<Node> nodes = build_graph(lr, dataset_dir(lr, o.out), o.bin_dir, nullptr);
+  std::vector<Node> nodes = build_graph(lr, dataset_dir(lr, o.out), o.bin_dir, nullptr, graph_options(o));
   std::printf("\ngraph of %s (%zu nodes; placed meshes are added after the ecosystem):\n",
               o.recipe.c_str(), nodes.size());
   for (const auto& n : nodes) {

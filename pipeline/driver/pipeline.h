@@ -2,7 +2,9 @@
 // `sylva`: a recipe → the graph of stage invocations → a dataset folder.
 //
 //   sylva run RECIPE [-o DIR] [--threads N] [--jobs J] [--only STAGE] [--from STAGE]
-//                    [--set key=value]...
+//                    [--skip STAGE] [--frames SPEC] [--render-chunk N] [--set key=value]...
+//   sylva view DATASET [--port P]   exec `sylva-export view`
+//   sylva farm submit|status|resume RECIPE ...   (pipeline/farm)
 //   sylva status RECIPE     what is stale and why (nothing runs, nothing is written)
 //   sylva clean RECIPE      removes the dataset folder
 //   sylva validate RECIPE   checks the recipe and the species files; writes nothing
@@ -13,6 +15,11 @@
 //   terrain ─────────────────────────────────────┘   │ (expands)   ▲
 //                                                    ▼             │
 //           lsystem/<sp>/s<g>/v<v> ──► mesh/<sp>/s<g>/v<v> ────────┘
+//   quadtree ──► export (export/forest.glb; also reads the placed meshes)
+//   quadtree ──► render/<shot>/<frames> (one node per chunk of --render-chunk frames; reads
+//                exactly the `render` section, the scene and the HDRI file by content;
+//                the renderer skips finished frames itself, so its outputs are never
+//                removed before a rerun)
 // The sizes table needs the module strings of every growth stage, so variant 0 of every
 // stage is expanded up front (a skeleton pass: sizes are measured from module strings,
 // without meshing). Full meshes (three LODs) are built only for the (species, growth
@@ -24,6 +31,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -40,6 +48,9 @@ struct DriverOptions {
   std::vector<std::string> only;   // --only STAGE (repeatable)
   std::string from;                // --from STAGE
   std::vector<std::string> sets;   // --set key=value
+  std::vector<std::string> skip;   // --skip STAGE (repeatable): leave out it and its dependents
+  std::string frames;              // --frames SPEC: render only these frames of the shot
+  int render_chunk = 10;           // --render-chunk N: frames per render node
   fs::path bin_dir;                // where the stage executables are
   int tty = -1;                    // progress: -1 detect, 0 plain lines, 1 live
   bool quiet = false;
@@ -59,11 +70,18 @@ bool stage_available(const fs::path& bin_dir, const StageInfo& s);
 // The dataset folder for a recipe: `out` if given, else out/<name> under the working dir.
 fs::path dataset_dir(const LoadedRecipe& r, const fs::path& out);
 
+struct GraphOptions {
+  std::set<std::string> skip;  // stages left out, with everything that depends on them
+  std::string frames;          // restrict the render nodes to these frames ("" = the shot)
+  int render_chunk = 10;       // frames per render node
+};
+
 // Builds the graph's initial nodes (expanders add the placed meshes later). Only stages
 // whose executables exist are included, and never a stage whose inputs come from a
 // missing one; `missing` receives the names of the stages left out.
 std::vector<Node> build_graph(const LoadedRecipe& recipe, const fs::path& dataset,
-                              const fs::path& bin_dir, std::vector<std::string>* missing);
+                              const fs::path& bin_dir, std::vector<std::string>* missing,
+                              const GraphOptions& options = {});
 
 // Writes recipe.lock.yaml and the resolved species files (only when their content
 // changed, so that their modification times stay put on a no-op rerun).
@@ -76,6 +94,23 @@ int cmd_status(const DriverOptions& o);
 int cmd_clean(const DriverOptions& o);
 int cmd_validate(const DriverOptions& o);
 int cmd_stages(const DriverOptions& o);
+
+// `sylva view DATASET [--port P]`: execs `sylva-export view` (returns only on failure).
+int cmd_view(const fs::path& bin_dir, const fs::path& dataset, int port);
+
+struct FarmOptions {
+  std::string scheduler = "slurm";
+  int chunk = 10;              // frames per array task
+  std::string partition;
+  std::string time;            // --time limit of each job
+  int cpus_per_task = 2;
+  bool dry_run = false;
+};
+// `sylva farm submit|status|resume` (pipeline/farm/farm.h). Exit codes: 0 ok, 2 bad input,
+// 3 when sbatch/squeue fail or are missing.
+int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f);
+int cmd_farm_status(const DriverOptions& o);
+int cmd_farm_resume(const DriverOptions& o, bool dry_run);
 
 // Interrupt handling for `sylva run`: stop scheduling, SIGTERM the children (SIGKILL after
 // a grace period), remove the outputs of the nodes that were running. Installed by main.

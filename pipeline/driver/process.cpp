@@ -28,7 +28,7 @@ std::set<pid_t>& children() {
 }  // namespace
 
 ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& cwd,
-                          const fs::path& log_file) {
+                          const fs::path& log_file, const std::vector<std::string>& env) {
   if (argv.empty()) throw InternalError("run_process: empty command");
   std::error_code ec;
   fs::create_directories(log_file.parent_path(), ec);
@@ -41,6 +41,19 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
+  // The child's environment: ours, with the `env` entries replacing same-named ones.
+  std::vector<std::string> env_text;
+  for (char** e = environ; e && *e; ++e) {
+    std::string entry(*e);
+    std::string name = entry.substr(0, entry.find('='));
+    bool replaced = false;
+    for (const auto& x : env) replaced = replaced || x.substr(0, x.find('=')) == name;
+    if (!replaced) env_text.push_back(std::move(entry));
+  }
+  for (const auto& x : env) env_text.push_back(x);
+  std::vector<char*> envp;
+  for (auto& e : env_text) envp.push_back(e.data());
+  envp.push_back(nullptr);
   std::string dir = cwd.string();
   pid_t parent = getpid();
   auto start = std::chrono::steady_clock::now();
@@ -68,7 +81,7 @@ ProcessResult run_process(const std::vector<std::string>& argv, const fs::path& 
         (void)!write(2, msg, sizeof msg - 1);
         _exit(127);
       }
-      execv(args[0], args.data());
+      execve(args[0], args.data(), envp.data());
       static const char msg[] = "sylva: cannot execute the stage program\n";
       (void)!write(2, msg, sizeof msg - 1);
       _exit(127);

@@ -25,8 +25,10 @@ struct ProcessResult {
 // Runs `argv` (argv[0] = executable path) in `cwd`, appending its output to `log_file`
 // (created with parent directories), and waits for it. Throws IoError when the process
 // cannot be started.
+// `env` entries ("NAME=value") are set in the child on top of the driver's environment.
 ProcessResult run_process(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
-                          const std::filesystem::path& log_file);
+                          const std::filesystem::path& log_file,
+                          const std::vector<std::string>& env = {});
 
 // Sends `sig` to every running child's process group (the driver's interrupt handler).
 void signal_children(int sig);

@@ -51,11 +51,12 @@ std::string header(const SubmitOptions& o, const std::string& job, const std::st
   return s;
 }
 
-// Everything below runs in the dataset folder: sbatch is called with --chdir=<dataset> and
-// the scripts fall back to their own location, so no submitting-machine path is needed.
+// Everything below runs in the dataset folder: sbatch is called with --chdir=<dataset>, so
+// a job starts there (SLURM_SUBMIT_DIR is where sbatch ran, not --chdir); run by hand, a
+// script falls back to its own location. No submitting-machine path is needed.
 const char* kPrologue =
     "set -euo pipefail\n"
-    "cd \"${SLURM_SUBMIT_DIR:-$(dirname \"$0\")/..}\"\n"
+    "[ -f recipe.lock.yaml ] || cd \"$(dirname \"$0\")/..\"\n"
     "threads=${SLURM_CPUS_PER_TASK:-1}\n"
     "export LP_NUM_THREADS=$threads   # llvmpipe rasteriser threads\n";
 

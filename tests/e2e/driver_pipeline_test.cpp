@@ -48,11 +48,14 @@ fs::path root() {
   return r;
 }
 
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log) {
+pid_t spawn(const std::vector<std::string>& args, const fs::path& log, const fs::path& cwd = {},
+            const std::string& path_env = {}) {
   std::vector<std::string> argv = {(bin_dir() / "sylva").string()};
   argv.insert(argv.end(), args.begin(), args.end());
   pid_t pid = fork();
   if (pid == 0) {
+    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
+    if (!path_env.empty()) setenv("PATH", path_env.c_str(), 1);
     FILE* f = std::fopen(log.c_str(), "w");
     if (f) {
       dup2(fileno(f), 1);
@@ -79,10 +82,11 @@ struct Result {
   double seconds;
 };
 
-Result run_sylva(const std::vector<std::string>& args) {
+Result run_sylva(const std::vector<std::string>& args, const fs::path& cwd = {},
+                 const std::string& path_env = {}) {
   fs::path log = root() / ("log_" + std::to_string(std::rand()) + ".txt");
   auto t0 = std::chrono::steady_clock::now();
-  int rc = wait_for(spawn(args, log));
+  int rc = wait_for(spawn(args, log, cwd, path_env));
   double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return {rc, read_file(log), s};
 }
@@ -108,7 +112,7 @@ std::map<std::string, std::string> contents(const fs::path& ds) {
     if (!e.is_regular_file()) continue;
     std::string rel = fs::relative(e.path(), ds).generic_string();
     if (rel.rfind("logs/", 0) == 0 || rel.rfind("reports/", 0) == 0 ||
-        e.path().filename() == "_stage.json")
+        e.path().filename() == "_stage.json" || e.path().filename() == ".manifest.lock")
       continue;
     out[rel] = hash_file(e.path()).hex();
   }
@@ -162,10 +166,17 @@ TEST(e2e_pipeline, parameter_changes_rerun_exactly_what_reads_them) {
   REQUIRE_STAGES();
   fs::path ds = root() / "incremental";
   fs::copy(reference(), ds, fs::copy_options::recursive);
-  // Render-only parameter: nothing to do (render is not in the graph or reads only it).
+  // Render-only parameter: exactly the render nodes rerun (every chunk of the shot), nothing
+  // else, and their frames change.
+  std::string frame1 = read_file(ds / "render/ci/frame.0001.exr");
   Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "render.exposure=0.9"});
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_TRUE(ran(ds).empty()) << r.output;
+  std::set<std::string> render_nodes;
+  nlohmann::json render_manifest = driver::read_manifest(ds, "render");
+  for (auto& [id, rec] : render_manifest["nodes"].items()) render_nodes.insert(id);
+  EXPECT_EQ(render_nodes, (std::set<std::string>{"render/ci/1-4"}));
+  EXPECT_EQ(ran(ds), render_nodes) << r.output;
+  EXPECT_NE(read_file(ds / "render/ci/frame.0001.exr"), frame1);
   // Ecosystem-only parameter: the ecosystem and what depends on it; never the L-systems of
   // variant 0, the sizes tables or the terrain.
   Result st = run_sylva({"status", kCi.string(), "-o", ds.string(), "--set", "ecosystem.steps=20"});
@@ -273,4 +284,68 @@ TEST(e2e_pipeline, only_and_from_select_stages) {
   // terrain reruns; its stale dependents are excluded (reported, not an error).
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(ran(ds), (std::set<std::string>{"terrain"}));
+}
+
+// The farm's two commands, run from inside the dataset on its own recipe.lock.yaml.
+TEST(e2e_pipeline, lock_file_runs_skip_render_and_render_frames_in_the_dataset) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "farmish";
+  fs::copy(reference(), ds, fs::copy_options::recursive);
+  // The lock names the same HDRI (rebased) and the same render section: up to date.
+  Result r = run_sylva({"run", "recipe.lock.yaml", "-o", ".", "--only", "render", "-q"}, ds);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(ran(ds).empty()) << r.output;
+  fs::remove_all(ds / "render");
+  r = run_sylva({"run", "recipe.lock.yaml", "-o", ".", "--skip", "render", "-q"}, ds);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(ran(ds).empty()) << r.output;  // the lock reproduces every fingerprint
+  auto rep = nlohmann::json::parse(read_file(ds / "reports/sylva.json"));
+  for (const auto& n : rep["nodes"]) EXPECT_NE(n["stage"], "render") << n.dump();
+  EXPECT_FALSE(fs::exists(ds / "render"));
+  r = run_sylva({"run", "recipe.lock.yaml", "-o", ".", "--only", "render", "--frames", "2-3", "-q"}, ds);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ran(ds), (std::set<std::string>{"render/ci/2-3"}));
+  for (const char* f : {"frame.0002.exr", "frame.0003.exr", "frame.0002.png"})
+    EXPECT_EQ(hash_file(ds / "render/ci" / f), hash_file(reference() / "render/ci" / f)) << f;
+  EXPECT_FALSE(fs::exists(ds / "render/ci/frame.0001.exr"));
+  EXPECT_FALSE(fs::exists(ds / "render/ci/frame.0004.exr"));
+  // Frames outside the shot are bad input.
+  r = run_sylva({"run", "recipe.lock.yaml", "-o", ".", "--only", "render", "--frames", "9", "-q"}, ds);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("not in the shot"), std::string::npos) << r.output;
+  r = run_sylva({"run", "recipe.lock.yaml", "-o", ".", "--skip", "rendr"}, ds);
+  EXPECT_EQ(r.code, 2) << r.output;
+}
+
+TEST(e2e_pipeline, farm_submit_dry_run_writes_the_jobs_and_status_counts_frames) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "farm_dry";
+  Result r = run_sylva({"farm", "submit", kCi.string(), "--scheduler", "slurm", "--chunk", "3",
+                        "--dry-run", "-o", ds.string()});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("sbatch --parsable"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--array=0-1"), std::string::npos) << r.output;
+  EXPECT_EQ(read_file(ds / "farm/chunks.txt"), "0 1-3\n1 4\n");
+  EXPECT_TRUE(fs::exists(ds / "recipe.lock.yaml"));
+  EXPECT_TRUE(fs::exists(ds / "farm/bin/sylva"));
+  EXPECT_TRUE(fs::exists(ds / "farm/bin/sylva-render"));
+  std::string script = read_file(ds / "farm/render.sbatch");
+  EXPECT_NE(script.find("--only render"), std::string::npos) << script;
+  EXPECT_EQ(std::system(("bash -n " + (ds / "farm/render.sbatch").string() + " && bash -n " +
+                         (ds / "farm/generate.sbatch").string()).c_str()), 0);
+  // Two frames "rendered": status counts them.
+  fs::create_directories(ds / "render/ci");
+  fs::copy_file(reference() / "render/ci/frame.0001.exr", ds / "render/ci/frame.0001.exr");
+  fs::copy_file(reference() / "render/ci/frame.0004.exr", ds / "render/ci/frame.0004.exr");
+  r = run_sylva({"farm", "status", kCi.string(), "-o", ds.string()});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("done        2  1,4"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("missing     2  2-3"), std::string::npos) << r.output;
+  // Bad scheduler: 2; no sbatch on PATH: 3.
+  r = run_sylva({"farm", "submit", kCi.string(), "--scheduler", "pbs", "-o", ds.string()});
+  EXPECT_EQ(r.code, 2) << r.output;
+  fs::create_directories(root() / "empty_path");
+  r = run_sylva({"farm", "submit", kCi.string(), "--scheduler", "slurm", "-o", ds.string()}, {},
+                (root() / "empty_path").string());
+  EXPECT_EQ(r.code, 3) << r.output;
 }

@@ -1,0 +1,150 @@
+// `sylva view` and `sylva farm submit|status|resume` (pipeline/farm does the work).
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "pipeline/core/frames.h"
+#include "pipeline/core/log.h"
+#include "pipeline/driver/pipeline.h"
+#include "pipeline/farm/farm.h"
+
+namespace sylva::driver {
+
+int cmd_view(const fs::path& bin_dir, const fs::path& dataset, int port) {
+  fs::path exe = bin_dir / "sylva-export";
+  if (::access(exe.c_str(), X_OK) != 0)
+    throw IoError("'" + exe.string() + "' is not built: 'sylva view' runs 'sylva-export view'");
+  std::vector<std::string> args = {exe.string(), "view", dataset.string()};
+  if (port > 0) args.insert(args.end(), {"--port", std::to_string(port)});
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  execv(argv[0], argv.data());
+  throw IoError("cannot execute '" + exe.string() + "': " + std::strerror(errno));
+}
+
+namespace {
+
+struct FarmDataset {
+  LoadedRecipe recipe;
+  fs::path dataset;
+  fs::path shot_dir;
+  std::vector<int> frames;
+};
+
+// Loads the recipe; with `write`, creates the dataset and writes recipe.lock.yaml (as
+// `sylva run` does).
+FarmDataset open_dataset(const DriverOptions& o, bool write) {
+  FarmDataset d{load_recipe(o.recipe, o.sets), {}, {}, {}};
+  d.dataset = dataset_dir(d.recipe, o.out);
+  d.frames = parse_frames(d.recipe.recipe.render.frames, "render.frames");
+  d.shot_dir = d.dataset / "render" / d.recipe.recipe.render.shot;
+  if (write) {
+    fs::create_directories(d.dataset);
+    write_dataset_inputs(d.recipe, d.dataset);
+  }
+  return d;
+}
+
+// A frame is done when its EXR exists: the renderer writes it atomically (temporary +
+// rename), so existence means complete.
+std::function<bool(int)> done_in(const fs::path& shot_dir) {
+  return [shot_dir](int f) {
+    std::error_code ec;
+    return fs::is_regular_file(shot_dir / frame_name(f), ec);
+  };
+}
+
+// Exit code 3 when the scheduler's tools fail or are missing.
+template <class F> int with_scheduler(F&& f) {
+  try {
+    return f();
+  } catch (const IoError& e) {
+    std::string what = e.what();
+    if (what.find("sbatch") != std::string::npos || what.find("squeue") != std::string::npos ||
+        what.find("sacct") != std::string::npos) {
+      log::error(what);
+      return 3;
+    }
+    throw;
+  }
+}
+
+void print_commands(const farm::Submission& s) {
+  for (const auto& c : s.commands) std::printf("  %s\n", c.c_str());
+}
+
+}  // namespace
+
+int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
+  if (f.scheduler != "slurm")
+    throw InputError(SourceLoc{"--scheduler " + f.scheduler}, "unknown scheduler (supported: slurm)");
+  FarmDataset d = open_dataset(o, true);
+  farm::SubmitOptions so;
+  so.dataset = d.dataset;
+  so.bin_dir = o.bin_dir;
+  so.recipe_name = d.recipe.recipe.name;
+  so.shot = d.recipe.recipe.render.shot;
+  so.frames = d.frames;
+  so.chunk = f.chunk;
+  so.partition = f.partition;
+  so.time_limit = f.time;
+  so.cpus_per_task = f.cpus_per_task;
+  so.dry_run = f.dry_run;
+  return with_scheduler([&] {
+    farm::Submission s = farm::submit(so, farm::system_runner());
+    std::printf("dataset %s: shot '%s', %zu frames in %zu chunks of up to %d\n", d.dataset.c_str(),
+                so.shot.c_str(), so.frames.size(), s.chunks.size(), so.chunk);
+    if (f.dry_run) {
+      std::printf("dry run: would submit\n");
+      print_commands(s);
+    } else {
+      std::printf("generate job %s\nrender array job %s\n", s.generate_job.c_str(),
+                  s.render_job.c_str());
+    }
+    return 0;
+  });
+}
+
+int cmd_farm_status(const DriverOptions& o) {
+  FarmDataset d = open_dataset(o, false);
+  return with_scheduler([&] {
+    farm::FrameStatus st = farm::status(d.dataset, done_in(d.shot_dir), farm::system_runner());
+    std::printf("dataset %s, shot '%s'\n", d.dataset.c_str(), d.recipe.recipe.render.shot.c_str());
+    auto line = [](const char* what, const std::vector<int>& v) {
+      std::printf("  %-8s %4zu  %s\n", what, v.size(), v.empty() ? "" : format_frames(v).c_str());
+    };
+    line("done", st.done);
+    line("missing", st.missing);
+    line("failed", st.failed);
+    if (!st.failed.empty()) std::printf("run 'sylva farm resume' to render the failed frames again\n");
+    return 0;
+  });
+}
+
+int cmd_farm_resume(const DriverOptions& o, bool dry_run) {
+  FarmDataset d = open_dataset(o, false);
+  return with_scheduler([&] {
+    farm::Submission s = farm::resume(d.dataset, done_in(d.shot_dir), farm::system_runner(), dry_run);
+    if (s.chunks.empty()) {
+      std::printf("nothing to resume: every frame is done or still queued\n");
+      return 0;
+    }
+    std::vector<int> frames;
+    for (const auto& c : s.chunks) frames.insert(frames.end(), c.frames.begin(), c.frames.end());
+    std::printf("%zu chunk(s) with missing frames (%s)\n", s.chunks.size(), format_frames(frames).c_str());
+    if (dry_run) {
+      std::printf("dry run: would submit\n");
+      print_commands(s);
+    } else {
+      std::printf("render array job %s\n", s.render_job.c_str());
+    }
+    return 0;
+  });
+}
+
+}  // namespace sylva::driver

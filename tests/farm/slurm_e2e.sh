@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# farm.slurm_e2e: `sylva farm` against a real single-node Slurm (scripts/slurm-local.sh).
+# Submits recipes/ci.yaml with 6 frames in chunks of 2, cancels one running render task,
+# resumes, and checks that every frame exists and is byte-identical to a local
+# `sylva run`, that no temporary is left and that the job scripts parse.
+# Exit 77 (ctest SKIP) when Slurm cannot be started here.
+#
+#   slurm_e2e.sh SOURCE_DIR BIN_DIR
+set -euo pipefail
+SRC=$1
+BIN=$2
+W=$(mktemp -d "${TMPDIR:-/tmp}/sylva_slurm_e2e.XXXXXX")
+chmod 755 "$W"  # munged requires search permission for all on its socket's folders
+cleanup() { "$SRC/scripts/slurm-local.sh" stop "$W/slurm" >/dev/null 2>&1 || true; }
+trap cleanup EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+set +e
+env_out=$("$SRC/scripts/slurm-local.sh" start "$W/slurm")
+rc=$?
+set -e
+if [ $rc -eq 3 ]; then
+  echo "SKIP: Slurm is not installable here (scripts/slurm-local.sh start exited 3)"
+  exit 77
+fi
+[ $rc -eq 0 ] || fail "scripts/slurm-local.sh start exited $rc"
+eval "$env_out"
+
+# Waits until job $1 has no task left in the queue (timeout $2 s).
+wait_job() {
+  local t=0
+  while [ -n "$(squeue -h -j "$1" -o %i 2>/dev/null)" ]; do
+    sleep 1; t=$((t + 1))
+    [ $t -lt "$2" ] || fail "job $1 still queued after $2 s: $(squeue -h -j "$1" -o '%i %T')"
+  done
+}
+
+ds=$W/ds
+out=$("$BIN/sylva" farm submit "$SRC/recipes/ci.yaml" --scheduler slurm --chunk 2 \
+        --cpus-per-task 1 --set render.frames=1-6 -o "$ds")
+echo "$out"
+render_job=$(sed -n 's/^render array job \([0-9]*\)$/\1/p' <<<"$out")
+gen_job=$(sed -n 's/^generate job \([0-9]*\)$/\1/p' <<<"$out")
+[ -n "$render_job" ] && [ -n "$gen_job" ] || fail "no job ids in: $out"
+
+# Cancel the first render task seen running.
+cancelled=""
+for _ in $(seq 300); do
+  running=$(squeue -h -r -j "$render_job" -t RUNNING -o %i 2>/dev/null | head -n1)
+  if [ -n "$running" ]; then scancel "$running"; cancelled=$running; break; fi
+  [ -n "$(squeue -h -j "$gen_job,$render_job" -o %i 2>/dev/null)" ] || break
+  sleep 0.2
+done
+[ -n "$cancelled" ] || fail "no render task was seen running (logs: $(cat "$ds"/farm/logs/*.log 2>/dev/null | tail -20))"
+echo "cancelled $cancelled"
+wait_job "$render_job" 300
+"$BIN/sylva" farm status "$SRC/recipes/ci.yaml" --set render.frames=1-6 -o "$ds"
+res=$("$BIN/sylva" farm resume "$SRC/recipes/ci.yaml" --set render.frames=1-6 -o "$ds")
+echo "$res"
+again=$(sed -n 's/^render array job \([0-9]*\)$/\1/p' <<<"$res")
+[ -n "$again" ] && wait_job "$again" 300
+
+# A local run of the same frames: every farm frame byte-identical.
+"$BIN/sylva" run "$SRC/recipes/ci.yaml" --set render.frames=1-6 -o "$W/other" -q
+for f in 1 2 3 4 5 6; do
+  name=$(printf 'frame.%04d.exr' $f)
+  [ -f "$ds/render/ci/$name" ] || fail "frame $f missing (logs: $(tail -n 20 "$ds"/farm/logs/*.log))"
+  cmp -s "$ds/render/ci/$name" "$W/other/render/ci/$name" || fail "frame $f differs from the local run"
+done
+left=$(find "$ds" -name '*.tmp-*')
+[ -z "$left" ] || fail "temporaries left: $left"
+for s in "$ds"/farm/*.sbatch; do bash -n "$s" || fail "bash -n $s"; done
+status=$("$BIN/sylva" farm status "$SRC/recipes/ci.yaml" --set render.frames=1-6 -o "$ds")
+grep -q "done        6" <<<"$status" || fail "status after resume: $status"
+rm -rf "$W/ds" "$W/other"
+echo "PASS: 6 frames via Slurm (task $cancelled cancelled and resumed), identical to a local run"
