@@ -9,14 +9,26 @@ seed: 12
 terrain:
   width: 100
   depth: 4
+  ground_cover:
+    # The reference's Rock1.obj cannot be redistributed: a CC0 procedural boulder
+    # (scripts/make_rock.py) at the reference's external-model settings.
+    models:
+      - {name: rock, path: models/rock.obj, density: 1.0, scale: 0.3}
 ecosystem:
   steps: 400
 quadtree:
   threshold: 1.5
-# A short shot at the default resolution (1400x780, high quality) from random cameras.
+# A short shot at the default resolution (1400x780, high quality) from random cameras at
+# walking eye level (the reference's random data collection used 0.15-0.85 m, inside the
+# grass; `--set render.camera.height_min=0.15` gives that ground-robot view back).
 render:
   frames: "1-4"
   shot: main
+  camera:
+    height_min: 1.4
+    height_max: 1.9
+    pitch_min: -8
+    pitch_max: 12
 species:
   - use: species/branching.yaml
   - use: species/oak.yaml
