@@ -69,7 +69,7 @@ std::string to_text(const ModuleString& s) {
   return out;
 }
 
-static bool is_module_symbol(char c) {
+bool is_module_symbol(char c) {
   if ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z')) return true;
   switch (c) {
     case '+': case '-': case '&': case '^': case '/': case '\\': case '|': case '!':

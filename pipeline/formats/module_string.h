@@ -65,6 +65,9 @@ class ModuleString {
   std::vector<double> params_;
 };
 
+// True for the module symbols: letters and + - & ^ / \ | ! $ % ~ [ ] ' { } .
+bool is_module_symbol(char c);
+
 // Text form.
 std::string to_text(const ModuleString& s);
 void append_text(std::string& out, const ModuleString& s);

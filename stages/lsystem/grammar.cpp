@@ -8,6 +8,7 @@
 
 #include "pipeline/core/hash.h"
 #include "pipeline/core/text.h"
+#include "pipeline/formats/module_string.h"
 
 namespace sylva::lsystem {
 
@@ -18,16 +19,6 @@ const char* const kGrammarKeys[] = {"axiom", "ignore", "constants", "functions",
 const char* const kSymbolHelp =
     "module symbols are letters and + - & ^ / \\ | ! $ % ~ [ ] ' { } .";
 
-bool is_module_symbol(char c) {
-  if ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z')) return true;
-  switch (c) {
-    case '+': case '-': case '&': case '^': case '/': case '\\': case '|': case '!':
-    case '$': case '%': case '~': case '[': case ']': case '\'': case '{': case '}': case '.':
-      return true;
-    default:
-      return false;
-  }
-}
 bool is_ident_start(char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; }
 bool is_ident_char(char c) { return is_ident_start(c) || (c >= '0' && c <= '9'); }
 bool is_identifier(std::string_view s) {
