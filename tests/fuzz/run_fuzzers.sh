@@ -7,6 +7,7 @@
 # Exit status is non-zero if any target finds a crash (its reproducer is left in BUILD_DIR).
 set -euo pipefail
 build=${1:?usage: run_fuzzers.sh BUILD_DIR [SECONDS]}
+build=$(cd "$build" && pwd)   # the targets run from inside it, so the path must be absolute
 seconds=${2:-10}
 here=$(cd "$(dirname "$0")" && pwd)
 status=0
