@@ -27,6 +27,14 @@ render:
   sky_resolution: 64
   frames: "1-4"
   shot: ci
+# Small textures: the material set in well under a second.
+materials:
+  bark_size: 64
+  leaf_width: 32
+  leaf_height: 64
+  card_size: 64
+  ground_size: 64
+  twig_size: 32
 species:
   - use: species/branching.yaml
     min_iterations: 2

@@ -29,6 +29,14 @@ render:
     height_max: 1.9
     pitch_min: -8
     pitch_max: 12
+# Procedural textures (sylva-materials): the defaults, 512-texel maps (leaves 256x512),
+# styles and colours chosen by species name. To change them, e.g.:
+# materials:
+#   bark_size: 1024
+#   species:
+#     - {name: oak, bark: plated, leaf_colour: [0.05, 0.12, 0.03]}
+#   files:                     # your own maps instead of generated ones (relative to here)
+#     - {name: rock, albedo: textures/rock_albedo.png}
 species:
   - use: species/branching.yaml
   - use: species/oak.yaml

@@ -4,6 +4,7 @@
 //   1 shading normal (RGBA16F): world space, normal-mapped; a = leaf translucency tau
 //   2 surface normal (RGBA16F): world space, interpolated mesh normal (ground truth)
 //   3 ids (RG32UI): semantic class, instance id
+//   4 transmittance (RGBA8): translucency colour c_t of a translucent surface (rgb)
 // Two-sided surfaces (leaves, billboards) negate the normal on back faces; alpha-tested
 // foliage discards texels with coverage < 0.5. Depth is the 32-bit float depth buffer
 // (reversed Z), from which positions are reconstructed later.
@@ -14,6 +15,8 @@ flat in uint v_instance_id;
 
 layout(binding = 0) uniform sampler2DArray u_albedo_maps;
 layout(binding = 1) uniform sampler2DArray u_normal_maps;
+layout(binding = 2) uniform sampler2DArray u_translucency_maps;  // sRGB colour c_t
+layout(binding = 3) uniform sampler2DArray u_hl2_maps;           // HL2 basis coefficients
 
 uniform vec3 u_albedo;
 uniform float u_specular;
@@ -21,16 +24,18 @@ uniform uint u_class;
 uniform int u_layer;
 uniform int u_flags;  // 1 alpha test, 2 two-sided, 4 normal map, 8 texture, 16 translucent
 uniform vec3 u_sun_direction;  // unit, towards the sun
-uniform vec3 u_hl2_weights;    // half-life-2 basis map value (constant: no basis maps yet)
+uniform int u_translucency;    // 0: the effect is off (tau = 0)
 
 layout(location = 0) out vec4 o_albedo;
 layout(location = 1) out vec4 o_shading_normal;
 layout(location = 2) out vec4 o_surface_normal;
 layout(location = 3) out uvec2 o_ids;
+layout(location = 4) out vec4 o_transmittance;
 
 void main() {
+  const vec3 uvl = vec3(v_uv, float(u_layer));
   vec4 tex = vec4(1.0);
-  if ((u_flags & 8) != 0) tex = texture(u_albedo_maps, vec3(v_uv, float(u_layer)));
+  if ((u_flags & 8) != 0) tex = texture(u_albedo_maps, uvl);
   if ((u_flags & 1) != 0 && tex.a < 0.5) discard;
   vec3 n = normalize(v_normal);
   if ((u_flags & 2) != 0 && !gl_FrontFacing) n = -n;
@@ -43,17 +48,19 @@ void main() {
   // basis pointing into the back hemisphere of the viewed side (n faces the viewer here),
   // so tau > 0 only when the sun is behind the visible side.
   float tau = 0.0;
-  if ((u_flags & 16) != 0) {
+  vec3 c_t = vec3(0.0);
+  if ((u_flags & 16) != 0 && u_translucency != 0) {
     vec3 l = vec3(dot(u_sun_direction, t), dot(u_sun_direction, b), dot(u_sun_direction, n));
     const vec3 h1 = vec3(-0.40824829, -0.70710678, -0.57735027);
     const vec3 h2 = vec3(-0.40824829, 0.70710678, -0.57735027);
     const vec3 h3 = vec3(0.81649658, 0.0, -0.57735027);
-    tau = max(u_hl2_weights.x * dot(l, h1) + u_hl2_weights.y * dot(l, h2) +
-              u_hl2_weights.z * dot(l, h3), 0.0);
+    vec3 hl = (u_flags & 8) != 0 ? texture(u_hl2_maps, uvl).rgb : vec3(0.5);
+    tau = max(hl.x * dot(l, h1) + hl.y * dot(l, h2) + hl.z * dot(l, h3), 0.0);
+    c_t = u_albedo * ((u_flags & 8) != 0 ? texture(u_translucency_maps, uvl).rgb : vec3(1.0));
   }
   if ((u_flags & 4) != 0) {
     if (has_tangent) {
-      vec3 tn = texture(u_normal_maps, vec3(v_uv, float(u_layer))).xyz * 2.0 - 1.0;
+      vec3 tn = texture(u_normal_maps, uvl).xyz * 2.0 - 1.0;
       shading = normalize(mat3(t, b, n) * tn);
     }
   }
@@ -61,4 +68,5 @@ void main() {
   o_shading_normal = vec4(shading, tau);
   o_surface_normal = vec4(n, 0.0);
   o_ids = uvec2(u_class, v_instance_id);
+  o_transmittance = vec4(c_t, 0.0);
 }

@@ -3,13 +3,15 @@
 // lookup, positions reconstructed from the 32-bit depth buffer; sky pixels (depth 0,
 // reversed Z) take the HDRI radiance along the view ray. Output: linear HDR.
 // Effects: the blurred SSAO scales the ambient term; the leaf translucency tau (G-buffer
-// shading-normal alpha) adds a shadowed back-lighting term; scattering is a later pass.
+// shading-normal alpha) times the translucency colour c_t (G-buffer transmittance) adds a
+// shadowed back-lighting term; scattering is a later pass.
 layout(binding = 0) uniform sampler2D u_depth;
 layout(binding = 1) uniform sampler2D u_albedo;
 layout(binding = 2) uniform sampler2D u_shading_normal;
 layout(binding = 3) uniform sampler2DShadow u_shadow_map;
 layout(binding = 4) uniform samplerCube u_sky;
 layout(binding = 5) uniform sampler2D u_ao;   // blurred SSAO (read when u_ssao != 0)
+layout(binding = 6) uniform sampler2D u_transmittance;  // translucency colour c_t
 
 uniform mat4 u_world_from_clip;
 uniform mat4 u_light_from_world;   // shadow map clip space (orthographic, depth 0..1)
@@ -65,10 +67,13 @@ void main() {
   float ao = u_ssao != 0 ? texelFetch(u_ao, px, 0).r : 1.0;
   vec3 c = u_ambient * ao * albedo.rgb;
   // leaf translucency: beta sqrt(3/2pi) tau c_t c_S, attenuated by the shadow map seen from
-  // the lit (back) side of the leaf; c_t = the leaf albedo (no translucency maps yet)
+  // the lit (back) side of the leaf; c_t from the material's translucency map (the albedo
+  // for built-in textures)
   float tau = texelFetch(u_shading_normal, px, 0).a;
-  if (u_translucency > 0.0 && tau > 0.0)
-    c += u_translucency * tau * (1.0 - shadow_factor(world, -n)) * u_sun_colour * albedo.rgb;
+  if (u_translucency > 0.0 && tau > 0.0) {
+    vec3 c_t = texelFetch(u_transmittance, px, 0).rgb;
+    c += u_translucency * tau * (1.0 - shadow_factor(world, -n)) * u_sun_colour * c_t;
+  }
   c += (1.0 - s) * max(dot(n, l), 0.0) * u_sun_colour * albedo.rgb;
   c += (1.0 - s) * pow(max(dot(n, h), 0.0), u_specular_power) * u_sun_colour * albedo.a;
   o_hdr = vec4(c, 1.0);

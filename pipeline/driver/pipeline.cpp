@@ -39,6 +39,8 @@ const std::vector<StageInfo>& stage_table() {
        "terrain/ (heightmap.exr, tiles, ground cover)"},
       {"ecosystem", "sylva-ecosystem", "sizes tables, heightmap", "ecosystem/plants.csv, maps, stats"},
       {"quadtree", "sylva-quadtree", "terrain, plants, meshes", "quadtree/scene.sylvascene"},
+      {"materials", "sylva-materials", "recipe materials section, species names",
+       "materials/materials.json (+ PNG maps)"},
       {"export", "sylva-export", "scene, meshes", "export/forest.glb"},
       {"render", "sylva-render", "scene, HDRI", "render/<shot>/frame.####.exr (+ .png)"},
   };
@@ -200,6 +202,33 @@ std::string render_hdri_input(const LoadedRecipe& lr) {
   return "";
 }
 
+// The user texture files of the materials section, resolved against the recipe as
+// sylva-materials resolves them, canonical (a recipe and its lock name the same file).
+std::vector<std::string> material_user_files(const LoadedRecipe& lr) {
+  std::set<std::string> out;
+  for (const auto& f : lr.recipe.materials.files)
+    for (const std::string* p : {&f.albedo, &f.normal, &f.roughness, &f.translucency, &f.thickness, &f.hl2}) {
+      if (p->empty()) continue;
+      fs::path file = fs::path(*p).is_absolute() ? fs::path(*p) : lr.dir / *p;
+      std::error_code ec;
+      out.insert(fs::weakly_canonical(file, ec).string());
+    }
+  return {out.begin(), out.end()};
+}
+
+// The materials section as read, but user files by content (inputs) and only their
+// extension by name (it names the copied map), not by their path text, which the lock
+// file rebases; and the species names (each gets bark_ and leaf_ materials styled by name).
+std::string materials_params_text(const Recipe& r) {
+  MaterialParams mp = r.materials;
+  for (auto& f : mp.files)
+    for (std::string* p : {&f.albedo, &f.normal, &f.roughness, &f.translucency, &f.thickness, &f.hl2})
+      if (!p->empty()) *p = "<input>" + fs::path(*p).extension().string();
+  std::string text = seed_text(r) + text_of(mp, "materials");
+  for (const auto& s : r.species) text += "species = " + s.name + "\n";
+  return text;
+}
+
 }  // namespace
 
 std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*/,
@@ -325,6 +354,29 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     n.outputs = {"quadtree/scene.sylvascene"};
     nodes.push_back(std::move(n));
   }
+  // Materials read only the recipe: they run beside the whole tree/terrain branch. The
+  // export and render nodes use them when the stage is built and not skipped.
+  const bool materials = has("materials");
+  const std::string material_set = "materials/materials.json";
+  if (materials) {
+    fs::path exe = bin_dir / stage("materials").program;
+    Node n;
+    n.id = "materials";
+    n.stage = "materials";
+    n.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed), "-o", "materials"};
+    n.tool = tool_version(exe);
+    n.params = materials_params_text(r);
+    n.inputs = material_user_files(lr);
+    n.outputs = {"materials"};
+    nodes.push_back(std::move(n));
+  }
+  // The material set as an input of a consumer (the whole folder: the maps by content).
+  auto use_materials = [&](Node& n) {
+    if (!materials) return;
+    n.argv.insert(n.argv.end(), {"--materials", material_set});
+    n.inputs.push_back("materials");
+    n.deps.push_back("materials");
+  };
   const std::string scene = "quadtree/scene.sylvascene";
   if (eco && has("quadtree") && has("export")) {
     fs::path exe = bin_dir / stage("export").program;
@@ -336,6 +388,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     n.params = text_of(r.exporter, "export");
     n.inputs = {scene};  // + the placed meshes, fed by the ecosystem's expansion
     n.deps = {"quadtree"};
+    use_materials(n);
     n.outputs = {"export/forest.glb"};
     nodes.push_back(std::move(n));
   }
@@ -371,6 +424,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
       n.inputs = {scene};
       if (!hdri.empty()) n.inputs.push_back(hdri);
       n.deps = {"quadtree"};
+      use_materials(n);
       for (int f : chunk.frames) {
         n.outputs.push_back("render/" + r.render.shot + "/" + frame_name(f));
         if (r.render.preview)
@@ -543,6 +597,8 @@ int cmd_run(const DriverOptions& o) {
   if (!missing.empty())
     log::warn("stages not built, left out of the graph (with what depends on them): ",
               join(missing, ", "), " (looked in ", o.bin_dir.string(), ")");
+  if (std::find(missing.begin(), missing.end(), "materials") != missing.end())
+    log::warn("without sylva-materials, export and render use their neutral/built-in textures");
   int cores = cores_of(o), jobs = jobs_of(o);
   EngineOptions eo;
   eo.dataset = dataset;
@@ -661,6 +717,12 @@ int cmd_status(const DriverOptions& o) {
     std::fprintf(out, "(the meshes of placed trees are known once the ecosystem node has run)\n");
   if (!missing.empty())
     std::fprintf(out, "stages not built (left out): %s\n", join(missing, ", ").c_str());
+  auto lists = [](const std::vector<std::string>& v, const char* s) {
+    return std::find(v.begin(), v.end(), s) != v.end();
+  };
+  if (lists(missing, "materials") || lists(o.skip, "materials"))
+    std::fprintf(out, "materials left out: export and render run without --materials "
+                      "(neutral/built-in textures)\n");
   return 0;
 }
 
@@ -715,9 +777,9 @@ int cmd_validate(const DriverOptions& o) {
 }
 
 int cmd_stages(const DriverOptions& o) {
-  std::printf("%-10s %-16s %-10s %-30s %s\n", "stage", "executable", "status", "reads", "writes");
+  std::printf("%-10s %-16s %-10s %-40s %s\n", "stage", "executable", "status", "reads", "writes");
   for (const auto& s : stage_table())
-    std::printf("%-10s %-16s %-10s %-30s %s\n", s.name.c_str(), s.program.c_str(),
+    std::printf("%-10s %-16s %-10s %-40s %s\n", s.name.c_str(), s.program.c_str(),
                 stage_available(o.bin_dir, s) ? "built" : "missing", s.reads.c_str(),
                 s.writes.c_str());
   if (o.recipe.empty()) return 0;

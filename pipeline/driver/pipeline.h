@@ -15,8 +15,10 @@
 //   terrain ─────────────────────────────────────┘   │ (expands)   ▲
 //                                                    ▼             │
 //           lsystem/<sp>/s<g>/v<v> ──► mesh/<sp>/s<g>/v<v> ────────┘
-//   quadtree ──► export (export/forest.glb; also reads the placed meshes)
-//   quadtree ──► render/<shot>/<frames> (one node per chunk of --render-chunk frames; reads
+//   materials (materials/materials.json + PNG maps; reads only the recipe's `materials`
+//             section, the species names and the user texture files by content)
+//   quadtree, materials ──► export (export/forest.glb; also reads the placed meshes)
+//   quadtree, materials ──► render/<shot>/<frames> (one node per chunk of --render-chunk frames; reads
 //                exactly the `render` section, the scene and the HDRI file by content;
 //                the renderer skips finished frames itself, so its outputs are never
 //                removed before a rerun)
@@ -24,7 +26,9 @@
 // stage is expanded up front (a skeleton pass: sizes are measured from module strings,
 // without meshing). Full meshes (three LODs) are built only for the (species, growth
 // stage, variant) triples that ecosystem/plants.csv places: those nodes are added to the
-// graph when the ecosystem node is up to date.
+// graph when the ecosystem node is up to date. Export and render get `--materials
+// materials/materials.json` only when the materials node is in the graph (built and not
+// skipped); otherwise they run without it (neutral / built-in textures).
 //
 // Each child runs in the dataset folder with `--recipe recipe.lock.yaml` (parameters
 // pinned) and `--threads max(1, cores / jobs)`, so processes × threads ≤ cores.

@@ -158,6 +158,17 @@ const MaterialEntry* MaterialSet::find(const std::string& name) const {
   return nullptr;
 }
 
+std::string set_material_for_slot(const MaterialSet& set, const std::string& slot,
+                                  const std::string& species) {
+  auto starts = [&](const char* prefix) { return slot.rfind(prefix, 0) == 0; };
+  std::string name = slot;
+  if (!species.empty()) {
+    if (starts("bark")) name = "bark_" + species;
+    else if (starts("leaf") || starts("needle")) name = "leaf_" + species;
+  }
+  return set.find(name) ? name : std::string();
+}
+
 std::string default_bark_style(const std::string& s) {
   if (name_in(s, {"aspen", "birch"})) return "smooth";
   if (name_in(s, {"oak", "poplar"})) return "furrowed";

@@ -72,6 +72,14 @@ std::string default_bark_style(const std::string& species);
 std::string default_leaf_shape(const std::string& species);
 glm::dvec3 default_leaf_colour(const std::string& species);
 
+// The material-set name a mesh primitive's material slot renders with: tree slots are
+// species-specific ("bark" → bark_<species>; "leaf*" and "needle*" → leaf_<species>), the
+// ground-cover and terrain slots name set entries directly ("grass", "fern1", "terrain",
+// ...). `species` is empty for non-tree meshes. Returns "" when the set has no such entry
+// (the consumer then falls back to its neutral material).
+std::string set_material_for_slot(const MaterialSet& set, const std::string& slot,
+                                  const std::string& species);
+
 // The names of the materials a parameter table describes, sorted.
 std::vector<std::string> material_names(const MaterialParams& params);
 

@@ -115,6 +115,24 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
         }
       }
     }
+    // User texture files too (materials.files[i].<map>), so that every path of the merged
+    // recipe is relative to the top recipe.
+    const YAML::Node mats = root["materials"];
+    if (mats && mats.IsMap() && mats["files"] && mats["files"].IsSequence()) {
+      YAML::Node files = mats["files"];
+      for (size_t i = 0; i < files.size(); ++i) {
+        YAML::Node e = files[i];
+        if (!e.IsMap()) continue;
+        for (const char* map : {"albedo", "normal", "roughness", "translucency", "thickness", "hl2"}) {
+          if (!e[map] || !e[map].IsScalar() || e[map].Scalar().empty() ||
+              fs::path(e[map].Scalar()).is_absolute())
+            continue;
+          std::error_code ec;
+          fs::path abs = fs::absolute(dir / e[map].Scalar(), ec);
+          e[map] = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
+        }
+      }
+    }
   }
   if (!have_merged) return root;
   merge_into(merged, root);
@@ -184,6 +202,9 @@ std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir,
   for (Species* sp : all) rebase(sp->use);
   for (auto& m : copy.terrain.ground_cover.models) rebase(m.path);
   rebase(copy.render.camera.file);
+  for (auto& f : copy.materials.files)
+    for (std::string* path : {&f.albedo, &f.normal, &f.roughness, &f.translucency, &f.thickness, &f.hl2})
+      rebase(*path);
   // The HDRI may also be found in the source tree's recipes/ (the renderer's fallback):
   // rebase it only when it exists beside the recipe.
   if (!copy.render.hdri.empty() && std::filesystem::exists(recipe_dir / copy.render.hdri))

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "pipeline/core/params.h"
+#include "pipeline/materials/material_params.h"
 #include "pipeline/recipe/ecosystem_params.h"
 #include "pipeline/recipe/export_params.h"
 #include "pipeline/recipe/lsystem_params.h"
@@ -39,6 +40,7 @@ struct Recipe {
   QuadtreeParams quadtree;
   RenderParams render;
   ExportParams exporter;  // YAML key `export`
+  MaterialParams materials;  // read by sylva-materials; species without an entry get defaults
   std::vector<Species> species;  // loaded from `use:` files by load_recipe()
   // Twig grammars meshed for the ground cover (terrain.ground_cover.twigs), e.g.
   // `twig_species: [{use: species/twig.yaml}]`: growth stage 0, every variant.
@@ -55,6 +57,7 @@ struct Recipe {
     v.section("quadtree", quadtree, "scene quadtree and LOD");
     v.section("render", render, "headless renderer");
     v.section("export", exporter, "glTF export");
+    v.section("materials", materials, "procedural textures (bark, leaves, cards, ground)");
     // The species list is read by load_recipe() (it loads each `use:` file); every other
     // visitor (lock file, hashing, help) sees the resolved entries.
     if constexpr (std::is_same_v<V, params::Reader>) {

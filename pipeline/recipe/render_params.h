@@ -134,7 +134,7 @@ struct RenderParams {
   std::string quality = "high";       // low | high: presets for the fields below that are 0
   int shadow_map_size = 0;            // texels per side; 0 = preset (low 2048, high 4096)
   double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
-  double lod_distance = 0;            // metres; beyond it trees use LOD 1; 0 = preset
+  double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
   double exposure = 0.6;              // E in 1 - exp(-E c)
   double gamma = 2.2;
@@ -166,7 +166,7 @@ struct RenderParams {
             params::between(0, 16384));
     v.field("shadow_bias", shadow_bias, "shadow depth bias (depth units)",
             params::between(0, 0.1));
-    v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 (m); 0 = preset",
+    v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 or coarser (m); 0 = preset (low: all trees, high: 60)",
             params::at_least(0));
     v.field("cover_distance", cover_distance,
             "distance beyond which ground cover is culled (m); 0 = preset", params::at_least(0));

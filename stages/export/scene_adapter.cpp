@@ -54,8 +54,8 @@ ExportScene from_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir
       Mesh mesh = read_mesh_glb(scene_dir / lod);
       if (m.kind == ModelKind::kTree)
         for (MeshPrimitive& p : mesh.primitives) {
-          const std::string specific = p.material + "_" + pm.species;
-          if (set.find(specific)) p.material = specific;
+          const std::string specific = materials::set_material_for_slot(set, p.material, pm.species);
+          if (!specific.empty()) p.material = specific;
         }
       m.lods.push_back(std::move(mesh));
     }

@@ -33,7 +33,9 @@ add_library(sylva_render STATIC
   gl_util.cpp
   render_scene.cpp
   materials.cpp
+  material_layers.cpp
   builtin_scenes.cpp
+  gallery_scene.cpp
   camera.cpp
   environment.cpp
   passes.cpp

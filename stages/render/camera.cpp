@@ -187,10 +187,18 @@ CameraPose CameraPath::at_frame(int frame) const {
 CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec, uint64_t seed,
                          int frame) {
   RandomStream rs(seed, {hash64("render.camera.random"), static_cast<uint64_t>(frame)});
-  double x0 = scene.bounds_min.x + spec.margin, x1 = scene.bounds_max.x - spec.margin;
-  double z0 = scene.bounds_min.z + spec.margin, z1 = scene.bounds_max.z - spec.margin;
-  if (x0 > x1) x0 = x1 = 0.5 * (scene.bounds_min.x + scene.bounds_max.x);
-  if (z0 > z1) z0 = z1 = 0.5 * (scene.bounds_min.z + scene.bounds_max.z);
+  // Over the ground when the scene has one: the scene box also holds the crowns of edge
+  // trees and the tiles' skirts, and a camera there stands off the terrain looking at sky.
+  glm::dvec2 lo(scene.bounds_min.x, scene.bounds_min.z), hi(scene.bounds_max.x, scene.bounds_max.z);
+  const Heightfield& g = scene.ground;
+  if (g.nx >= 2 && g.nz >= 2) {
+    lo = glm::max(lo, glm::dvec2(g.x0, g.z0));
+    hi = glm::min(hi, glm::dvec2(g.x0 + (g.nx - 1) * g.dx, g.z0 + (g.nz - 1) * g.dz));
+  }
+  double x0 = lo.x + spec.margin, x1 = hi.x - spec.margin;
+  double z0 = lo.y + spec.margin, z1 = hi.y - spec.margin;
+  if (x0 > x1) x0 = x1 = 0.5 * (lo.x + hi.x);
+  if (z0 > z1) z0 = z1 = 0.5 * (lo.y + hi.y);
   for (int attempt = 0; attempt < 256; ++attempt) {
     double x = rs.uniform(x0, x1), z = rs.uniform(z0, z1);
     double h = rs.uniform(spec.height_min, std::max(spec.height_min, spec.height_max));

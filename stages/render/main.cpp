@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   app.add_option("--frames", opt.frames, "frames A-B[:STEP] (default: render.frames)");
   app.add_option("--chunk", opt.chunk, "render only chunk N of M of the frames: N/M");
   app.add_option("--camera", camera, "camera keyframe file (selects render.camera.mode file)");
+  app.add_option("--materials", opt.materials,
+                 "materials.json of sylva-materials: its maps replace the built-in textures");
   app.add_flag("--stdin", opt.stdin_mode, "drive the camera from stdin, one line per frame");
   app.add_option("--backend", opt.backend, "GL context: osmesa (llvmpipe) | egl")
       ->check(CLI::IsMember({"osmesa", "egl"}))

@@ -14,6 +14,11 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 uint8_t to_u8(double v) { return static_cast<uint8_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255.0)); }
+// IEC 61966-2-1: the albedo array is sampled as sRGB (the material-set maps are sRGB PNGs)
+double srgb(double linear) {
+  linear = std::clamp(linear, 0.0, 1.0);
+  return linear <= 0.0031308 ? 12.92 * linear : 1.055 * std::pow(linear, 1 / 2.4) - 0.055;
+}
 
 // Deterministic value noise from integer lattice hashes (no random generator involved).
 double lattice(int x, int y, uint32_t salt) {
@@ -114,7 +119,7 @@ TextureImage next_mip(const TextureImage& img, bool preserve_coverage, double co
 
 bool has_normal_map(BuiltinTexture t) { return t == BuiltinTexture::kBark || t == BuiltinTexture::kGround; }
 
-TextureImage builtin_albedo(BuiltinTexture t, int size) {
+static TextureImage builtin_albedo_linear(BuiltinTexture t, int size) {
   switch (t) {
     case BuiltinTexture::kLeaf:
       return make(size, [](double u, double v) {
@@ -145,6 +150,13 @@ TextureImage builtin_albedo(BuiltinTexture t, int size) {
     case BuiltinTexture::kNone: break;
   }
   return make(size, [](double, double) { return glm::dvec4(1); });
+}
+
+TextureImage builtin_albedo(BuiltinTexture t, int size) {
+  TextureImage img = builtin_albedo_linear(t, size);
+  for (size_t i = 0; i < img.rgba.size(); ++i)
+    if (i % 4 != 3) img.rgba[i] = to_u8(srgb(img.rgba[i] / 255.0));
+  return img;
 }
 
 TextureImage builtin_normal(BuiltinTexture t, int size) {

@@ -1,8 +1,9 @@
 #pragma once
 // Built-in textures for the material slots (render_scene.h BuiltinTexture), generated
 // deterministically on the CPU at start-up: alpha masks for leaves, grass and ferns, and
-// normal maps for bark and soil. They give alpha testing and TBN normal mapping something
-// to work on until the procedural-texture issue replaces them with real material sets.
+// normal maps for bark and soil. They are what a scene without a material set (built-in
+// test scenes, `sylva-render` without --materials) is drawn with; attach_material_set()
+// adds the procedural materials of pipeline/materials as further layers.
 
 #include <cstdint>
 #include <vector>
@@ -13,12 +14,8 @@ namespace sylva::render {
 
 inline constexpr int kBuiltinTextureCount = 6;  // BuiltinTexture values 0..5
 
-struct TextureImage {
-  int size = 0;                // square
-  std::vector<uint8_t> rgba;   // size × size × 4, row 0 = v = 0
-};
-
-// Albedo multiplier (rgb) and coverage (a) of a built-in texture.
+// Albedo multiplier (rgb, sRGB-encoded like the material-set maps sharing its texture
+// array) and coverage (a) of a built-in texture.
 TextureImage builtin_albedo(BuiltinTexture t, int size);
 // Tangent-space normal map (rgb = n·0.5 + 0.5; flat (0.5, 0.5, 1) where there is none).
 TextureImage builtin_normal(BuiltinTexture t, int size);

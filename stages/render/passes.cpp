@@ -25,22 +25,49 @@ struct Vertex {
 static_assert(sizeof(Vertex) == 48);
 static_assert(sizeof(InstanceRecord) == 80);
 
-constexpr int kTextureSize = 128;
-constexpr int kTextureLevels = 8;  // 128 → 1
+constexpr int kTextureSize = kMaterialLayerSize;
+constexpr int kTextureLevels = 9;  // 256 → 1
+static_assert(kTextureSize == 1 << (kTextureLevels - 1));
 
 glm::vec4 fallback_tangent(const glm::vec3& n) {
   glm::vec3 a = std::abs(n.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
   return glm::vec4(glm::normalize(glm::cross(a, n)), 1.0f);
 }
 
+bool textured(const Material& m) { return m.layer >= 0 || m.texture != BuiltinTexture::kNone; }
+
 int material_flags(const Material& m) {
   int f = 0;
-  if (m.alpha_mask && m.texture != BuiltinTexture::kNone) f |= 1;
+  if (m.alpha_mask && textured(m)) f |= 1;
   if (m.double_sided) f |= 2;
-  if (has_normal_map(m.texture)) f |= 4;
-  if (m.texture != BuiltinTexture::kNone) f |= 8;
-  if (m.cls == SemanticClass::kLeaves) f |= 16;  // translucent leaf
+  if (m.normal_map) f |= 4;
+  if (textured(m)) f |= 8;
+  if (m.translucent) f |= 16;
   return f;
+}
+
+int texture_layer(const Material& m) {
+  return m.layer >= 0 ? kBuiltinTextureCount + m.layer : static_cast<int>(m.texture);
+}
+
+TextureImage constant_image(int size, uint8_t r, uint8_t g, uint8_t b, uint8_t a) {
+  TextureImage img;
+  img.size = size;
+  img.rgba.resize(static_cast<size_t>(size) * size * 4);
+  for (size_t i = 0; i < img.rgba.size(); i += 4)
+    img.rgba[i] = r, img.rgba[i + 1] = g, img.rgba[i + 2] = b, img.rgba[i + 3] = a;
+  return img;
+}
+
+// Uploads one layer with its mip chain. Coverage-preserving alpha mips for cut-out maps.
+void upload_layer(GLuint array, int layer, TextureImage img, bool preserve_coverage) {
+  SYLVA_CHECK_EQ(img.size, kTextureSize);
+  const double coverage = preserve_coverage ? alpha_coverage(img) : 0.0;
+  for (int level = 0; level < kTextureLevels; ++level) {
+    glTextureSubImage3D(array, level, 0, 0, layer, img.size, img.size, 1, GL_RGBA, GL_UNSIGNED_BYTE,
+                        img.rgba.data());
+    if (level + 1 < kTextureLevels) img = next_mip(img, preserve_coverage, coverage);
+  }
 }
 
 }  // namespace
@@ -107,29 +134,41 @@ GpuScene::GpuScene(const RenderScene& scene) {
     meshes_.push_back(std::move(gm));
   }
 
-  // built-in textures: one array layer per BuiltinTexture value
+  // material textures: the built-in layers, then the material set's
+  const int layer_count = kBuiltinTextureCount + static_cast<int>(scene.layers.size());
   albedo_maps_ = make_texture(GL_TEXTURE_2D_ARRAY);
   normal_maps_ = make_texture(GL_TEXTURE_2D_ARRAY);
-  for (GLuint t : {albedo_maps_.get(), normal_maps_.get()}) {
-    glTextureStorage3D(t, kTextureLevels, GL_RGBA8, kTextureSize, kTextureSize, kBuiltinTextureCount);
+  translucency_maps_ = make_texture(GL_TEXTURE_2D_ARRAY);
+  hl2_maps_ = make_texture(GL_TEXTURE_2D_ARRAY);
+  const std::pair<GLuint, GLenum> arrays[] = {{albedo_maps_.get(), GL_SRGB8_ALPHA8},
+                                              {normal_maps_.get(), GL_RGBA8},
+                                              {translucency_maps_.get(), GL_SRGB8_ALPHA8},
+                                              {hl2_maps_.get(), GL_RGBA8}};
+  for (auto [t, format] : arrays) {
+    glTextureStorage3D(t, kTextureLevels, format, kTextureSize, kTextureSize, layer_count);
     glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
     glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTextureParameteri(t, GL_TEXTURE_WRAP_S, GL_REPEAT);
     glTextureParameteri(t, GL_TEXTURE_WRAP_T, GL_REPEAT);
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  // built-in layers: translucency colour = albedo, the reference's constant HL2 value 0.5
+  const TextureImage half = constant_image(kTextureSize, 128, 128, 128, 255);
   for (int layer = 0; layer < kBuiltinTextureCount; ++layer) {
     auto bt = static_cast<BuiltinTexture>(layer);
-    TextureImage a = builtin_albedo(bt, kTextureSize), n = builtin_normal(bt, kTextureSize);
-    const double coverage = alpha_coverage(a);
-    for (int level = 0; level < kTextureLevels; ++level) {
-      glTextureSubImage3D(albedo_maps_.get(), level, 0, 0, layer, a.size, a.size, 1, GL_RGBA,
-                          GL_UNSIGNED_BYTE, a.rgba.data());
-      glTextureSubImage3D(normal_maps_.get(), level, 0, 0, layer, n.size, n.size, 1, GL_RGBA,
-                          GL_UNSIGNED_BYTE, n.rgba.data());
-      a = next_mip(a, true, coverage);
-      n = next_mip(n, false, 0);
-    }
+    TextureImage a = builtin_albedo(bt, kTextureSize);
+    upload_layer(albedo_maps_.get(), layer, a, true);
+    upload_layer(translucency_maps_.get(), layer, a, false);
+    upload_layer(normal_maps_.get(), layer, builtin_normal(bt, kTextureSize), false);
+    upload_layer(hl2_maps_.get(), layer, half, false);
+  }
+  for (size_t i = 0; i < scene.layers.size(); ++i) {
+    const MaterialLayer& l = scene.layers[i];
+    const int layer = kBuiltinTextureCount + static_cast<int>(i);
+    upload_layer(albedo_maps_.get(), layer, l.albedo, l.alpha_mask);
+    upload_layer(normal_maps_.get(), layer, l.normal, false);
+    upload_layer(translucency_maps_.get(), layer, l.translucency, false);
+    upload_layer(hl2_maps_.get(), layer, l.hl2, false);
   }
   check_gl("scene upload");
 }
@@ -145,6 +184,8 @@ void GpuScene::upload_instances(const DrawList& list) {
 void GpuScene::bind_textures() const {
   glBindTextureUnit(0, albedo_maps_.get());
   glBindTextureUnit(1, normal_maps_.get());
+  glBindTextureUnit(2, translucency_maps_.get());
+  glBindTextureUnit(3, hl2_maps_.get());
 }
 
 uint64_t GpuScene::draw(const DrawList& list, GLuint program, bool shadow_pass) {
@@ -171,7 +212,7 @@ uint64_t GpuScene::draw(const DrawList& list, GLuint program, bool shadow_pass) 
       if (loc_albedo >= 0) glProgramUniform3f(program, loc_albedo, mat.albedo.r, mat.albedo.g, mat.albedo.b);
       if (loc_specular >= 0) glProgramUniform1f(program, loc_specular, mat.specular);
       if (loc_class >= 0) glProgramUniform1ui(program, loc_class, static_cast<GLuint>(mat.cls));
-      if (loc_layer >= 0) glProgramUniform1i(program, loc_layer, static_cast<GLint>(mat.texture));
+      if (loc_layer >= 0) glProgramUniform1i(program, loc_layer, texture_layer(mat));
       if (loc_flags >= 0) glProgramUniform1i(program, loc_flags, material_flags(mat));
       glDrawElementsInstancedBaseVertexBaseInstance(
           GL_TRIANGLES, static_cast<GLsizei>(p.index_count), GL_UNSIGNED_INT,
@@ -192,6 +233,7 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
   shading_normal = make_texture_2d(GL_RGBA16F, w, h);
   surface_normal = make_texture_2d(GL_RGBA16F, w, h);
   ids = make_texture_2d(GL_RG32UI, w, h);
+  transmittance = make_texture_2d(GL_RGBA8, w, h);
   depth = make_texture_2d(GL_DEPTH_COMPONENT32F, w, h);
   // SSAO samples depth bilinearly (texelFetch elsewhere ignores the filter)
   glTextureParameteri(depth.get(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
@@ -203,10 +245,11 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT1, shading_normal.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT2, surface_normal.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT3, ids.get(), 0);
+  glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT4, transmittance.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_DEPTH_ATTACHMENT, depth.get(), 0);
-  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
-                          GL_COLOR_ATTACHMENT3};
-  glNamedFramebufferDrawBuffers(fbo.get(), 4, bufs);
+  const GLenum bufs[5] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                          GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4};
+  glNamedFramebufferDrawBuffers(fbo.get(), 5, bufs);
   if (glCheckNamedFramebufferStatus(fbo.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw InternalError("the G-buffer framebuffer is incomplete");
 }
@@ -266,13 +309,12 @@ uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
   glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 1, zero4);
   glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 2, zero4);
   glClearNamedFramebufferuiv(g.fbo.get(), GL_COLOR, 3, ids_clear);
+  glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 4, zero4);
   glClearNamedFramebufferfv(g.fbo.get(), GL_DEPTH, 0, &depth_clear);
   glUseProgram(program_.get());
   set_uniform(program_.get(), "u_clip_from_world", clip_from_world);
   set_uniform(program_.get(), "u_sun_direction", sun_direction);
-  // no half-life-2 basis maps in the built-in textures: the reference's constant 0.5
-  const float hl = translucency ? 0.5f : 0.0f;
-  set_uniform(program_.get(), "u_hl2_weights", glm::vec3(hl));
+  set_uniform(program_.get(), "u_translucency", translucency ? 1 : 0);
   scene.bind_textures();
   scene.upload_instances(list);
   uint64_t tris = scene.draw(list, program_.get(), false);
@@ -374,6 +416,7 @@ void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderS
   glBindTextureUnit(3, in.shadow_map);
   glBindTextureUnit(4, in.sky);
   glBindTextureUnit(5, in.ao);
+  glBindTextureUnit(6, g.transmittance.get());
   glBindVertexArray(empty_vao);
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glBindVertexArray(0);

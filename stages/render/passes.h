@@ -13,7 +13,10 @@
 
 namespace sylva::render {
 
-// Meshes (one VAO/VBO/EBO each), the shared instance buffer and the built-in textures.
+// Meshes (one VAO/VBO/EBO each), the shared instance buffer and the material textures:
+// four texture arrays (albedo, normal, translucency colour, HL2 coefficients) whose layers
+// are the built-in textures (BuiltinTexture values) followed by the scene's material-set
+// layers (RenderScene::layers).
 class GpuScene {
  public:
   explicit GpuScene(const RenderScene& scene);
@@ -38,12 +41,12 @@ class GpuScene {
   std::vector<GpuMesh> meshes_;
   Buffer instances_;
   size_t instance_capacity_ = 0;
-  Texture albedo_maps_, normal_maps_;
+  Texture albedo_maps_, normal_maps_, translucency_maps_, hl2_maps_;
 };
 
 struct GBuffer {
   int width = 0, height = 0;
-  Texture albedo, shading_normal, surface_normal, ids, depth;
+  Texture albedo, shading_normal, surface_normal, ids, transmittance, depth;
   Framebuffer fbo;
   GBuffer(int w, int h);
 };

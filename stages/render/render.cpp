@@ -25,8 +25,10 @@
 #include "stages/render/builtin_scenes.h"
 #include "stages/render/environment.h"
 #include "stages/render/frame_output.h"
+#include "stages/render/gallery_scene.h"
 #include "stages/render/gl_context.h"
 #include "stages/render/gl_util.h"
+#include "stages/render/material_layers.h"
 #include "stages/render/renderer.h"
 #ifdef SYLVA_HAVE_SCENE
 #include "stages/render/scene_adapter.h"
@@ -231,6 +233,8 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
   std::unique_ptr<Visibility> visibility;
   if (opt.scene.rfind("builtin:", 0) == 0) {
     st.scene = make_builtin_scene(opt.scene, st.seed);
+  } else if (opt.scene.rfind("gallery:", 0) == 0) {
+    st.scene = make_gallery_scene(opt.scene.substr(8));
   } else {
 #ifdef SYLVA_HAVE_SCENE
     LoadedScene ls = load_scene_file(opt.scene, st.loaded.recipe.quadtree);
@@ -241,6 +245,7 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
                                                  "only builtin: scenes can be rendered");
 #endif
   }
+  if (!opt.materials.empty()) attach_material_set(st.scene, opt.materials);
   fs::path hdri = resolve_hdri(st.params().hdri, st.loaded.dir);
   EquirectImage sky = read_equirect(hdri);
   if (settings.sun_from_hdri) {

@@ -2,7 +2,8 @@
 // sylva-render: the stage entry point (the thin main.cpp parses options and calls run()).
 //
 //   sylva-render [--recipe R] [--scene S] [--frames A-B[:STEP]] [--chunk N/M]
-//                [--camera FILE] [--stdin] [--backend osmesa|egl] [--seed S] -o render/<shot>
+//                [--camera FILE] [--materials materials.json] [--stdin] [--backend osmesa|egl]
+//                [--seed S] -o render/<shot>
 //
 // Batch mode renders the frames of render.frames (or --frames), optionally one chunk of
 // them, with cameras from the keyframe file (render.camera.mode file / --camera), seeded
@@ -28,6 +29,7 @@ struct RunOptions {
   std::string frames;               // empty: render.frames
   std::string chunk;                // "N/M" or empty
   std::filesystem::path camera_file;  // overrides render.camera.file and selects mode file
+  std::filesystem::path materials;  // materials.json of sylva-materials (empty: built-in textures)
   bool stdin_mode = false;
   std::string backend = "osmesa";
   uint64_t seed = 0;

@@ -9,6 +9,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/text.h"
+#include "stages/render/materials.h"
 
 namespace sylva::render {
 
@@ -99,8 +100,29 @@ void RenderScene::finalize() {
     rm.materials.clear();
     glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
     h.add(rm.mesh.name);
-    for (const MeshPrimitive& p : rm.mesh.primitives) {
-      rm.materials.push_back(material_for_slot(p, rm.mesh.name));
+    for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
+      const MeshPrimitive& p = rm.mesh.primitives[pi];
+      Material m = material_for_slot(p, rm.mesh.name);
+      m.normal_map = has_normal_map(m.texture);
+      m.translucent = m.cls == SemanticClass::kLeaves;
+      const int32_t layer = pi < rm.layers.size() ? rm.layers[pi] : -1;
+      if (layer >= 0) {
+        if (static_cast<size_t>(layer) >= layers.size())
+          throw InputError(SourceLoc{rm.mesh.name, 0, 0}, "mesh '" + rm.mesh.name + "': material layer " +
+                                                              std::to_string(layer) + " past the layer count");
+        const MaterialLayer& l = layers[static_cast<size_t>(layer)];
+        // the set's map carries the colour: the factor replaces the slot's constant albedo
+        m.layer = layer;
+        m.albedo = l.base_colour;
+        m.specular = l.specular;
+        m.alpha_mask = m.alpha_mask || l.alpha_mask;
+        m.double_sided = m.double_sided || l.double_sided;
+        m.normal_map = l.has_normal;
+        m.translucent = m.translucent || l.has_translucency;
+        h.add(l.name);
+        h.add(l.hash);
+      }
+      rm.materials.push_back(m);
       if (!p.normals.empty() && p.normals.size() != p.positions.size())
         throw InputError(SourceLoc{rm.mesh.name, 0, 0}, "mesh '" + rm.mesh.name +
                                                             "': normal count differs from position count");

@@ -63,6 +63,35 @@ struct Material {
   BuiltinTexture texture = BuiltinTexture::kNone;
   bool double_sided = false;  // leaves, billboards: back faces drawn, normal negated
   bool alpha_mask = false;    // texture alpha < 0.5 is discarded
+  // Set by RenderScene::finalize(): the material-set layer (RenderScene::layers) whose maps
+  // replace the built-in texture, or -1; and whether a normal map is sampled.
+  int32_t layer = -1;
+  bool normal_map = false;
+  bool translucent = false;  // leaves (and layers with a translucency map): back-lighting
+};
+
+// An 8-bit RGBA texture, square, row 0 = v = 0.
+struct TextureImage {
+  int size = 0;
+  std::vector<uint8_t> rgba;  // size × size × 4
+};
+
+// One material of a material set (pipeline/materials, `materials.json`) as the renderer
+// samples it: every map resampled to kMaterialLayerSize², so that all materials share one
+// texture array per map kind. Colour maps keep the sRGB encoding of their PNG files (the
+// GPU decodes them); alpha is linear coverage.
+inline constexpr int kMaterialLayerSize = 256;
+struct MaterialLayer {
+  std::string name;           // bark_oak, leaf_pine, grass, fern1, terrain, ...
+  TextureImage albedo;        // sRGB rgb + coverage a
+  TextureImage normal;        // tangent space, rgb = n·0.5 + 0.5 (flat where the set has none)
+  TextureImage translucency;  // sRGB rgb: colour of light through the leaf (= albedo if none)
+  TextureImage hl2;           // linear rgb: HL2 basis coefficients (0.5 where none)
+  glm::vec3 base_colour{1};   // multiplies the albedo map (glTF baseColorFactor)
+  float specular = 0.04f;
+  bool alpha_mask = false, double_sided = false;
+  bool has_normal = false, has_translucency = false;
+  Hash128 hash;               // of every map and factor (RenderScene::content_hash)
 };
 
 // The material for a slot name, matched by prefix ("bark*", "leaf*" / "needle*", "terrain*" /
@@ -81,6 +110,10 @@ struct MeshBounds {
 // One pooled mesh (a tree variant at one LOD, a terrain tile, a ground-cover model).
 struct RenderMesh {
   Mesh mesh;
+  std::string species;              // tree species ("" otherwise): species-specific materials
+  // Per primitive: the material-set layer replacing its built-in texture, or -1 (filled by
+  // attach_material_set(); empty = none).
+  std::vector<int32_t> layers;
   std::vector<Material> materials;  // one per primitive; filled by finalize()
   MeshBounds bounds;                // filled by finalize()
 };
@@ -117,6 +150,7 @@ struct RenderScene {
   std::vector<RenderMesh> meshes;
   std::vector<DrawBatch> batches;
   std::vector<Trunk> trunks;
+  std::vector<MaterialLayer> layers;       // material-set maps (attach_material_set())
   Heightfield ground;
   glm::vec3 bounds_min{0}, bounds_max{0};  // world box of everything (finalize())
   Hash128 content_hash;                    // of meshes, materials and instances (finalize())

@@ -30,7 +30,8 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   s.shadow_map_size = p.shadow_map_size > 0 ? p.shadow_map_size : (high ? 4096 : 2048);
   s.shadow_bias = p.shadow_bias;
   s.shadow_lod = high ? 0 : 1;
-  s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 25);
+  // low = the paper's low quality: every tree drawn with its low LOD
+  s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 0);
   s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
   s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;
   s.specular_power = p.specular_power;

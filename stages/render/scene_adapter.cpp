@@ -58,13 +58,24 @@ class QuadtreeVisibility final : public Visibility {
     auto nodes = scene::select_nodes(scene, view.pose.position, lod, &frustum);
     for (const scene::SelectedNode& sn : nodes) {
       const scene::QuadNode& q = scene.nodes[sn.node];
-      int level, i, j;
-      scene::Scene::key(sn.node, level, i, j);
-      add_leaf_tiles(level, i, j);
+      // Terrain LOD: the node's own tile, which the terrain stage meshes at the same vertex
+      // count at every level (skirts hide the cracks between levels); leaf tiles only where
+      // a node has none.
+      if (sn.node < tile_mesh.size() && tile_mesh[sn.node] >= 0) {
+        add(static_cast<uint32_t>(tile_mesh[sn.node]), glm::mat4(1), kTerrainIdBase + sn.node);
+      } else {
+        int level, i, j;
+        scene::Scene::key(sn.node, level, i, j);
+        add_leaf_tiles(level, i, j);
+      }
       for (uint32_t k = q.first_tree; k < q.first_tree + q.tree_count; ++k) {
         const Placed& p = trees[k];
         const auto& lods = model_lods[p.model];
-        add(lods[std::min<size_t>(static_cast<size_t>(sn.lod), lods.size() - 1)], p.world_from_object, p.id);
+        // the node's LOD, and at least LOD 1 beyond render.lod_distance (the quality preset)
+        glm::dvec3 c(p.world_from_object[3]);
+        size_t lod = static_cast<size_t>(sn.lod);
+        if (glm::length(c - view.pose.position) > s.lod_distance) lod = std::max<size_t>(lod, 1);
+        add(lods[std::min(lod, lods.size() - 1)], p.world_from_object, p.id);
       }
       for (uint32_t k = q.first_cover; k < q.first_cover + q.cover_count; ++k) {
         const Placed& p = cover[k];
@@ -111,7 +122,10 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
   // pooled models
   for (const scene::PooledModel& m : sc.models) {
     std::vector<uint32_t> lods;
-    for (const std::string& l : m.lods) lods.push_back(add_mesh(rs, loaded, dir, l));
+    for (const std::string& l : m.lods) {
+      lods.push_back(add_mesh(rs, loaded, dir, l));
+      if (m.kind == scene::ModelKind::kTree) rs.meshes[lods.back()].species = m.species;
+    }
     vis->model_lods.push_back(lods);
   }
   // terrain tiles (leaves)
@@ -122,6 +136,12 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
     vis->tile_mesh[n] = mesh;
     DrawBatch b;  // for bounds, hashing and the shadow map
     b.kind = BatchKind::kTerrain;
+    // one level in the shadow map, not every level on top of each other: the one above the
+    // leaves (a quarter of the leaves' triangles, still finer than a 4096² map's texels
+    // over most terrains)
+    int level, ti, tj;
+    scene::Scene::key(static_cast<uint32_t>(n), level, ti, tj);
+    b.casts_shadow = level == std::max(0, sc.depth - 1);
     b.lods = {mesh};
     b.world_from_object = {glm::mat4(1)};
     b.instance_ids = {kTerrainIdBase + static_cast<uint32_t>(n)};

@@ -3,7 +3,10 @@
 // effect passes can be compared), LP_NUM_THREADS 1 and 2. The sun is low and ahead of the
 // start view (0.2, 0.4, 1) so that the scattering pass runs there; its median is over the
 // frames where the sun was in front.
-// Usage: render_bench [--frames N] [--width W --height H]
+// Usage: render_bench [--frames N] [--width W --height H] [--scene FILE [--materials FILE]]
+// --scene renders the quadtree scene of a dataset (e.g. out/default/quadtree/scene.sylvascene
+// after `sylva run recipes/default.yaml`) with its quadtree LOD and culling, from seeded
+// eye-level random poses (1.4–1.9 m, as recipes/default.yaml); --materials its material set.
 // The parent re-runs itself once per configuration (llvmpipe reads LP_NUM_THREADS when the
 // context is created) and prints one table. Figures go to BENCHMARKS.md "## Rendering".
 #include <algorithm>
@@ -12,13 +15,18 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "stages/render/builtin_scenes.h"
 #include "stages/render/frame_output.h"
 #include "stages/render/gl_context.h"
+#include "stages/render/material_layers.h"
 #include "stages/render/renderer.h"
+#ifdef SYLVA_BENCH_SCENE
+#include "stages/render/scene_adapter.h"
+#endif
 
 using namespace sylva::render;
 
@@ -29,10 +37,28 @@ double median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
-int child(const std::string& quality, int frames, int width, int height) {
+struct Inputs {
+  std::string scene, materials;
+};
+
+int child(const std::string& quality, int frames, int width, int height, const Inputs& in) {
   GlContext gl(Backend::kOsmesa);
   auto t0 = std::chrono::steady_clock::now();
-  RenderScene scene = make_builtin_scene("builtin:forest", 1);
+  RenderScene scene;
+  std::unique_ptr<Visibility> visibility;
+  if (in.scene.empty()) {
+    scene = make_builtin_scene("builtin:forest", 1);
+  } else {
+#ifdef SYLVA_BENCH_SCENE
+    LoadedScene ls = load_scene_file(in.scene, sylva::QuadtreeParams{});
+    scene = std::move(ls.scene);
+    visibility = std::move(ls.visibility);
+#else
+    std::fprintf(stderr, "built without pipeline/scene: --scene is unavailable\n");
+    return 1;
+#endif
+  }
+  if (!in.materials.empty()) attach_material_set(scene, in.materials);
   double scene_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   sylva::RenderParams params;
   const bool effects_off = quality == "high-off";
@@ -43,14 +69,19 @@ int child(const std::string& quality, int frames, int width, int height) {
   RenderSettings settings = RenderSettings::from(params);
   EquirectImage sky = read_equirect(std::filesystem::path(SYLVA_SOURCE_DIR) / "recipes/hdri/forest.exr");
   t0 = std::chrono::steady_clock::now();
-  Renderer renderer(settings, scene, sky);
+  Renderer renderer(settings, scene, sky, visibility.get());
   double setup_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   // the seed's start pose, slightly pitched down, then seeded random poses
   std::vector<CameraView> views;
   CameraPose start;
   start.pitch = -5;
-  views.push_back(make_view(start, width, height, 0.1, 300));
   RandomCameraSpec spec;
+  if (in.scene.empty()) {
+    views.push_back(make_view(start, width, height, 0.1, 300));
+  } else {
+    spec.height_min = 1.4, spec.height_max = 1.9, spec.pitch_min = -8, spec.pitch_max = 12;
+    views.push_back(make_view(random_camera(scene, spec, 1, frames), width, height, 0.1, 300));
+  }
   for (int f = 1; f < frames; ++f) views.push_back(make_view(random_camera(scene, spec, 1, f), width, height, 0.1, 300));
   FrameImage img;
   PassTimes first;
@@ -88,15 +119,20 @@ int child(const std::string& quality, int frames, int width, int height) {
 int main(int argc, char** argv) {
   int frames = 4, width = 1400, height = 780;
   std::string role, quality;
+  Inputs in;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
     else if (a == "--width" && i + 1 < argc) width = std::atoi(argv[++i]);
     else if (a == "--height" && i + 1 < argc) height = std::atoi(argv[++i]);
     else if (a == "--child" && i + 1 < argc) role = "child", quality = argv[++i];
+    else if (a == "--scene" && i + 1 < argc) in.scene = argv[++i];
+    else if (a == "--materials" && i + 1 < argc) in.materials = argv[++i];
   }
-  if (role == "child") return child(quality, frames, width, height);
-  std::printf("sylva-render benchmark: %dx%d, builtin:forest, %d views x 2, medians (ms)\n", width, height, frames);
+  if (role == "child") return child(quality, frames, width, height, in);
+  std::printf("sylva-render benchmark: %dx%d, %s%s, %d views x 2, medians (ms)\n", width, height,
+              in.scene.empty() ? "builtin:forest" : in.scene.c_str(),
+              in.materials.empty() ? "" : (" + " + in.materials).c_str(), frames);
   std::printf("| quality | LP threads | shadow (once) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | EXR write | tris/frame | shadow tris |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
@@ -105,6 +141,8 @@ int main(int argc, char** argv) {
       std::string cmd = std::string("LP_NUM_THREADS=") + threads + " " + argv[0] + " --child " + q +
                         " --frames " + std::to_string(frames) + " --width " + std::to_string(width) +
                         " --height " + std::to_string(height);
+      if (!in.scene.empty()) cmd += " --scene '" + in.scene + "'";
+      if (!in.materials.empty()) cmd += " --materials '" + in.materials + "'";
       if (std::system(cmd.c_str()) != 0) return 1;
     }
   return 0;

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -134,6 +135,120 @@ bool starts_with(const std::string& s, const std::string& p) { return s.rfind(p,
 
 }  // namespace
 
+// A bin folder of stand-in executables (the graph only checks that they exist), without
+// the programs named in `leave_out`.
+fs::path fake_bin(const std::string& name, const std::set<std::string>& leave_out = {}) {
+  fs::path d = root() / name;
+  fs::create_directories(d);
+  for (const auto& s : driver::stage_table()) {
+    if (leave_out.count(s.program)) continue;
+    write_file_atomic(d / s.program, "#!/bin/sh\nexit 0\n");
+    fs::permissions(d / s.program, fs::perms::owner_all);
+  }
+  return d;
+}
+
+const driver::Node* find_node(const std::vector<driver::Node>& nodes, const std::string& id) {
+  for (const auto& n : nodes)
+    if (n.id == id) return &n;
+  return nullptr;
+}
+
+bool has(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
+
+// The export node and every render node.
+std::vector<const driver::Node*> consumers(const std::vector<driver::Node>& nodes) {
+  std::vector<const driver::Node*> out;
+  for (const auto& n : nodes)
+    if (n.stage == "export" || n.stage == "render") out.push_back(&n);
+  return out;
+}
+
+TEST(e2e_graph, materials_node_feeds_export_and_render) {
+  const LoadedRecipe lr = load_recipe(kCi);
+  std::vector<std::string> missing;
+  const auto nodes = driver::build_graph(lr, root() / "g", fake_bin("bin_all"), &missing);
+  EXPECT_TRUE(missing.empty());
+  const driver::Node* m = find_node(nodes, "materials");
+  ASSERT_NE(m, nullptr);
+  EXPECT_EQ(m->stage, "materials");
+  EXPECT_EQ(fs::path(m->argv[0]).filename(), "sylva-materials");
+  EXPECT_TRUE(has(m->argv, "recipe.lock.yaml"));
+  EXPECT_EQ(m->outputs, std::vector<std::string>{"materials"});
+  EXPECT_TRUE(m->deps.empty());  // reads only the recipe
+  for (const char* sp : {"branching", "pine"})
+    EXPECT_NE(m->params.find(std::string("species = ") + sp + "\n"), std::string::npos) << m->params;
+  EXPECT_NE(m->params.find("materials.bark_size = "), std::string::npos) << m->params;
+  EXPECT_NE(m->params.find("seed = 5\n"), std::string::npos) << m->params;
+  auto cs = consumers(nodes);
+  ASSERT_GE(cs.size(), 2u);  // export + at least one render chunk
+  for (const driver::Node* n : cs) {
+    EXPECT_TRUE(has(n->deps, "materials")) << n->id;
+    EXPECT_TRUE(has(n->inputs, "materials")) << n->id;
+    auto it = std::find(n->argv.begin(), n->argv.end(), "--materials");
+    ASSERT_NE(it, n->argv.end()) << n->id;
+    ASSERT_NE(it + 1, n->argv.end());
+    EXPECT_EQ(*(it + 1), "materials/materials.json") << n->id;
+  }
+  // A materials parameter changes only the materials node's parameters.
+  const LoadedRecipe big = load_recipe(kCi, {"materials.bark_size=128"});
+  const auto nodes2 = driver::build_graph(big, root() / "g", fake_bin("bin_all"), nullptr);
+  ASSERT_EQ(nodes2.size(), nodes.size());
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    EXPECT_EQ(nodes2[i].id, nodes[i].id);
+    if (nodes[i].id == "materials") { EXPECT_NE(nodes2[i].params, nodes[i].params); }
+    else { EXPECT_EQ(nodes2[i].params, nodes[i].params) << nodes[i].id; }
+  }
+}
+
+TEST(e2e_graph, without_materials_export_and_render_run_without_the_flag) {
+  const LoadedRecipe lr = load_recipe(kCi);
+  driver::GraphOptions skip;
+  skip.skip = {"materials"};
+  std::vector<std::string> missing;
+  const auto skipped = driver::build_graph(lr, root() / "g", fake_bin("bin_all"), &missing, skip);
+  EXPECT_TRUE(missing.empty());
+  const auto absent = driver::build_graph(lr, root() / "g", fake_bin("bin_no_mat", {"sylva-materials"}),
+                                          &missing);
+  EXPECT_EQ(missing, std::vector<std::string>{"materials"});
+  for (const auto* graph : {&skipped, &absent}) {
+    EXPECT_EQ(find_node(*graph, "materials"), nullptr);
+    auto cs = consumers(*graph);
+    ASSERT_GE(cs.size(), 2u);  // export and render are still there
+    for (const driver::Node* n : cs) {
+      EXPECT_FALSE(has(n->deps, "materials")) << n->id;
+      EXPECT_FALSE(has(n->argv, "--materials")) << n->id;
+      EXPECT_FALSE(has(n->inputs, "materials")) << n->id;
+    }
+  }
+}
+
+TEST(e2e_graph, user_texture_files_are_inputs_by_content_not_by_path_text) {
+  fs::path d = root() / "user_tex";
+  fs::create_directories(d / "tex");
+  write_file_atomic(d / "tex/bark.png", "png");
+  write_file_atomic(d / "recipe.yaml", "sylva_recipe: 1\nname: u\ninclude: " + kCi.string() +
+                                           "\nmaterials:\n  files:\n    - {name: bark_pine, albedo: tex/bark.png}\n");
+  LoadedRecipe lr = load_recipe(d / "recipe.yaml");
+  const auto nodes = driver::build_graph(lr, d / "out", fake_bin("bin_all"), nullptr);
+  const driver::Node* m = find_node(nodes, "materials");
+  ASSERT_NE(m, nullptr);
+  ASSERT_EQ(m->inputs.size(), 1u);
+  EXPECT_TRUE(fs::equivalent(m->inputs[0], d / "tex/bark.png")) << m->inputs[0];
+  EXPECT_EQ(m->params.find("tex/bark.png"), std::string::npos) << m->params;
+  // The lock file, written into the dataset, names the same file and gives the same node.
+  fs::create_directories(d / "out");
+  write_file_atomic(d / "out/recipe.lock.yaml", lock_yaml(lr.recipe, lr.dir, d / "out"));
+  const LoadedRecipe locked = load_recipe(d / "out/recipe.lock.yaml");
+  const auto again = driver::build_graph(locked, d / "out", fake_bin("bin_all"), nullptr);
+  const driver::Node* m2 = find_node(again, "materials");
+  ASSERT_NE(m2, nullptr);
+  EXPECT_EQ(m2->inputs, m->inputs);
+  EXPECT_EQ(m2->params, m->params);
+}
+
 TEST(e2e_pipeline, cold_run_builds_the_scene_and_a_rerun_does_nothing) {
   REQUIRE_STAGES();
   const fs::path& ds = reference();
@@ -141,6 +256,7 @@ TEST(e2e_pipeline, cold_run_builds_the_scene_and_a_rerun_does_nothing) {
   EXPECT_TRUE(fs::exists(ds / "quadtree/scene.sylvascene"));
   EXPECT_TRUE(fs::exists(ds / "ecosystem/plants.csv"));
   EXPECT_TRUE(fs::exists(ds / "terrain/heightmap.exr"));
+  EXPECT_TRUE(fs::exists(ds / "materials/materials.json"));
   Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--progress", "plain"});
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(ran(ds).empty()) << r.output;
@@ -177,6 +293,11 @@ TEST(e2e_pipeline, parameter_changes_rerun_exactly_what_reads_them) {
   EXPECT_EQ(render_nodes, (std::set<std::string>{"render/ci/1-4"}));
   EXPECT_EQ(ran(ds), render_nodes) << r.output;
   EXPECT_NE(read_file(ds / "render/ci/frame.0001.exr"), frame1);
+  // Materials-only parameter: the materials node and its consumers (export, render).
+  r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "render.exposure=0.9", "--set",
+                 "materials.bark_size=32"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ran(ds), (std::set<std::string>{"materials", "export", "render/ci/1-4"})) << r.output;
   // Ecosystem-only parameter: the ecosystem and what depends on it; never the L-systems of
   // variant 0, the sizes tables or the terrain.
   Result st = run_sylva({"status", kCi.string(), "-o", ds.string(), "--set", "ecosystem.steps=20"});

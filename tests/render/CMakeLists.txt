@@ -15,6 +15,9 @@ sylva_add_test(render_effects_tests
   SOURCES render_helpers.cpp effects_test.cpp
   LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
 add_dependencies(render_effects_tests sylva-render)
+sylva_add_test(render_gallery_tests
+  SOURCES gallery_scene_test.cpp
+  LIBS sylva::render sylva::formats)
 sylva_add_test(render_gl_tests
   SOURCES gl_hygiene_test.cpp
   LIBS sylva::render)

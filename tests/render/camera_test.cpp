@@ -105,3 +105,22 @@ TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
   }
   EXPECT_NE(random_camera(scene, spec, 7, 1).position, random_camera(scene, spec, 8, 1).position);
 }
+
+// The scene box also holds edge trees' crowns and terrain skirts: cameras stay over the
+// ground (shrunk by the margin), not beside the terrain looking at the sky.
+TEST(render_camera, random_cameras_stay_over_the_ground) {
+  RenderScene scene = make_builtin_scene("builtin:plane", 1);
+  scene.ground.x0 = -10, scene.ground.z0 = -20, scene.ground.dx = 1, scene.ground.dz = 2;
+  scene.ground.nx = 21, scene.ground.nz = 21;  // x ∈ [−10, 10], z ∈ [−20, 20]
+  scene.ground.heights.assign(21 * 21, 0.0f);
+  scene.bounds_min = glm::vec3(-60, 0, -60), scene.bounds_max = glm::vec3(60, 30, 60);
+  RandomCameraSpec spec;
+  spec.margin = 3;
+  for (int frame = 1; frame <= 100; ++frame) {
+    CameraPose p = random_camera(scene, spec, 3, frame);
+    EXPECT_GE(p.position.x, -7.0);
+    EXPECT_LE(p.position.x, 7.0);
+    EXPECT_GE(p.position.z, -17.0);
+    EXPECT_LE(p.position.z, 17.0);
+  }
+}
