@@ -29,6 +29,7 @@ render:
     height_max: 1.9
     pitch_min: -8
     pitch_max: 12
+    margin: 20           # m from the terrain edge: views across it still see forest
 # Procedural textures (sylva-materials): the defaults, 512-texel maps (leaves 256x512),
 # styles and colours chosen by species name. To change them, e.g.:
 # materials:

@@ -389,6 +389,8 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     n.inputs = {scene};  // + the placed meshes, fed by the ecosystem's expansion
     n.deps = {"quadtree"};
     use_materials(n);
+    // without the node, never the implicit ../materials/ a former run may have left
+    if (!materials) n.argv.insert(n.argv.end(), {"--materials", "none"});
     n.outputs = {"export/forest.glb"};
     nodes.push_back(std::move(n));
   }

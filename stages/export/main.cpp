@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
     a.add_option("--recipe", recipe, "recipe or recipe.lock.yaml (section `export`)");
     auto* s = a.add_option("--scene", scene,
                            "quadtree/scene.sylvascene, or an export scene (scene.yaml, FORMATS.md)");
-    a.add_option("--materials", materials, "materials.json (default: ../materials/ beside the scene)");
+    a.add_option("--materials", materials, "materials.json (default: ../materials/ beside the scene; none = neutral materials)");
     if (need_scene) s->required();
     a.add_option("--compression", compression, "none | draco | meshopt (overrides export.compression)");
     a.add_flag("--no-instancing", run.no_instancing, "one node per instance (Blender-class importers)");

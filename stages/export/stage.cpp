@@ -65,10 +65,15 @@ ExportScene load_scene(const RunOptions& o) {
     throw IoError("cannot read scene '" + o.scene.string() + "'");
   ExportScene scene;
   if (is_quadtree_scene(o.scene)) {
-    std::filesystem::path materials = o.materials;
+    // "none": neutral materials on purpose (the driver without a materials node), so that a
+    // set an earlier run left beside the scene is not used behind the fingerprint's back
+    const bool none = o.materials == "none";
+    std::filesystem::path materials = none ? std::filesystem::path() : o.materials;
     const std::filesystem::path beside = o.scene.parent_path() / ".." / "materials" / "materials.json";
-    if (materials.empty() && std::filesystem::exists(beside)) materials = beside;
-    if (materials.empty())
+    if (!none && materials.empty() && std::filesystem::exists(beside)) materials = beside;
+    if (none)
+      log::info("--materials none: neutral materials");
+    else if (materials.empty())
       log::warn("no materials.json given (--materials) or found at ", beside.string(),
                 "; using neutral materials");
     scene = from_quadtree_scene(scene::read_scene_file(o.scene), o.scene.parent_path(), materials);

@@ -21,7 +21,7 @@ struct RunOptions {
   std::filesystem::path recipe;  // recipe or recipe.lock.yaml; empty = defaults
   std::vector<std::string> sets;  // --set export.key=value
   std::filesystem::path scene;   // quadtree/scene.sylvascene or an export scene (scene_file.h)
-  std::filesystem::path materials;  // materials.json for a quadtree scene (empty = look beside)
+  std::filesystem::path materials;  // materials.json for a quadtree scene (empty = look beside, "none" = neutral)
   std::filesystem::path out;     // forest.glb
   // Command-line shortcuts that win over the recipe:
   std::optional<std::string> compression;

@@ -11,7 +11,7 @@ int main(int argc, char** argv) {
   std::string recipe, camera;
   app.add_option("--recipe", recipe, "recipe or recipe.lock.yaml (default: built-in defaults)");
   app.add_option("--scene", opt.scene,
-                 "scene file of sylva-quadtree, or builtin:forest | builtin:forest-small | builtin:plane | builtin:trunk")
+                 "scene file of sylva-quadtree, gallery:LIST (species gallery, stages/render/gallery_scene.h), or builtin:forest | builtin:forest-small | builtin:plane | builtin:trunk")
       ->capture_default_str();
   app.add_option("--frames", opt.frames, "frames A-B[:STEP] (default: render.frames)");
   app.add_option("--chunk", opt.chunk, "render only chunk N of M of the frames: N/M");

@@ -11,6 +11,7 @@
 // context is created) and prints one table. Figures go to BENCHMARKS.md "## Rendering".
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -80,7 +81,11 @@ int child(const std::string& quality, int frames, int width, int height, const I
     views.push_back(make_view(start, width, height, 0.1, 300));
   } else {
     spec.height_min = 1.4, spec.height_max = 1.9, spec.pitch_min = -8, spec.pitch_max = 12;
-    views.push_back(make_view(random_camera(scene, spec, 1, frames), width, height, 0.1, 300));
+    // one view towards the sun (the scattering pass runs only then)
+    CameraPose towards = random_camera(scene, spec, 1, frames);
+    towards.yaw = std::atan2(params.sun_direction.x, params.sun_direction.z) * 180 / 3.14159265358979;
+    towards.pitch = 10;
+    views.push_back(make_view(towards, width, height, 0.1, 300));
   }
   for (int f = 1; f < frames; ++f) views.push_back(make_view(random_camera(scene, spec, 1, f), width, height, 0.1, 300));
   FrameImage img;

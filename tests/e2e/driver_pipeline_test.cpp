@@ -203,7 +203,7 @@ TEST(e2e_graph, materials_node_feeds_export_and_render) {
   }
 }
 
-TEST(e2e_graph, without_materials_export_and_render_run_without_the_flag) {
+TEST(e2e_graph, without_materials_export_and_render_run_without_the_set) {
   const LoadedRecipe lr = load_recipe(kCi);
   driver::GraphOptions skip;
   skip.skip = {"materials"};
@@ -219,8 +219,13 @@ TEST(e2e_graph, without_materials_export_and_render_run_without_the_flag) {
     ASSERT_GE(cs.size(), 2u);  // export and render are still there
     for (const driver::Node* n : cs) {
       EXPECT_FALSE(has(n->deps, "materials")) << n->id;
-      EXPECT_FALSE(has(n->argv, "--materials")) << n->id;
       EXPECT_FALSE(has(n->inputs, "materials")) << n->id;
+      EXPECT_FALSE(has(n->argv, "materials/materials.json")) << n->id;
+      // the exporter is told not to pick up a set a former run left beside the scene
+      if (n->stage == "export")
+        EXPECT_TRUE(has(n->argv, "none")) << n->id;
+      else
+        EXPECT_FALSE(has(n->argv, "--materials")) << n->id;
     }
   }
 }

@@ -6,7 +6,8 @@ sylva_add_test(render_unit_tests
   LIBS sylva::render)
 sylva_add_test(render_image_tests
   SOURCES render_helpers.cpp analytic_test.cpp output_test.cpp determinism_test.cpp stdin_mode_test.cpp
-  LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+          material_layers_test.cpp
+  LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json)
 add_dependencies(render_image_tests sylva-render)
 sylva_add_test(render_effects_unit_tests
   SOURCES effects_unit_test.cpp
