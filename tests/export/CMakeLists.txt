@@ -13,3 +13,14 @@ if(SYLVA_NODE)
            COMMAND ${SYLVA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client_checks.js $<TARGET_FILE:sylva-export>)
   set_tests_properties(export_clients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+# The same real clients on what the default recipe makes: `sylva run recipes/default.yaml`
+# up to the export (the driver reruns nothing when the dataset is current), then the
+# validator, gltf-transform and three.js on its export/forest.glb.
+if(SYLVA_NODE AND TARGET sylva)
+  set(_dataset ${CMAKE_CURRENT_BINARY_DIR}/default_dataset)
+  add_test(NAME export_clients_default_recipe
+           COMMAND sh -c "\"$1\" run \"$2\" -o \"$3\" --skip render -q && SYLVA_CLIENT_DATASET=\"$3\" \"$4\" \"$5\" \"$6\""
+                   sh $<TARGET_FILE:sylva> ${PROJECT_SOURCE_DIR}/recipes/default.yaml ${_dataset}
+                   ${SYLVA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client_checks.js $<TARGET_FILE:sylva-export>)
+  set_tests_properties(export_clients_default_recipe PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
+endif()

@@ -7,6 +7,8 @@
 //      `sylva-export view`: the number of InstancedMesh objects and their instance counts,
 //      every instance drawn at exactly one LOD, a non-empty screenshot.
 //   node client_checks.js SYLVA_EXPORT [WORK_DIR]
+// With SYLVA_CLIENT_DATASET=DIR the same checks run on DIR/export/forest.glb (a dataset the
+// driver made, e.g. from recipes/default.yaml) instead of the synthetic demo scenes.
 // Exits 77 (ctest: skipped) when the npm packages are not installed.
 'use strict';
 const fs = require('fs');
@@ -68,11 +70,14 @@ function expected(doc) {
   return { render, instancedMeshes, instancedTotal, chains };
 }
 
-const modes = {
+const dataset = process.env.SYLVA_CLIENT_DATASET;
+const modes = dataset ? {} : {
   draco: ['--compression', 'draco'], meshopt: ['--compression', 'meshopt'],
   none: ['--compression', 'none'], noinst: ['--no-instancing'], tiles: ['--tiles', '1'],
 };
-const files = [];
+// the folder holding export/forest.glb of a mode
+const dirOf = (mode) => (mode === 'dataset' ? path.resolve(dataset) : path.join(work, mode));
+const files = dataset ? [path.join(dirOf('dataset'), 'export/forest.glb')] : [];
 for (const [mode, args] of Object.entries(modes)) {
   const dir = path.join(work, mode);
   fs.rmSync(dir, { recursive: true, force: true });
@@ -90,13 +95,13 @@ for (const [mode, args] of Object.entries(modes)) {
   for (const f of files) {
     const r = await validator.validateBytes(new Uint8Array(fs.readFileSync(f)), { maxIssues: 500 });
     const errs = r.issues.messages.filter((m) => m.severity === 0).map((m) => `${m.code} ${m.pointer}`);
-    check(r.issues.numErrors === 0, `gltf-validator ${path.relative(work, f)}: ${r.issues.numErrors} errors ${errs.slice(0, 3).join('; ')}`);
+    check(r.issues.numErrors === 0, `gltf-validator ${dataset ? f : path.relative(work, f)}: ${r.issues.numErrors} errors ${errs.slice(0, 3).join('; ')}`);
   }
 
   // ---- 2. gltf-transform inspect
   const cli = path.join(here, 'node_modules/.bin/gltf-transform');
-  for (const mode of ['draco', 'meshopt', 'noinst']) {
-    const f = path.join(work, mode, 'export/forest.glb');
+  for (const mode of dataset ? ['dataset'] : ['draco', 'meshopt', 'noinst']) {
+    const f = path.join(dirOf(mode), 'export/forest.glb');
     const doc = readGlbJson(f);
     const out = execFileSync(cli, ['inspect', f, '--format', 'md'],
                              { env: { ...process.env, NO_COLOR: '1', FORCE_COLOR: '0' }, encoding: 'utf8' });
@@ -119,14 +124,14 @@ for (const [mode, args] of Object.entries(modes)) {
   }
 
   // ---- 3. three.js in headless Chromium (one browser, one server per dataset)
-  const browserModes = ['draco', 'meshopt'];
+  const browserModes = dataset ? ['dataset'] : ['draco', 'meshopt'];
   const args = [path.join(here, 'browser_check.js'), exe];
-  for (const mode of browserModes) args.push(path.join(work, mode), path.join(work, `three_${mode}.png`));
+  for (const mode of browserModes) args.push(dirOf(mode), path.join(work, `three_${mode}.png`));
   const lines = execFileSync('node', args, { encoding: 'utf8' }).trim().split('\n').filter((l) => l.startsWith('{'));
   check(lines.length === browserModes.length, `three.js: ${lines.length} page reports`);
   browserModes.forEach((mode, i) => {
     const r = JSON.parse(lines[i] || '{}');
-    const doc = readGlbJson(path.join(work, mode, 'export/forest.glb'));
+    const doc = readGlbJson(path.join(dirOf(mode), 'export/forest.glb'));
     const e = expected(doc);
     const shot = path.join(work, `three_${mode}.png`);
     check(!r.error && (r.logs || []).length === 0, `three.js ${mode}: loaded without errors (${r.error || (r.logs || []).join('; ') || 'none'})`);
@@ -134,7 +139,9 @@ for (const [mode, args] of Object.entries(modes)) {
     const total = (r.instanceCounts || []).reduce((a, b) => a + b, 0);
     check(total === e.instancedTotal, `three.js ${mode}: instance counts sum ${total} = ${e.instancedTotal}`);
     const sorted = (a) => JSON.stringify([...(a || [])].sort((x, y) => x - y));
-    check(sorted(r.lodTotals) === sorted(e.chains), `three.js ${mode}: every tree drawn at exactly one LOD ${sorted(r.lodTotals)} = ${sorted(e.chains)}`);
+    const got = sorted(r.lodTotals), want = sorted(e.chains);
+    const shown = want.length > 200 ? `(${(r.lodTotals || []).length} LOD chains)` : `${got} = ${want}`;
+    check(got === want, `three.js ${mode}: every tree drawn at exactly one LOD ${shown}`);
     check(r.painted > 0.2 && r.colors > 20, `three.js ${mode}: screenshot not empty (painted ${r.painted}, ${r.colors} colours)`);
     check((r.outsideRequests || []).length === 0, `three.js ${mode}: nothing fetched from outside`);
     check(fs.existsSync(shot) && fs.statSync(shot).size > 5000, `three.js ${mode}: screenshot ${shot}`);
