@@ -84,8 +84,26 @@ class QuadtreeVisibility final : public Visibility {
         add(model_lods[p.model][0], p.world_from_object, p.id);
       }
     }
+    // Front to back: within a mesh by instance distance, meshes by their nearest instance,
+    // so that near trees and cover fill the depth buffer first and the depth test rejects
+    // what they hide before it is shaded (alpha-tested cards overdraw heavily on llvmpipe).
+    // Ties keep the scene order: the same camera gives the same draws.
+    const glm::vec3 eye(view.pose.position);
+    auto dist2 = [&](const InstanceRecord& r) {
+      glm::vec3 d = glm::vec3(r.world_from_object[3]) - eye;
+      return glm::dot(d, d);
+    };
+    std::vector<std::pair<float, uint32_t>> order;
     for (auto& [mesh, list] : buckets) {
       if (list.empty()) continue;
+      std::stable_sort(list.begin(), list.end(),
+                       [&](const InstanceRecord& a, const InstanceRecord& b) { return dist2(a) < dist2(b); });
+      order.emplace_back(dist2(list.front()), mesh);
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [d, mesh] : order) {
+      const std::vector<InstanceRecord>& list = buckets[mesh];
       out.draws.push_back({mesh, static_cast<uint32_t>(out.instances.size()), static_cast<uint32_t>(list.size())});
       out.instances.insert(out.instances.end(), list.begin(), list.end());
     }
