@@ -330,10 +330,12 @@ void Rewriter::chunk(size_t b, size_t e, size_t pb, Str& out) const {
         const Successor& su = r->successor;
         if (su.is_template) {
           size_t m = su.t_symbols.size(), np = su.t_params.size();
-          std::memcpy(out.sym.room(m), su.t_symbols.data(), m);
-          out.sym.size += m;
-          std::memcpy(out.ar.room(m), su.t_arities.data(), m);
-          out.ar.size += m;
+          if (m) {  // an empty successor (A -> ) erases the module; memcpy wants non-null
+            std::memcpy(out.sym.room(m), su.t_symbols.data(), m);
+            out.sym.size += m;
+            std::memcpy(out.ar.room(m), su.t_arities.data(), m);
+            out.ar.size += m;
+          }
           if (np) {
             std::memcpy(out.par.room(np), su.t_params.data(), np * sizeof(double));
             out.par.size += np;
@@ -634,8 +636,10 @@ ModuleString rewrite(const Grammar& g, const RuleSet& rules, const ModelValues& 
   a.p.resize(1);
   a.count = 1;
   Str& s = a.p[0];
-  std::memcpy(s.sym.room(in.size()), in.symbols().data(), in.size());
-  std::memcpy(s.ar.room(in.size()), in.arities().data(), in.size());
+  if (in.size()) {  // an empty axiom has no data pointer
+    std::memcpy(s.sym.room(in.size()), in.symbols().data(), in.size());
+    std::memcpy(s.ar.room(in.size()), in.arities().data(), in.size());
+  }
   if (in.param_count())
     std::memcpy(s.par.room(in.param_count()), in.params().data(), in.param_count() * sizeof(double));
   s.sym.size = s.ar.size = in.size();

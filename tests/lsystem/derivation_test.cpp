@@ -273,3 +273,19 @@ grammar:
   EXPECT_EQ(e.diagnostics()[0].str(),
             "g.yaml:4:3: unknown key 'rulse' in the grammar (did you mean 'rules'?)");
 }
+
+// An empty successor erases the module (found by fuzz_lsystem_rule: "A(X,y) : y <= 0 ->"
+// copied from a null pointer); an empty result string stays empty.
+TEST(lsystem, empty_successor_erases_the_module) {
+  const std::string yaml = R"Y(
+axiom: "A(1,1)B A(2,0)B"
+rules:
+  - "A(x,y) : y <= 0 ->"
+  - "A(x,y) : y > 0 -> A(x,y-1)"
+  - "B ->"
+)Y";
+  Grammar g = grammar(yaml);
+  EXPECT_EQ(derive(g, 1), "A(1,0)");
+  EXPECT_EQ(derive(g, 2), "");
+  EXPECT_EQ(derive(g, 3), "");
+}
