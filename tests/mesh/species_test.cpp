@@ -318,9 +318,7 @@ TEST(mesh_species_determinism, variants_differ_and_threads_do_not_matter) {
     EXPECT_NE(one[i * kLodCount], one[(i + 1) * kLodCount]) << jobs[i].sp.name << ": variants 0 and 1 are identical";
 }
 
-// Khronos' gltf-validator (variant 0): LOD 1 and LOD 2 of every growth stage, LOD 0 of the
-// two youngest and the oldest stage (LOD 0 of the others has the same structure and is
-// checked by the invariants above; validating all of it takes minutes).
+// Khronos' gltf-validator (variant 0): every LOD of every growth stage.
 class mesh_species_gltf : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(mesh_species_gltf, validator_reports_no_errors) {
@@ -333,7 +331,6 @@ TEST_P(mesh_species_gltf, validator_reports_no_errors) {
     ModuleString mods = expand_species(name, sp.params.growth.min_iterations + s, 0, dir);
     TreeModel t = make_tree(sp, mods, 1, s, 0, name);
     for (int l = 0; l < kLodCount; ++l) {
-      if (l == 0 && s > 1 && s != stages - 1) continue;
       auto f = dir / (name + "_" + lod_file_name(s, 0, l));
       write_mesh_glb(f, t.lods[static_cast<size_t>(l)]);
       files.push_back(f);
