@@ -1,7 +1,9 @@
 #include "pipeline/core/hash.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <vector>
 
 #define XXH_INLINE_ALL
@@ -36,10 +38,16 @@ Hash128 hash_file(const std::filesystem::path& path) {
   if (!in) throw IoError("cannot read '" + path.string() + "' to hash it");
   XXH3_state_t* st = XXH3_createState();
   XXH3_128bits_reset(st);
-  std::vector<char> buf(1 << 20);
+  // Sized to the file (at most 1 MiB) and left uninitialised: the driver hashes every input
+  // and output of every node, mostly small files, and zeroing a fresh 1 MiB buffer each time
+  // (memset + page faults) was a large part of its per-node overhead.
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  const size_t cap = ec ? size_t{1} << 20 : static_cast<size_t>(std::clamp<uintmax_t>(size + 1, 4096, 1 << 20));
+  std::unique_ptr<char[]> buf(new char[cap]);
   while (in) {
-    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    XXH3_128bits_update(st, buf.data(), static_cast<size_t>(in.gcount()));
+    in.read(buf.get(), static_cast<std::streamsize>(cap));
+    XXH3_128bits_update(st, buf.get(), static_cast<size_t>(in.gcount()));
   }
   bool bad = in.bad();
   XXH128_hash_t h = XXH3_128bits_digest(st);
