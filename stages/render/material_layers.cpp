@@ -8,6 +8,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/hash.h"
 #include "pipeline/core/log.h"
+#include "stages/render/materials.h"
 
 #ifdef SYLVA_HAVE_MATERIALS
 #include "pipeline/materials/image.h"
@@ -59,14 +60,6 @@ TextureImage to_layer(const Image& img, int size, bool srgb) {
   return out;
 }
 
-TextureImage constant(int size, uint8_t r, uint8_t g, uint8_t b) {
-  TextureImage t;
-  t.size = size;
-  t.rgba.resize(static_cast<size_t>(size) * size * 4);
-  for (size_t i = 0; i < t.rgba.size(); i += 4) t.rgba[i] = r, t.rgba[i + 1] = g, t.rgba[i + 2] = b, t.rgba[i + 3] = 255;
-  return t;
-}
-
 MaterialLayer load_layer(const materials::MaterialEntry& e, const fs::path& dir) {
   const int size = kMaterialLayerSize;
   auto map = [&](const char* kind) -> const std::string* {
@@ -76,16 +69,16 @@ MaterialLayer load_layer(const materials::MaterialEntry& e, const fs::path& dir)
   MaterialLayer l;
   l.name = e.name;
   l.albedo = map("albedo") ? to_layer(materials::read_image(dir / *map("albedo"), true), size, true)
-                           : constant(size, 255, 255, 255);
+                           : constant_texture(size, 255, 255, 255);
   l.has_normal = map("normal") != nullptr;
   l.normal = l.has_normal ? to_layer(materials::read_image(dir / *map("normal")), size, false)
-                          : constant(size, 128, 128, 255);
+                          : constant_texture(size, 128, 128, 255);
   l.has_translucency = map("translucency") != nullptr;
   l.translucency = l.has_translucency
                        ? to_layer(materials::read_image(dir / *map("translucency"), true), size, true)
                        : l.albedo;
   l.hl2 = map("hl2") ? to_layer(materials::read_image(dir / *map("hl2")), size, false)
-                     : constant(size, 128, 128, 128);
+                     : constant_texture(size, 128, 128, 128);
   l.base_colour = glm::vec3(static_cast<float>(e.base_color_factor[0]), static_cast<float>(e.base_color_factor[1]),
                             static_cast<float>(e.base_color_factor[2]));
   l.specular = static_cast<float>(e.specular);

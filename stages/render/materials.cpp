@@ -117,6 +117,15 @@ TextureImage next_mip(const TextureImage& img, bool preserve_coverage, double co
   return m;
 }
 
+TextureImage constant_texture(int size, uint8_t r, uint8_t g, uint8_t b, uint8_t a) {
+  TextureImage img;
+  img.size = size;
+  img.rgba.resize(static_cast<size_t>(size) * size * 4);
+  for (size_t i = 0; i < img.rgba.size(); i += 4)
+    img.rgba[i] = r, img.rgba[i + 1] = g, img.rgba[i + 2] = b, img.rgba[i + 3] = a;
+  return img;
+}
+
 bool has_normal_map(BuiltinTexture t) { return t == BuiltinTexture::kBark || t == BuiltinTexture::kGround; }
 
 static TextureImage builtin_albedo_linear(BuiltinTexture t, int size) {

@@ -26,6 +26,9 @@ TextureImage builtin_normal(BuiltinTexture t, int size);
 TextureImage next_mip(const TextureImage& img, bool preserve_coverage, double coverage);
 double alpha_coverage(const TextureImage& img, double scale = 1.0);
 
+// A size² texture of one RGBA value (flat normals, the constant HL2 basis value, ...).
+TextureImage constant_texture(int size, uint8_t r, uint8_t g, uint8_t b, uint8_t a = 255);
+
 // Whether a built-in texture carries a non-flat normal map.
 bool has_normal_map(BuiltinTexture t);
 

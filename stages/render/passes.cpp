@@ -50,15 +50,6 @@ int texture_layer(const Material& m) {
   return m.layer >= 0 ? kBuiltinTextureCount + m.layer : static_cast<int>(m.texture);
 }
 
-TextureImage constant_image(int size, uint8_t r, uint8_t g, uint8_t b, uint8_t a) {
-  TextureImage img;
-  img.size = size;
-  img.rgba.resize(static_cast<size_t>(size) * size * 4);
-  for (size_t i = 0; i < img.rgba.size(); i += 4)
-    img.rgba[i] = r, img.rgba[i + 1] = g, img.rgba[i + 2] = b, img.rgba[i + 3] = a;
-  return img;
-}
-
 // Uploads one layer with its mip chain. Coverage-preserving alpha mips for cut-out maps.
 void upload_layer(GLuint array, int layer, TextureImage img, bool preserve_coverage) {
   SYLVA_CHECK_EQ(img.size, kTextureSize);
@@ -153,7 +144,7 @@ GpuScene::GpuScene(const RenderScene& scene) {
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   // built-in layers: translucency colour = albedo, the reference's constant HL2 value 0.5
-  const TextureImage half = constant_image(kTextureSize, 128, 128, 128, 255);
+  const TextureImage half = constant_texture(kTextureSize, 128, 128, 128);
   for (int layer = 0; layer < kBuiltinTextureCount; ++layer) {
     auto bt = static_cast<BuiltinTexture>(layer);
     TextureImage a = builtin_albedo(bt, kTextureSize);

@@ -11,6 +11,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/recipe/recipe.h"
+#include "tests/support/run_command.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -24,16 +25,7 @@ std::string bin(const std::string& exe) {
 
 // Runs a shell command; returns its exit code and combined output.
 int shell(const std::string& cmd, std::string* out = nullptr) {
-  std::string full = cmd + " 2>&1";
-  FILE* p = popen(full.c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf;
-  std::string text;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
-  int st = pclose(p);
-  if (out) *out = text;
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return sylva::test::run_command(cmd + " 2>&1", out);
 }
 
 fs::path work(const std::string& name) {

@@ -18,6 +18,7 @@
 #include "pipeline/core/hash.h"
 #include "pipeline/materials/material_set.h"
 #include "pipeline/recipe/recipe.h"
+#include "tests/support/run_command.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -42,16 +43,7 @@ fs::path work(const std::string& name) {
 
 // Runs sylva-materials; returns the exit code, the combined output in `out`.
 int run(const std::string& args, std::string* out = nullptr) {
-  std::string cmd = exe() + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return -1;
-  std::array<char, 4096> buf;
-  std::string text;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
-  int st = pclose(p);
-  if (out) *out = text;
-  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return sylva::test::run_command(exe() + " " + args + " 2>&1", out);
 }
 
 // 16-texel maps everywhere: the test is about the set, not the textures.

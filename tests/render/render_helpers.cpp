@@ -12,6 +12,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "tests/support/run_command.h"
+
 namespace render_test {
 
 namespace fs = std::filesystem;
@@ -89,13 +91,8 @@ std::string read_bytes(const fs::path& file) {
 
 std::string capture(const std::string& command, int* status) {
   std::string out;
-  FILE* p = ::popen(command.c_str(), "r");
-  if (!p) return out;
-  std::array<char, 4096> buf;
-  size_t got;
-  while ((got = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), got);
-  int st = ::pclose(p);
-  if (status) *status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  const int rc = sylva::test::run_command(command, &out);
+  if (status) *status = rc;
   return out;
 }
 
