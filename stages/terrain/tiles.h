@@ -59,12 +59,24 @@ class TileBuilder {
 
  private:
   double compute_skirt_depth() const;
+  // grid_height() for a vertex of `level` or one of its central-difference neighbours:
+  // the heightmap, or the ring of that level outside it.
+  float level_height(int level, int64_t gi, int64_t gj) const;
 
   const TerrainLayout& layout_;
   const Heightfield& hf_;
   const FractalNoise& noise_;
   QuadtreeGrid grid_;
   double skirt_depth_ = 0;
+  // Per level: the noise heights one stride outside the heightmap (gi = −stride, gi = N +
+  // stride, gj = −stride, gj = N + stride at every stride-th grid line of the other axis),
+  // the only points outside it that build() reads, computed once with the batched noise.
+  struct Ring {
+    std::vector<float> west, east, south, north;
+  };
+  std::vector<Ring> rings_;
+  // Per level: the triangle list (grid, then skirts), the same for every tile of the level.
+  std::vector<std::vector<uint32_t>> indices_;
 };
 
 }  // namespace sylva::terrain

@@ -1,7 +1,8 @@
 // Terrain benchmark: heightmap samples/s (8-octave simplex FBm), tile vertices/s (grid,
 // normals, tangents, uvs, skirts for every quadtree level; no file writing), their
 // combination as terrain vertices/s, and ground-cover instances/s, each with 1 and 2
-// threads in one run. Default scene: w = 100, D = 4, 65 vertices per tile side.
+// threads in one run, and checksums of the heightmap and tile bits (an optimisation must
+// leave them unchanged). Default scene: w = 100, D = 4, 65 vertices per tile side.
 // Prints figures; asserts nothing. Target (issue 4): ≥ 20 M terrain vertices/s per core.
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
@@ -13,6 +14,7 @@
 #include <ctime>
 #include <functional>
 
+#include "pipeline/core/hash.h"
 #include "stages/terrain/ground_cover.h"
 #include "stages/terrain/terrain_stage.h"
 #include "stages/terrain/tiles.h"
@@ -54,18 +56,40 @@ int main() {
   const double samples = static_cast<double>(hf.resolution()) * hf.resolution();
   const double verts = static_cast<double>(layout.total_vertices());
 
-  std::printf("terrain_bench: w=%g D=%d, %d vertices/tile side, heightmap %d^2, %lld tiles, %.0f tile vertices\n",
+  const FractalNoise::Kernel kernel = FractalNoise::best_kernel();
+  std::printf("terrain_bench: w=%g D=%d, %d vertices/tile side, heightmap %d^2, %lld tiles, %.0f tile vertices, "
+              "noise kernel %s\n",
               p.width, p.depth, layout.vertices.back(), hf.resolution(),
-              static_cast<long long>(grid.node_count()), verts);
+              static_cast<long long>(grid.node_count()), verts,
+              kernel == FractalNoise::Kernel::avx512 ? "avx512"
+              : kernel == FractalNoise::Kernel::avx2 ? "avx2"
+                                                     : "portable");
+  {
+    // Fingerprint of the exact output bits: an optimisation must leave it unchanged.
+    Hasher hm, tl;
+    auto bytes = [](const auto& v) {
+      return std::string_view(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+    };
+    hm.add(bytes(hf.samples()));
+    for (int64_t k = 0; k < grid.node_count(); ++k) {
+      const Mesh m = tiles.build(grid.key(k));
+      for (const auto& pr : m.primitives)
+        tl.add(bytes(pr.positions)).add(bytes(pr.normals)).add(bytes(pr.tangents)).add(bytes(pr.uvs)).add(bytes(pr.indices));
+      tl.add(m.extras.dump());
+    }
+    std::printf("checksums: heightmap %s | tiles %s\n", hm.finish().hex().c_str(), tl.finish().hex().c_str());
+  }
   double t_hm[3] = {}, t_tiles[3] = {}, t_gc[3] = {}, c_hm[3] = {}, c_tiles[3] = {}, c_gc[3] = {};
   double instances = 0;
   for (int threads : {1, 2}) {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
     t_hm[threads] = best_seconds(3, [&] { Heightfield h = build_heightfield(layout, noise); }, &c_hm[threads]);
+    // Tiles include the TileBuilder set-up (skirt depth, the noise ring outside the heightmap).
     t_tiles[threads] = best_seconds(3, [&] {
+      const TileBuilder builder(layout, hf, noise);
       tbb::parallel_for(tbb::blocked_range<int64_t>(0, grid.node_count(), 1), [&](const auto& r) {
         for (int64_t k = r.begin(); k < r.end(); ++k) {
-          Mesh m = tiles.build(grid.key(k));
+          Mesh m = builder.build(grid.key(k));
           if (m.primitives.empty()) std::abort();
         }
       });
