@@ -1,6 +1,9 @@
 #include "pipeline/formats/module_string.h"
 
 #include <charconv>
+#include <cstdlib>
+
+#include <sys/mman.h>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -8,6 +11,24 @@
 #include "pipeline/formats/binary_io.h"
 
 namespace sylva {
+
+void* allocate_module_memory(size_t bytes) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  void* p = nullptr;
+  if (bytes >= kHuge) {
+    bytes = (bytes + kHuge - 1) / kHuge * kHuge;
+    p = std::aligned_alloc(kHuge, bytes);
+#ifdef MADV_HUGEPAGE
+    if (p) ::madvise(p, bytes, MADV_HUGEPAGE);  // only advice: failure just means 4 KiB pages
+#endif
+  } else {
+    p = std::malloc(bytes ? bytes : 1);
+  }
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+
+void free_module_memory(void* p) noexcept { std::free(p); }
 
 void ModuleString::push(char symbol, std::span<const double> params) {
   SYLVA_CHECK_LE(params.size(), kMaxModuleParams);

@@ -10,11 +10,15 @@
 // Binary form (FORMATS.md "Module string"): header "SYLVAMOD", version, producer,
 // counts, symbols, arities, float64 parameters, XXH3-64 checksum.
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <new>
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace sylva {
@@ -24,6 +28,44 @@ inline constexpr char kModuleStringMagic[] = "SYLVAMOD";
 inline constexpr uint32_t kModuleStringVersion1 = 1;
 inline constexpr uint32_t kModuleStringVersion = kModuleStringVersion1;
 inline constexpr size_t kMaxModuleParams = 255;
+
+// Memory for big module arrays. Blocks of 2 MiB or more are 2 MiB-aligned and advised for
+// transparent huge pages: a string is written once, so first-touch page faults are a large
+// part of producing it, and a fault per 4 KiB page is slow and does not scale with threads
+// (about 15 us each, serialised, on the CI's VMs with shadow paging; BENCHMARKS.md
+// "L-system"). Smaller blocks come from malloc. Release with free_module_memory.
+void* allocate_module_memory(size_t bytes);
+void free_module_memory(void* p) noexcept;
+
+// Allocator of ModuleString's arrays: allocate_module_memory, and resize() without a value
+// leaves the new elements uninitialised instead of zeroing them. Producers that fill the
+// arrays themselves (the rewriter, in parallel; the binary reader) write every element, and
+// a serial zeroing pass over fresh memory would cost as much as the parallel fill after it.
+template <class T>
+struct ModuleArrayAllocator {
+  static_assert(std::is_trivially_copyable_v<T>);
+  using value_type = T;
+  ModuleArrayAllocator() = default;
+  template <class U>
+  ModuleArrayAllocator(const ModuleArrayAllocator<U>&) noexcept {}
+  T* allocate(size_t n) {
+    if (n > SIZE_MAX / sizeof(T)) throw std::bad_array_new_length();
+    return static_cast<T*>(allocate_module_memory(n * sizeof(T)));
+  }
+  void deallocate(T* p, size_t) noexcept { free_module_memory(p); }
+  template <class U>
+  void construct(U* p) noexcept {  // default-initialisation: no zeroing
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+  template <class U>
+  bool operator==(const ModuleArrayAllocator<U>&) const noexcept { return true; }
+};
+template <class T>
+using ModuleArray = std::vector<T, ModuleArrayAllocator<T>>;
 
 struct ModuleView {
   char symbol;
@@ -52,17 +94,18 @@ class ModuleString {
   // parameter; size()+1 entries. O(n); callers that walk sequentially need not use it.
   std::vector<uint64_t> offsets() const;
 
-  // Direct access for producers that build the arrays themselves (the rewriter).
-  std::vector<char>& mutable_symbols() { return symbols_; }
-  std::vector<uint8_t>& mutable_arities() { return arity_; }
-  std::vector<double>& mutable_params() { return params_; }
+  // Direct access for producers that build the arrays themselves (the rewriter). Note that
+  // resize(n) leaves new elements uninitialised (ModuleArrayAllocator): write them all.
+  ModuleArray<char>& mutable_symbols() { return symbols_; }
+  ModuleArray<uint8_t>& mutable_arities() { return arity_; }
+  ModuleArray<double>& mutable_params() { return params_; }
 
   bool operator==(const ModuleString&) const = default;
 
  private:
-  std::vector<char> symbols_;
-  std::vector<uint8_t> arity_;
-  std::vector<double> params_;
+  ModuleArray<char> symbols_;
+  ModuleArray<uint8_t> arity_;
+  ModuleArray<double> params_;
 };
 
 // True for the module symbols: letters and + - & ^ / \ | ! $ % ~ [ ] ' { } .

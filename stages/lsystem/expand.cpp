@@ -7,10 +7,9 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <new>
 #include <type_traits>
-
-#include <sys/mman.h>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -25,58 +24,107 @@ constexpr uint64_t kModelTag = ~uint64_t{0};
 constexpr uint64_t kSlotTag = ~uint64_t{0} - 1;
 constexpr double kMaxRepeat = 1e9;
 
-struct FreeDeleter {
-  void operator()(void* p) const { std::free(p); }
+// Memory for the chunk buffers of the strings of every other iteration (and for scratch
+// strings). Iteration k writes into the arena that held iteration k - 2 — recycle() forgets
+// those strings but keeps the blocks — so those pages are already mapped, and blocks of
+// 2 MiB or more get transparent huge pages (allocate_module_memory), so the fresh memory a
+// growing string needs costs one page fault per 2 MiB. Why it matters: first-touch faults
+// of 4 KiB pages were most of the time of a cheap grammar, and they do not run in parallel
+// (BENCHMARKS.md "L-system"); separately malloc'd chunk buffers of ~100 KiB are too small
+// for huge pages and are often handed back to the system and faulted again.
+class Arena {
+ public:
+  Arena() = default;
+  Arena(const Arena&) = delete;
+  Arena& operator=(const Arena&) = delete;
+  ~Arena() {
+    for (Block& b : blocks_) free_module_memory(b.data);
+  }
+
+  // `bytes` of memory, 64-byte aligned so that buffers written by different threads never
+  // share a cache line. Thread-safe; valid until recycle() or the arena's end.
+  void* take(size_t bytes) {
+    bytes = (bytes + 63) / 64 * 64;
+    std::lock_guard lock(mu_);
+    for (; cur_ < blocks_.size(); ++cur_) {  // a request too big for the rest of a block
+      Block& b = blocks_[cur_];               // moves on; the rest waits for recycle()
+      if (b.size - b.used >= bytes) {
+        void* p = b.data + b.used;
+        b.used += bytes;
+        return p;
+      }
+    }
+    // Blocks double (few blocks, little waste); small ones for small strings (the tests
+    // expand thousands), and once past 512 KiB straight to huge-page multiples of 2 MiB.
+    constexpr size_t kHuge = size_t{2} << 20;
+    size_t size = std::max({bytes, total_, size_t{64} << 10});
+    if (size >= (size_t{512} << 10)) size = (std::max(size, kHuge) + kHuge - 1) / kHuge * kHuge;
+    blocks_.push_back({static_cast<char*>(allocate_module_memory(size)), size, bytes});
+    total_ += size;
+    cur_ = blocks_.size() - 1;
+    return blocks_.back().data;
+  }
+
+  // Every buffer taken is free again (the strings in them are dead). Not thread-safe.
+  void recycle() {
+    for (Block& b : blocks_) b.used = 0;
+    cur_ = 0;
+  }
+
+ private:
+  struct Block {
+    char* data;
+    size_t size, used;
+  };
+  std::mutex mu_;
+  std::vector<Block> blocks_;
+  size_t cur_ = 0, total_ = 0;
 };
 
-// A growable array of a trivially copyable T without value-initialisation (the rewriter
-// writes every element). Large buffers are 2 MiB-aligned and advised for transparent huge
-// pages: the strings are written once each, so first-touch page faults are a large part of
-// the cost otherwise.
+// A growable array of a trivially copyable T in an Arena, without value-initialisation
+// (the rewriter writes every element). Growing takes a new buffer and copies; the old one
+// is reclaimed with the arena.
 template <class T>
 struct Buf {
   static_assert(std::is_trivially_copyable_v<T>);
-  std::unique_ptr<T[], FreeDeleter> data;
+  T* data = nullptr;
   size_t size = 0, cap = 0;
+  Arena* arena = nullptr;
 
   T* room(size_t k) {
     if (size + k > cap) grow(size + k);
-    return data.get() + size;
+    return data + size;
   }
   void grow(size_t need) {
-    constexpr size_t kHuge = size_t{2} << 20;
-    size_t nc = std::max(need, 2 * cap + 4096);
-    size_t bytes = nc * sizeof(T);
-    void* p = nullptr;
-    if (bytes >= 2 * kHuge) {
-      bytes = (bytes + kHuge - 1) / kHuge * kHuge;
-      nc = bytes / sizeof(T);
-      p = std::aligned_alloc(kHuge, bytes);
-#ifdef MADV_HUGEPAGE
-      if (p) ::madvise(p, bytes, MADV_HUGEPAGE);
-#endif
-    } else {
-      p = std::malloc(bytes);
-    }
-    if (!p) throw std::bad_alloc();
-    if (size) std::memcpy(p, data.get(), size * sizeof(T));
-    data.reset(static_cast<T*>(p));
+    size_t nc = std::max(need, 2 * cap + 1024);
+    T* p = static_cast<T*>(arena->take(nc * sizeof(T)));
+    if (size) std::memcpy(p, data, size * sizeof(T));
+    data = p;
     cap = nc;
+  }
+  // Empty, in `a`, with room for `n` elements; forgets any memory held before (its arena
+  // may have been recycled).
+  void reset(Arena& a, size_t n) {
+    data = nullptr;
+    size = cap = 0;
+    arena = &a;
+    if (n) grow(n);
   }
 };
 
-// A module string under construction (or an intermediate one).
-struct Str {
+// A module string under construction (or an intermediate one). Aligned to a cache line:
+// chunk tasks on different threads update the sizes of neighbouring Strs of one vector
+// after every module, which would otherwise make the line bounce between cores.
+struct alignas(64) Str {
   Buf<char> sym;
   Buf<uint8_t> ar;
   Buf<double> par;
-  void clear() { sym.size = ar.size = par.size = 0; }
-  // Empties and makes room for `modules` modules and `params` parameters without copying.
-  void reset(size_t modules, size_t params) {
-    clear();
-    if (sym.cap < modules) sym.grow(modules);
-    if (ar.cap < modules) ar.grow(modules);
-    if (par.cap < params) par.grow(params);
+  // Empties the string and makes room for about `modules` modules and `params` parameters,
+  // in `a` (see Buf::reset).
+  void reset(Arena& a, size_t modules, size_t params) {
+    sym.reset(a, modules);
+    ar.reset(a, modules);
+    par.reset(a, params);
   }
   size_t size() const { return sym.size; }
 };
@@ -88,7 +136,7 @@ struct View {
   size_t n;
 };
 
-View view_of(const Str& s) { return {s.sym.data.get(), s.ar.data.get(), s.par.data.get(), s.sym.size}; }
+View view_of(const Str& s) { return {s.sym.data, s.ar.data, s.par.data, s.sym.size}; }
 
 struct LimitHit {};  // thrown inside a chunk; turned into a LimitError with the iteration
 
@@ -407,13 +455,30 @@ void cumulative(const Grammar& g, const RuleSet& rs, const ModelValues& m, uint6
 
 // A string between iterations: a sequence of pieces (the chunk outputs of the previous
 // step, in order). Keeping the pieces instead of concatenating them saves a copy per
-// iteration, and their buffers are recycled two steps later.
+// iteration; their memory is recycled two steps later (see Arena).
 struct Pieces {
   std::vector<Str> p;
   size_t count = 0;
+  std::unique_ptr<Arena> arena = std::make_unique<Arena>();  // every piece's buffers
+  // Modules and parameters written per input module by the step that made this string: the
+  // next step sizes its chunk buffers from them (speed only; a buffer that is short grows).
+  double modules_per_input = 2, params_per_input = 2;
+
+  std::pair<size_t, size_t> counts() const {
+    size_t n = 0, np = 0;
+    for (size_t c = 0; c < count; ++c) n += p[c].sym.size, np += p[c].par.size;
+    return {n, np};
+  }
 };
 
-// Concatenates pieces, in order and in parallel, into raw destination arrays.
+// The whole string, contiguous, for rule sets with context (which read across pieces).
+struct Joined {
+  Arena arena;
+  Str s;
+};
+
+// Concatenates pieces, in order and in parallel, into raw destination arrays. When these
+// are fresh memory, this is where their pages are first touched: in parallel too.
 void copy_pieces(const Pieces& in, char* sym, uint8_t* ar, double* par) {
   std::vector<size_t> mo(in.count + 1, 0), po(in.count + 1, 0);
   for (size_t c = 0; c < in.count; ++c) {
@@ -424,30 +489,27 @@ void copy_pieces(const Pieces& in, char* sym, uint8_t* ar, double* par) {
     for (size_t c = r.begin(); c != r.end(); ++c) {
       const Str& p = in.p[c];
       if (p.sym.size) {
-        std::memcpy(sym + mo[c], p.sym.data.get(), p.sym.size);
-        std::memcpy(ar + mo[c], p.ar.data.get(), p.ar.size);
+        std::memcpy(sym + mo[c], p.sym.data, p.sym.size);
+        std::memcpy(ar + mo[c], p.ar.data, p.ar.size);
       }
-      if (p.par.size) std::memcpy(par + po[c], p.par.data.get(), p.par.size * sizeof(double));
+      if (p.par.size) std::memcpy(par + po[c], p.par.data, p.par.size * sizeof(double));
     }
   }, tbb::simple_partitioner());
 }
 
-void join_into(const Pieces& in, Str& out) {
-  size_t n = 0, np = 0;
-  for (size_t c = 0; c < in.count; ++c) n += in.p[c].sym.size, np += in.p[c].par.size;
-  out.clear();
-  out.sym.room(n);
-  out.ar.room(n);
-  out.par.room(np);
-  copy_pieces(in, out.sym.data.get(), out.ar.data.get(), out.par.data.get());
-  out.sym.size = out.ar.size = n;
-  out.par.size = np;
+void join_into(const Pieces& in, Joined& out) {
+  auto [n, np] = in.counts();
+  out.arena.recycle();
+  out.s.reset(out.arena, n, np);
+  copy_pieces(in, out.s.sym.data, out.s.ar.data, out.s.par.data);
+  out.s.sym.size = out.s.ar.size = n;
+  out.s.par.size = np;
 }
 
 ModuleString join_into_module_string(const Pieces& in) {
-  size_t n = 0, np = 0;
-  for (size_t c = 0; c < in.count; ++c) n += in.p[c].sym.size, np += in.p[c].par.size;
+  auto [n, np] = in.counts();
   ModuleString out;
+  // No zeroing here (ModuleArrayAllocator): the parallel copy writes every element.
   out.mutable_symbols().resize(n);
   out.mutable_arities().resize(n);
   out.mutable_params().resize(np);
@@ -462,16 +524,16 @@ bool context_sensitive(const RuleSet& rs) {
   return false;
 }
 
-// One derivation step from `in` into `out` (whose buffers are reused). `joined` is scratch
+// One derivation step from `in` into `out` (whose arena is recycled). `joined` is scratch
 // for rule sets with context, which read the whole string contiguously.
 void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
           const std::vector<std::vector<double>>& cdf, Pieces& in, int k, const ExpandOptions& o,
-          Pieces& out, Str& joined) {
+          Pieces& out, Joined& joined) {
   const size_t grain = std::max<size_t>(o.grain, 1);
   std::vector<View> views;
   if (context_sensitive(rs) && in.count > 1) {
     join_into(in, joined);
-    views.push_back(view_of(joined));
+    views.push_back(view_of(joined.s));
   } else {
     for (size_t c = 0; c < in.count; ++c) views.push_back(view_of(in.p[c]));
   }
@@ -507,17 +569,17 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
     acc += own;
   }
 
-  // Room for each output as large as the largest buffer seen, so that buffers rarely grow
-  // (and copy) while rewriting.
-  size_t hint_m = 0, hint_p = 0;
-  for (const Str& p : out.p) {
-    hint_m = std::max(hint_m, p.sym.cap);
-    hint_p = std::max(hint_p, p.par.cap);
-  }
-  for (const Str& p : in.p) {
-    hint_m = std::max(hint_m, p.sym.cap);
-    hint_p = std::max(hint_p, p.par.cap);
-  }
+  // Room for each output as much as the previous step wrote per input module, plus 1/8:
+  // few buffers grow (a copy, and the old buffer is wasted until the arena is recycled),
+  // and little memory is reserved and not written. Capped, because a ratio measured on a
+  // tiny string (an axiom that explodes) says little; beyond the cap buffers double.
+  auto room_for = [](double per_input, size_t modules) {
+    constexpr double kMaxRoom = 1 << 20;  // elements
+    if (!(per_input > 0)) return size_t{0};
+    double room = std::min(per_input * 1.125 * static_cast<double>(modules), kMaxRoom);
+    return static_cast<size_t>(room) + 64;
+  };
+  out.arena->recycle();
   if (out.p.size() < nitems) out.p.resize(nitems);
   out.count = nitems;
 
@@ -531,10 +593,11 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nitems, 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t c = r.begin(); c != r.end(); ++c) {
       if (c > first_error.load(std::memory_order_relaxed)) continue;
+      const Item& it = items[c];
       Str& dst = out.p[c];
-      dst.reset(hint_m, hint_p);
       try {
-        const Item& it = items[c];
+        dst.reset(*out.arena, room_for(in.modules_per_input, it.e - it.b),
+                  room_for(in.params_per_input, it.e - it.b));
         Rewriter rw(g, rs, m, cdf, views[it.view], k, o, it.base - it.b);
         rw.chunk(it.b, it.e, it.pb, dst);
         if (produced.fetch_add(dst.size(), std::memory_order_relaxed) + dst.size() > max)
@@ -555,6 +618,11 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
       limit_error(k, o.iterations, o.max_modules);
     }
   }
+  if (const uint64_t n_in = base) {  // all the input modules
+    auto [n_out, np_out] = out.counts();
+    out.modules_per_input = static_cast<double>(n_out) / static_cast<double>(n_in);
+    out.params_per_input = static_cast<double>(np_out) / static_cast<double>(n_in);
+  }
 }
 
 ModuleString to_module_string(const Str& s) {
@@ -562,13 +630,14 @@ ModuleString to_module_string(const Str& s) {
   auto& sym = out.mutable_symbols();
   auto& ar = out.mutable_arities();
   auto& par = out.mutable_params();
-  sym.assign(s.sym.data.get(), s.sym.data.get() + s.sym.size);
-  ar.assign(s.ar.data.get(), s.ar.data.get() + s.ar.size);
-  par.assign(s.par.data.get(), s.par.data.get() + s.par.size);
+  sym.assign(s.sym.data, s.sym.data + s.sym.size);
+  ar.assign(s.ar.data, s.ar.data + s.ar.size);
+  par.assign(s.par.data, s.par.data + s.par.size);
   return out;
 }
 
-void axiom_into(const Grammar& g, const ModelValues& m, const ExpandOptions& o, Str& out) {
+void axiom_into(const Grammar& g, const ModelValues& m, const ExpandOptions& o, Arena& arena,
+                Str& out) {
   View none{nullptr, nullptr, nullptr, 0};
   std::vector<std::vector<double>> no_cdf;
   Rewriter rw(g, g.rules, m, no_cdf, none, 0, o);
@@ -577,7 +646,7 @@ void axiom_into(const Grammar& g, const ModelValues& m, const ExpandOptions& o, 
   env.locals = locals.data();
   RandomStream stream(o.seed, {o.model_id, 0, 0});
   env.stream = &stream;
-  out.clear();
+  out.reset(arena, 0, 0);
   try {
     rw.emit(g.axiom, 0, g.axiom.items.size(), env, out);
   } catch (const EvalFault& f) {
@@ -624,8 +693,9 @@ double model_constant(const Grammar& g, const ModelValues& m, const std::string&
 ModuleString evaluate_axiom(const Grammar& g, const ExpandOptions& o) {
   check_options(o);
   ModelValues m = draw_model(g, o.seed, o.model_id);
+  Arena arena;
   Str s;
-  axiom_into(g, m, o, s);
+  axiom_into(g, m, o, arena, s);
   return to_module_string(s);
 }
 
@@ -636,6 +706,7 @@ ModuleString rewrite(const Grammar& g, const RuleSet& rules, const ModelValues& 
   a.p.resize(1);
   a.count = 1;
   Str& s = a.p[0];
+  s.reset(*a.arena, in.size(), in.param_count());
   if (in.size()) {  // an empty axiom has no data pointer
     std::memcpy(s.sym.room(in.size()), in.symbols().data(), in.size());
     std::memcpy(s.ar.room(in.size()), in.arities().data(), in.size());
@@ -644,7 +715,7 @@ ModuleString rewrite(const Grammar& g, const RuleSet& rules, const ModelValues& 
     std::memcpy(s.par.room(in.param_count()), in.params().data(), in.param_count() * sizeof(double));
   s.sym.size = s.ar.size = in.size();
   s.par.size = in.param_count();
-  Str joined;
+  Joined joined;
   const auto& cdf = &rules == &g.final_rules ? m.final_cdf : m.cdf;
   step(g, rules, m, cdf, a, k, o, b, joined);
   return join_into_module_string(b);
@@ -654,22 +725,17 @@ ModuleString expand(const Grammar& g, const ExpandOptions& o) {
   check_options(o);
   ModelValues m = draw_model(g, o.seed, o.model_id);
   Pieces cur, next;
-  Str joined;
+  Joined joined;
   cur.p.resize(1);
   cur.count = 1;
-  axiom_into(g, m, o, cur.p[0]);
-  auto counts = [](const Pieces& p) {
-    size_t n = 0, np = 0;
-    for (size_t c = 0; c < p.count; ++c) n += p.p[c].size(), np += p.p[c].par.size;
-    return std::pair{n, np};
-  };
+  axiom_into(g, m, o, *cur.arena, cur.p[0]);
   for (int k = 1; k <= o.iterations; ++k) {
     if (!g.rules.empty()) {
       step(g, g.rules, m, m.cdf, cur, k, o, next, joined);
       std::swap(cur, next);
     }
     if (o.on_iteration) {
-      auto [n, np] = counts(cur);
+      auto [n, np] = cur.counts();
       o.on_iteration(k, n, np);
     }
   }
@@ -677,7 +743,7 @@ ModuleString expand(const Grammar& g, const ExpandOptions& o) {
     step(g, g.final_rules, m, m.final_cdf, cur, o.iterations + 1, o, next, joined);
     std::swap(cur, next);
     if (o.on_iteration) {
-      auto [n, np] = counts(cur);
+      auto [n, np] = cur.counts();
       o.on_iteration(o.iterations + 1, n, np);
     }
   }

@@ -4,6 +4,8 @@
 
 #include <map>
 #include <numbers>
+#include <utility>
+#include <vector>
 #include <tbb/global_control.h>
 
 #include "lsystem_test_util.h"
@@ -175,6 +177,67 @@ rules:
   }
   o.seed = 43;
   EXPECT_NE(to_text(expand(g, o)), ref);
+}
+
+TEST(lsystem, buffers_outgrow_the_previous_steps_expansion) {
+  // Chunk buffers are sized from the previous step's output per input module; here that
+  // ratio alternates 1, 8, 1, ..., so every third step each buffer outgrows its estimate
+  // several times (with parameters too), and the later strings (2 M modules, 16 MB of
+  // parameters) span several arena blocks, which are recycled every other step.
+  Grammar g = grammar(R"Y(
+axiom: "A(1)"
+rules:
+  - "A(x) -> B(x)"
+  - "B(x) -> C(x)C(x+1)C(x+2)C(x+3)C(x+4)C(x+5)C(x+6)C(x+7)"
+  - "C(x) -> A(x+x)"
+)Y");
+  // Oracle: the same rewriting on a plain vector.
+  std::vector<std::pair<char, double>> s{{'A', 1}};
+  for (int n = 0; n <= 20; ++n) {
+    if (n > 0) {
+      std::vector<std::pair<char, double>> t;
+      for (auto [c, x] : s) {
+        if (c == 'A') t.push_back({'B', x});
+        if (c == 'B')
+          for (int i = 0; i < 8; ++i) t.push_back({'C', x + i});
+        if (c == 'C') t.push_back({'A', x + x});
+      }
+      s = std::move(t);
+    }
+    if (n % 4 != 1 && n != 20) continue;  // a sample of steps, and the largest
+    ModuleString want;
+    for (auto [c, x] : s) want.push(c, {x});
+    for (size_t grain : {size_t{100}, size_t{4096}, size_t{65536}}) {
+      for (int threads : {1, 2}) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism,
+                              static_cast<size_t>(threads));
+        ExpandOptions o;
+        o.iterations = n;
+        o.grain = grain;
+        ModuleString got = expand(g, o);
+        ASSERT_EQ(got.size(), want.size()) << "n " << n << ", grain " << grain;
+        ASSERT_TRUE(got == want) << "n " << n << ", grain " << grain << ", threads " << threads;
+      }
+    }
+  }
+  EXPECT_EQ(s.size(), size_t{1} << 21);  // 8^7 modules C after step 20
+}
+
+TEST(lsystem, a_string_that_explodes_from_one_module_is_not_over_reserved) {
+  // Step 1 writes 300 000 modules per input module; step 2 must not size each of its chunk
+  // buffers by that ratio (65 536 x 300 000 modules) but still derive the exact string.
+  Grammar g = grammar("axiom: A\nrules:\n  - \"A -> @repeat(i, 300000) B(i) @end\"\n"
+                      "  - \"B(x) -> B(x)C\"\n");
+  ExpandOptions o;
+  o.iterations = 2;
+  ModuleString s = expand(g, o);
+  ASSERT_EQ(s.size(), 600000u);
+  ASSERT_EQ(s.param_count(), 300000u);
+  for (size_t i = 0; i < s.size(); i += 2) {
+    ASSERT_EQ(s.symbols()[i], 'B') << i;
+    ASSERT_EQ(s.symbols()[i + 1], 'C') << i;
+    ASSERT_EQ(s.params()[i / 2], static_cast<double>(i / 2)) << i;
+  }
 }
 
 TEST(lsystem, expressions_functions_and_degrees) {
