@@ -22,9 +22,20 @@ uniform vec3 u_albedo;
 uniform float u_specular;
 uniform uint u_class;
 uniform int u_layer;
-uniform int u_flags;  // 1 alpha test, 2 two-sided, 4 normal map, 8 texture, 16 translucent
+// Material flags: 1 alpha test, 2 two-sided, 4 normal map, 8 texture, 16 translucent,
+// 32 ground tint (terrain). A
+// compile-time constant per program variant (passes.h MaterialPrograms), so the branches
+// below fold away; with the translucency effect off, translucent materials use the variant
+// without flag 16 (tau = 0).
+const int kFlags = SYLVA_MATERIAL_FLAGS;
 uniform vec3 u_sun_direction;  // unit, towards the sun
-uniform int u_translucency;    // 0: the effect is off (tau = 0)
+#if (SYLVA_MATERIAL_FLAGS & 32) != 0
+// Ground tint (passes.h GroundTint): terrain beyond the drawn ground cover takes its colour.
+in vec3 v_world;
+uniform vec3 u_eye;
+uniform vec3 u_tint_colour;  // linear
+uniform vec3 u_tint_ramp;    // start, end (m from the eye), strength
+#endif
 
 layout(location = 0) out vec4 o_albedo;
 layout(location = 1) out vec4 o_shading_normal;
@@ -35,10 +46,12 @@ layout(location = 4) out vec4 o_transmittance;
 void main() {
   const vec3 uvl = vec3(v_uv, float(u_layer));
   vec4 tex = vec4(1.0);
-  if ((u_flags & 8) != 0) tex = texture(u_albedo_maps, uvl);
-  if ((u_flags & 1) != 0 && tex.a < 0.5) discard;
+  if ((kFlags & 8) != 0) tex = texture(u_albedo_maps, uvl);
+#if (SYLVA_MATERIAL_FLAGS & 1) != 0
+  if (tex.a < 0.5) discard;  // only alpha-tested variants contain a discard (early depth)
+#endif
   vec3 n = normalize(v_normal);
-  if ((u_flags & 2) != 0 && !gl_FrontFacing) n = -n;
+  if ((kFlags & 2) != 0 && !gl_FrontFacing) n = -n;
   vec3 shading = n;
   vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
   bool has_tangent = dot(t, t) > 1e-12;
@@ -49,22 +62,27 @@ void main() {
   // so tau > 0 only when the sun is behind the visible side.
   float tau = 0.0;
   vec3 c_t = vec3(0.0);
-  if ((u_flags & 16) != 0 && u_translucency != 0) {
+  if ((kFlags & 16) != 0) {
     vec3 l = vec3(dot(u_sun_direction, t), dot(u_sun_direction, b), dot(u_sun_direction, n));
     const vec3 h1 = vec3(-0.40824829, -0.70710678, -0.57735027);
     const vec3 h2 = vec3(-0.40824829, 0.70710678, -0.57735027);
     const vec3 h3 = vec3(0.81649658, 0.0, -0.57735027);
-    vec3 hl = (u_flags & 8) != 0 ? texture(u_hl2_maps, uvl).rgb : vec3(0.5);
+    vec3 hl = (kFlags & 8) != 0 ? texture(u_hl2_maps, uvl).rgb : vec3(0.5);
     tau = max(hl.x * dot(l, h1) + hl.y * dot(l, h2) + hl.z * dot(l, h3), 0.0);
-    c_t = u_albedo * ((u_flags & 8) != 0 ? texture(u_translucency_maps, uvl).rgb : vec3(1.0));
+    c_t = u_albedo * ((kFlags & 8) != 0 ? texture(u_translucency_maps, uvl).rgb : vec3(1.0));
   }
-  if ((u_flags & 4) != 0) {
+  if ((kFlags & 4) != 0) {
     if (has_tangent) {
       vec3 tn = texture(u_normal_maps, uvl).xyz * 2.0 - 1.0;
       shading = normalize(mat3(t, b, n) * tn);
     }
   }
-  o_albedo = vec4(u_albedo * tex.rgb, u_specular);
+  vec3 albedo = u_albedo * tex.rgb;
+#if (SYLVA_MATERIAL_FLAGS & 32) != 0
+  float w = u_tint_ramp.z * smoothstep(u_tint_ramp.x, u_tint_ramp.y, distance(v_world, u_eye));
+  albedo = mix(albedo, u_tint_colour, w);
+#endif
+  o_albedo = vec4(albedo, u_specular);
   o_shading_normal = vec4(shading, tau);
   o_surface_normal = vec4(n, 0.0);
   o_ids = uvec2(u_class, v_instance_id);

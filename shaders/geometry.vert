@@ -15,6 +15,9 @@ out vec3 v_normal;
 out vec4 v_tangent;
 out vec2 v_uv;
 flat out uint v_instance_id;
+#if (SYLVA_MATERIAL_FLAGS & 32) != 0
+out vec3 v_world;  // ground tint (terrain variants only)
+#endif
 
 void main() {
   vec4 world = i_world_from_object * vec4(a_position, 1.0);
@@ -23,5 +26,8 @@ void main() {
   v_tangent = vec4(m * a_tangent.xyz, a_tangent.w);
   v_uv = a_uv;
   v_instance_id = i_instance_id;
+#if (SYLVA_MATERIAL_FLAGS & 32) != 0
+  v_world = world.xyz;
+#endif
   gl_Position = u_clip_from_world * world;
 }

@@ -7,8 +7,11 @@ flat in uint v_instance_id;
 
 layout(binding = 0) uniform sampler2DArray u_albedo_maps;
 uniform int u_layer;
-uniform int u_flags;  // 1 alpha test, 8 texture
+// Material flags, a compile-time constant per program variant (passes.h MaterialPrograms):
+// 1 alpha test, 8 texture. Opaque variants contain no discard, so their depth is written early.
 
 void main() {
-  if ((u_flags & 9) == 9 && texture(u_albedo_maps, vec3(v_uv, float(u_layer))).a < 0.5) discard;
+#if (SYLVA_MATERIAL_FLAGS & 9) == 9
+  if (texture(u_albedo_maps, vec3(v_uv, float(u_layer))).a < 0.5) discard;
+#endif
 }

@@ -136,6 +136,7 @@ struct RenderParams {
   double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
   double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
+  double cover_tint = 0.85;           // terrain beyond the drawn cover takes this much of its colour
   double exposure = 0.6;              // E in 1 - exp(-E c)
   double gamma = 2.2;
   double ambient = 0.4;               // ambient strength alpha
@@ -145,6 +146,8 @@ struct RenderParams {
   std::string hdri = "hdri/forest.exr";  // equirectangular sky, relative to the recipe
   double sky_strength = 1;            // multiplier on the HDRI radiance
   int sky_resolution = 0;             // cube-map face size; 0 = preset (low 256, high 512)
+  std::string normal_maps = "auto";   // auto (high on, low off) | true | false
+  std::string texture_filter = "auto";  // auto (high trilinear, low bilinear) | trilinear | bilinear
   std::string frames = "1-1";         // frame range "a-b[:step]" for file/random cameras
   std::string shot = "shot";          // shot name (render/<shot>/)
   bool preview = true;                // write a tone-mapped PNG beside every EXR
@@ -170,6 +173,10 @@ struct RenderParams {
             params::at_least(0));
     v.field("cover_distance", cover_distance,
             "distance beyond which ground cover is culled (m); 0 = preset", params::at_least(0));
+    v.field("cover_tint", cover_tint,
+            "how much of the ground cover's mean colour the terrain takes where the cover is no "
+            "longer drawn (ramps in from 0.6 x cover_distance; 0 = bare terrain)",
+            params::between(0, 1));
     v.field("exposure", exposure, "tone mapping exposure E in 1 - exp(-E c)",
             params::greater_than(0));
     v.field("gamma", gamma, "display gamma of the PNG preview", params::greater_than(0));
@@ -181,6 +188,12 @@ struct RenderParams {
     v.field("sky_strength", sky_strength, "multiplier on the sky radiance", params::at_least(0));
     v.field("sky_resolution", sky_resolution, "sky cube-map face size (px); 0 = preset",
             params::between(0, 8192));
+    v.field("normal_maps", normal_maps,
+            "normal mapping of bark, leaves and terrain: auto (quality: high on, low off) | true | false",
+            params::one_of({"auto", "true", "false"}));
+    v.field("texture_filter", texture_filter,
+            "material texture filtering: auto (quality: high trilinear, low bilinear on the nearest mip level) | trilinear | bilinear",
+            params::one_of({"auto", "trilinear", "bilinear"}));
     v.field("frames", frames, "frame range a-b[:step] (1-based)");
     v.field("shot", shot, "shot name: frames go to render/<shot>/");
     v.field("preview", preview, "write a tone-mapped PNG preview per frame");

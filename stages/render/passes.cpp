@@ -38,11 +38,12 @@ bool textured(const Material& m) { return m.layer >= 0 || m.texture != BuiltinTe
 
 int material_flags(const Material& m) {
   int f = 0;
-  if (m.alpha_mask && textured(m)) f |= 1;
-  if (m.double_sided) f |= 2;
-  if (m.normal_map) f |= 4;
-  if (textured(m)) f |= 8;
-  if (m.translucent) f |= 16;
+  if (m.alpha_mask && textured(m)) f |= kFlagAlphaTest;
+  if (m.double_sided) f |= kFlagTwoSided;
+  if (m.normal_map) f |= kFlagNormalMap;
+  if (textured(m)) f |= kFlagTextured;
+  if (m.translucent) f |= kFlagTranslucent;
+  if (m.cls == SemanticClass::kTerrain) f |= kFlagGroundTint;
   return f;
 }
 
@@ -65,7 +66,7 @@ void upload_layer(GLuint array, int layer, TextureImage img, bool preserve_cover
 
 // ---- GpuScene -----------------------------------------------------------------------
 
-GpuScene::GpuScene(const RenderScene& scene) {
+GpuScene::GpuScene(const RenderScene& scene, bool trilinear) {
   instance_capacity_ = std::max<size_t>(1, scene.instance_count());
   instances_ = make_buffer();
   glNamedBufferStorage(instances_.get(), static_cast<GLsizeiptr>(instance_capacity_ * sizeof(InstanceRecord)),
@@ -137,7 +138,7 @@ GpuScene::GpuScene(const RenderScene& scene) {
                                               {hl2_maps_.get(), GL_RGBA8}};
   for (auto [t, format] : arrays) {
     glTextureStorage3D(t, kTextureLevels, format, kTextureSize, kTextureSize, layer_count);
-    glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTextureParameteri(t, GL_TEXTURE_MIN_FILTER, trilinear ? GL_LINEAR_MIPMAP_LINEAR : GL_LINEAR_MIPMAP_NEAREST);
     glTextureParameteri(t, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTextureParameteri(t, GL_TEXTURE_WRAP_S, GL_REPEAT);
     glTextureParameteri(t, GL_TEXTURE_WRAP_T, GL_REPEAT);
@@ -179,12 +180,10 @@ void GpuScene::bind_textures() const {
   glBindTextureUnit(3, hl2_maps_.get());
 }
 
-uint64_t GpuScene::draw(const DrawList& list, GLuint program, bool shadow_pass) {
-  const GLint loc_albedo = glGetUniformLocation(program, "u_albedo");
-  const GLint loc_specular = glGetUniformLocation(program, "u_specular");
-  const GLint loc_class = glGetUniformLocation(program, "u_class");
-  const GLint loc_layer = glGetUniformLocation(program, "u_layer");
-  const GLint loc_flags = glGetUniformLocation(program, "u_flags");
+uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int disabled,
+                        bool shadow_pass, const std::function<void(GLuint program)>& begin) {
+  std::array<bool, kFlagCount> begun{};
+  GLuint current = 0;
   uint64_t triangles = 0;
   bool culling = true;
   glEnable(GL_CULL_FACE);
@@ -195,16 +194,26 @@ uint64_t GpuScene::draw(const DrawList& list, GLuint program, bool shadow_pass) 
     for (const Primitive& p : m.primitives) {
       if (p.index_count == 0) continue;
       const Material& mat = p.material;
+      const int flags = material_flags(mat) & ~disabled & programs.relevant();
+      MaterialPrograms::Variant& v = programs.get(flags);
+      const GLuint program = v.program.get();
+      if (program != current) {
+        glUseProgram(program);
+        current = program;
+        if (!begun[static_cast<size_t>(flags)]) {
+          begin(program);
+          begun[static_cast<size_t>(flags)] = true;
+        }
+      }
       bool cull = !mat.double_sided && !shadow_pass;
       if (cull != culling) {
         cull ? glEnable(GL_CULL_FACE) : glDisable(GL_CULL_FACE);
         culling = cull;
       }
-      if (loc_albedo >= 0) glProgramUniform3f(program, loc_albedo, mat.albedo.r, mat.albedo.g, mat.albedo.b);
-      if (loc_specular >= 0) glProgramUniform1f(program, loc_specular, mat.specular);
-      if (loc_class >= 0) glProgramUniform1ui(program, loc_class, static_cast<GLuint>(mat.cls));
-      if (loc_layer >= 0) glProgramUniform1i(program, loc_layer, texture_layer(mat));
-      if (loc_flags >= 0) glProgramUniform1i(program, loc_flags, material_flags(mat));
+      if (v.albedo >= 0) glProgramUniform3f(program, v.albedo, mat.albedo.r, mat.albedo.g, mat.albedo.b);
+      if (v.specular >= 0) glProgramUniform1f(program, v.specular, mat.specular);
+      if (v.cls >= 0) glProgramUniform1ui(program, v.cls, static_cast<GLuint>(mat.cls));
+      if (v.layer >= 0) glProgramUniform1i(program, v.layer, texture_layer(mat));
       glDrawElementsInstancedBaseVertexBaseInstance(
           GL_TRIANGLES, static_cast<GLsizei>(p.index_count), GL_UNSIGNED_INT,
           reinterpret_cast<const void*>(static_cast<uintptr_t>(p.first_index) * sizeof(uint32_t)),
@@ -215,6 +224,28 @@ uint64_t GpuScene::draw(const DrawList& list, GLuint program, bool shadow_pass) 
   glBindVertexArray(0);
   glEnable(GL_CULL_FACE);
   return triangles;
+}
+
+// ---- material programs ----------------------------------------------------------------
+
+MaterialPrograms::MaterialPrograms(std::string vertex, std::string fragment, int relevant)
+    : vertex_(std::move(vertex)), fragment_(std::move(fragment)), relevant_(relevant) {}
+
+MaterialPrograms::Variant& MaterialPrograms::get(int flags) {
+  SYLVA_CHECK(flags >= 0 && flags < kFlagCount && (flags & ~relevant_) == 0);
+  std::unique_ptr<Variant>& slot = variants_[static_cast<size_t>(flags)];
+  if (!slot) {
+    auto v = std::make_unique<Variant>();
+    v->program = make_program(vertex_, fragment_,
+                              "#define SYLVA_MATERIAL_FLAGS " + std::to_string(flags) + "\n");
+    const GLuint p = v->program.get();
+    v->albedo = glGetUniformLocation(p, "u_albedo");
+    v->specular = glGetUniformLocation(p, "u_specular");
+    v->cls = glGetUniformLocation(p, "u_class");
+    v->layer = glGetUniformLocation(p, "u_layer");
+    slot = std::move(v);
+  }
+  return *slot;
 }
 
 // ---- G-buffer -------------------------------------------------------------------------
@@ -247,7 +278,10 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
 
 // ---- shadow ---------------------------------------------------------------------------
 
-ShadowPass::ShadowPass(int size) : size_(std::max(1, size)) {
+// The shadow shader reads only the alpha test (and needs a texture for it).
+ShadowPass::ShadowPass(int size)
+    : size_(std::max(1, size)),
+      programs_("geometry.vert", "shadow.frag", kFlagAlphaTest | kFlagTextured) {
   map_ = make_texture_2d(GL_DEPTH_COMPONENT32F, size_, size_);
   glTextureParameteri(map_.get(), GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
   glTextureParameteri(map_.get(), GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
@@ -257,7 +291,7 @@ ShadowPass::ShadowPass(int size) : size_(std::max(1, size)) {
   glNamedFramebufferReadBuffer(fbo_.get(), GL_NONE);
   if (glCheckNamedFramebufferStatus(fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw InternalError("the shadow-map framebuffer is incomplete");
-  program_ = make_program("geometry.vert", "shadow.frag");
+
   // a map that was never rendered reads as "lit"
   const float one = 1.0f;
   glClearNamedFramebufferfv(fbo_.get(), GL_DEPTH, 0, &one);
@@ -271,11 +305,11 @@ uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::ma
   glDepthFunc(GL_LESS);
   const float one = 1.0f;
   glClearNamedFramebufferfv(fbo_.get(), GL_DEPTH, 0, &one);
-  glUseProgram(program_.get());
-  set_uniform(program_.get(), "u_clip_from_world", light_from_world);
   scene.bind_textures();
   scene.upload_instances(casters);
-  uint64_t tris = scene.draw(casters, program_.get(), true);
+  uint64_t tris = scene.draw(casters, programs_, 0, true, [&](GLuint program) {
+    set_uniform(program, "u_clip_from_world", light_from_world);
+  });
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   check_gl("shadow pass");
   return tris;
@@ -283,11 +317,11 @@ uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::ma
 
 // ---- geometry -------------------------------------------------------------------------
 
-GeometryPass::GeometryPass() { program_ = make_program("geometry.vert", "geometry.frag"); }
+GeometryPass::GeometryPass() : programs_("geometry.vert", "geometry.frag", kFlagCount - 1) {}
 
 uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
                            const glm::mat4& clip_from_world, const glm::vec3& sun_direction,
-                           bool translucency) {
+                           bool translucency, bool normal_maps, const GroundTint& tint) {
   glBindFramebuffer(GL_FRAMEBUFFER, g.fbo.get());
   glViewport(0, 0, g.width, g.height);
   glEnable(GL_DEPTH_TEST);
@@ -302,13 +336,18 @@ uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
   glClearNamedFramebufferuiv(g.fbo.get(), GL_COLOR, 3, ids_clear);
   glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 4, zero4);
   glClearNamedFramebufferfv(g.fbo.get(), GL_DEPTH, 0, &depth_clear);
-  glUseProgram(program_.get());
-  set_uniform(program_.get(), "u_clip_from_world", clip_from_world);
-  set_uniform(program_.get(), "u_sun_direction", sun_direction);
-  set_uniform(program_.get(), "u_translucency", translucency ? 1 : 0);
   scene.bind_textures();
   scene.upload_instances(list);
-  uint64_t tris = scene.draw(list, program_.get(), false);
+  // with the effect off, translucent materials use the variant without the term (tau = 0)
+  const int disabled = (translucency ? 0 : kFlagTranslucent) | (normal_maps ? 0 : kFlagNormalMap) |
+                       (tint.strength > 0 ? 0 : kFlagGroundTint);
+  uint64_t tris = scene.draw(list, programs_, disabled, false, [&](GLuint program) {
+    set_uniform(program, "u_clip_from_world", clip_from_world);
+    set_uniform(program, "u_sun_direction", sun_direction);
+    set_uniform(program, "u_eye", tint.eye);  // uniforms a variant lacks are ignored (-1)
+    set_uniform(program, "u_tint_colour", tint.colour);
+    set_uniform(program, "u_tint_ramp", glm::vec3(tint.start, tint.end, tint.strength));
+  });
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   check_gl("geometry pass");
   return tris;

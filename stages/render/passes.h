@@ -5,7 +5,11 @@
 // classes of this shape, reading the G-buffer and feeding the lighting pass.
 // Internal to the render stage (includes glad).
 
+#include <array>
 #include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "stages/render/gl_util.h"
@@ -13,18 +17,67 @@
 
 namespace sylva::render {
 
+// Material flags, as the geometry and shadow shaders read them (SYLVA_MATERIAL_FLAGS).
+enum MaterialFlag : int {
+  kFlagAlphaTest = 1,
+  kFlagTwoSided = 2,
+  kFlagNormalMap = 4,
+  kFlagTextured = 8,
+  kFlagTranslucent = 16,
+  kFlagGroundTint = 32,  // terrain: blends towards the ground cover's colour with distance
+  kFlagCount = 64,       // combinations
+};
+
+// Terrain beyond the drawn ground cover takes the cover's colour, so that where the cards
+// stop (render.cover_distance) the ground does not turn into a bare band: albedo →
+// mix(albedo, colour, strength · smoothstep(start, end, distance from the eye)).
+struct GroundTint {
+  glm::vec3 colour{0};  // linear RGB
+  float strength = 0;   // 0 = off
+  float start = 0, end = 1;
+  glm::vec3 eye{0};
+};
+
+// One program per combination of material flags, compiled on first use with the flags as a
+// constant (SYLVA_MATERIAL_FLAGS), so that a material's switched-off features cost nothing:
+// llvmpipe runs both sides of a branch under a mask, even a uniform one, so a single shader
+// with a flags uniform paid every texture look-up of every feature for every fragment (and
+// an opaque material could not use early depth writes, the shader containing a discard).
+class MaterialPrograms {
+ public:
+  struct Variant {
+    Program program;
+    GLint albedo = -1, specular = -1, cls = -1, layer = -1;
+  };
+  // `relevant`: the flags the fragment shader reads; others are dropped before choosing.
+  MaterialPrograms(std::string vertex, std::string fragment, int relevant);
+  int relevant() const { return relevant_; }
+  // The variant for `flags` (already masked by relevant()); `fresh` is set when it was
+  // compiled by this call.
+  Variant& get(int flags);
+
+ private:
+  std::string vertex_, fragment_;
+  int relevant_;
+  std::array<std::unique_ptr<Variant>, kFlagCount> variants_;
+};
+
 // Meshes (one VAO/VBO/EBO each), the shared instance buffer and the material textures:
 // four texture arrays (albedo, normal, translucency colour, HL2 coefficients) whose layers
 // are the built-in textures (BuiltinTexture values) followed by the scene's material-set
 // layers (RenderScene::layers).
 class GpuScene {
  public:
-  explicit GpuScene(const RenderScene& scene);
+  // `trilinear`: material textures filter between mip levels (else bilinear on the nearest).
+  GpuScene(const RenderScene& scene, bool trilinear);
   // Uploads `list.instances` into the instance buffer (capacity: every instance once).
   void upload_instances(const DrawList& list);
-  // Draws every range of `list` with `program`, setting per-primitive material uniforms.
-  // Returns the number of triangles submitted.
-  uint64_t draw(const DrawList& list, GLuint program, bool shadow_pass);
+  // Draws every range of `list`, each primitive with the variant of `programs` for its
+  // material's flags (minus `disabled`), setting its material uniforms. `begin` is called
+  // with each variant's program the first time this call uses it, to set the pass's own
+  // uniforms. Returns the number of triangles submitted.
+  uint64_t draw(const DrawList& list, MaterialPrograms& programs, int disabled, bool shadow_pass,
+                const std::function<void(GLuint program)>& begin);
   void bind_textures() const;
 
  private:
@@ -63,19 +116,21 @@ class ShadowPass {
   int size_;
   Texture map_;
   Framebuffer fbo_;
-  Program program_;
+  MaterialPrograms programs_;
 };
 
 class GeometryPass {
  public:
   GeometryPass();
   // `sun_direction` (unit, towards the sun) feeds the leaf translucency factor tau written
-  // into the shading normal's alpha (0 when `translucency` is off).
+  // into the shading normal's alpha (0 when `translucency` is off). Without `normal_maps`
+  // the shading normal is the interpolated mesh normal.
   uint64_t run(GpuScene& scene, const DrawList& list, GBuffer& g, const glm::mat4& clip_from_world,
-               const glm::vec3& sun_direction, bool translucency);
+               const glm::vec3& sun_direction, bool translucency, bool normal_maps,
+               const GroundTint& tint);
 
  private:
-  Program program_;
+  MaterialPrograms programs_;
 };
 
 // Equirectangular image → cube map, once.

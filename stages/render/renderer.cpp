@@ -10,6 +10,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "pipeline/core/error.h"
+#include "stages/render/materials.h"
 #include "stages/render/passes.h"
 
 namespace sylva::render {
@@ -33,6 +34,7 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   // low = the paper's low quality: every tree drawn with its low LOD
   s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 0);
   s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
+  s.cover_tint = p.cover_tint;
   s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;
   s.specular_power = p.specular_power;
   s.sun_direction = glm::normalize(p.sun_direction);
@@ -40,6 +42,11 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   s.sky_strength = p.sky_strength;
   s.sky_resolution = p.sky_resolution > 0 ? p.sky_resolution : (high ? 512 : 256);
   auto on = [&](const std::string& v, bool preset) { return v == "auto" ? preset : v == "true"; };
+  // low trades two texture costs that llvmpipe pays per fragment for a small loss of detail:
+  // normal maps (one more look-up per textured fragment) and trilinear filtering (two mip
+  // levels per look-up). Ground truth (depth, surface normals, ids) is unaffected.
+  s.normal_maps = on(p.normal_maps, high);
+  s.trilinear = p.texture_filter == "auto" ? high : p.texture_filter == "trilinear";
   // presets: low switches the two costly screen-space effects off; translucency is one term
   s.ssao = on(p.ssao.enabled, high);
   s.ssao_kernel = p.ssao.kernel_size > 0 ? p.ssao.kernel_size : (high ? 32 : 16);
@@ -64,6 +71,14 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
 }
 
 // ---- visibility -----------------------------------------------------------------------
+
+float cover_fade(double distance, double cover_distance) {
+  const double start = 0.8 * cover_distance;
+  if (distance <= start) return 1.0f;
+  if (distance >= cover_distance) return 0.0f;
+  const double t = (cover_distance - distance) / (cover_distance - start);
+  return static_cast<float>(t * t * (3 - 2 * t));
+}
 
 namespace {
 
@@ -114,10 +129,16 @@ void InstanceVisibility::select(const RenderScene& scene, const CameraView& view
       if (!frustum.sphere_visible(c, r)) continue;
       double dist = std::max(0.0, glm::length(c - eye) - r);
       size_t lod = 0;
-      if (b.kind == BatchKind::kCover && dist > s.cover_distance) continue;
+      glm::mat4 placed = m;
+      if (b.kind == BatchKind::kCover) {
+        if (dist > s.cover_distance) continue;
+        const float fade = cover_fade(glm::length(glm::dvec3(m[3]) - eye), s.cover_distance);
+        if (fade <= 0) continue;
+        if (fade < 1) placed = m * glm::scale(glm::mat4(1), glm::vec3(fade));
+      }
       if (b.kind != BatchKind::kTerrain && dist > s.lod_distance) lod = 1;
       lod = std::min(lod, lods - 1);
-      buckets_[lod].push_back({m, b.instance_ids[i], {0, 0, 0}});
+      buckets_[lod].push_back({placed, b.instance_ids[i], {0, 0, 0}});
     }
     for (size_t l = 0; l < lods; ++l) {
       if (buckets_[l].empty()) continue;
@@ -140,6 +161,75 @@ void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out) {
   }
 }
 
+// ---- ground tint ----------------------------------------------------------------------
+
+namespace {
+
+float srgb_to_linear(uint8_t v) {
+  const float c = static_cast<float>(v) / 255.0f;
+  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+// The colour the ground cover gives the ground seen from afar: the mean linear albedo of the
+// billboard cover (grass, ferns) at LOD 0, each primitive weighted by its instances, card
+// area and mean coverage (alpha), darkened as a dense field is (below). Zero weight (no such
+// cover): returns false.
+bool ground_cover_colour(const RenderScene& scene, glm::vec3& colour) {
+  glm::dvec3 sum(0);
+  double weight = 0;
+  for (const DrawBatch& b : scene.batches) {
+    if (b.kind != BatchKind::kCover || b.instance_ids.empty()) continue;
+    const RenderMesh& rm = scene.meshes[b.lods[0]];
+    for (size_t k = 0; k < rm.mesh.primitives.size() && k < rm.materials.size(); ++k) {
+      const Material& mat = rm.materials[k];
+      if (mat.cls != SemanticClass::kGrass && mat.cls != SemanticClass::kFern) continue;
+      const MeshPrimitive& p = rm.mesh.primitives[k];
+      double area = 0;
+      for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
+        const glm::vec3 &a = p.positions[p.indices[t]], &bb = p.positions[p.indices[t + 1]],
+                        &c = p.positions[p.indices[t + 2]];
+        area += 0.5 * glm::length(glm::cross(bb - a, c - a));
+      }
+      glm::dvec3 texel(1);
+      double coverage = 1;
+      TextureImage builtin;
+      const TextureImage* img = nullptr;
+      if (mat.layer >= 0) {
+        img = &scene.layers[static_cast<size_t>(mat.layer)].albedo;
+      } else if (mat.texture != BuiltinTexture::kNone) {
+        builtin = builtin_albedo(mat.texture, 64);
+        img = &builtin;
+      }
+      if (img && img->size > 0) {
+        glm::dvec3 s(0);
+        double a_sum = 0;
+        const size_t n = static_cast<size_t>(img->size) * static_cast<size_t>(img->size);
+        for (size_t i = 0; i < n; ++i) {
+          const uint8_t* px = &img->rgba[4 * i];
+          const double a = px[3] / 255.0;
+          s += a * glm::dvec3(srgb_to_linear(px[0]), srgb_to_linear(px[1]), srgb_to_linear(px[2]));
+          a_sum += a;
+        }
+        if (a_sum <= 0) continue;
+        texel = s / a_sum;
+        coverage = a_sum / static_cast<double>(n);
+      }
+      const double w = static_cast<double>(b.instance_ids.size()) * area * coverage;
+      sum += w * glm::dvec3(mat.albedo) * texel;
+      weight += w;
+    }
+  }
+  if (!(weight > 0)) return false;
+  // A field of cards seen from afar is darker than one card: the cards shade each other and
+  // face the sun at grazing angles, while the terrain under the tint faces up. A third of the
+  // mean albedo matches the drawn cover of the default scene at the hand-over distance.
+  constexpr double kCanopyDarkening = 0.35;
+  colour = glm::vec3(kCanopyDarkening * sum / weight);
+  return true;
+}
+
+}  // namespace
+
 // ---- renderer -------------------------------------------------------------------------
 
 struct Renderer::Impl {
@@ -160,6 +250,7 @@ struct Renderer::Impl {
   DrawList list;
   bool shadow_ready = false;
   glm::mat4 light_from_world{1};
+  GroundTint tint;  // strength 0 when the scene has no billboard cover or the tint is off
   // readback staging, reused every frame
   std::vector<uint16_t> hdr_rows, normal_rows;
   std::vector<uint32_t> id_rows;
@@ -167,11 +258,16 @@ struct Renderer::Impl {
   std::vector<uint8_t> ldr_rows;
 
   Impl(const RenderSettings& s, const RenderScene& sc, const EquirectImage& sky_image, Visibility* v)
-      : settings(s), scene(sc), gpu(sc), gbuffer(s.width, s.height), shadow(s.shadow_map_size),
+      : settings(s), scene(sc), gpu(sc, s.trilinear), gbuffer(s.width, s.height), shadow(s.shadow_map_size),
         sky(sky_image, s.sky_resolution), lighting(s.width, s.height), tonemap(s.width, s.height),
         empty_vao(make_vertex_array()), visibility(v ? v : &default_visibility) {
     if (s.ssao) ssao = std::make_unique<SsaoPass>(s.width, s.height, s.ssao_kernel);
     if (s.scattering) scatter = std::make_unique<ScatterPass>(s.width, s.height);
+    if (s.cover_tint > 0 && ground_cover_colour(sc, tint.colour)) {
+      tint.strength = static_cast<float>(s.cover_tint);
+      tint.start = static_cast<float>(0.6 * s.cover_distance);
+      tint.end = static_cast<float>(s.cover_distance);
+    }
     light_from_world = fit_light();
   }
 
@@ -251,7 +347,9 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   lap(&pt.cull_ms);
   const glm::mat4 clip_from_world(view.clip_from_world);
   const glm::vec3 sun(glm::normalize(s.sun_direction));
-  pt.triangles = im.geometry.run(im.gpu, im.list, im.gbuffer, clip_from_world, sun, s.translucency);
+  im.tint.eye = glm::vec3(view.pose.position);
+  pt.triangles = im.geometry.run(im.gpu, im.list, im.gbuffer, clip_from_world, sun, s.translucency,
+                                  s.normal_maps, im.tint);
   lap(&pt.geometry_ms);
   if (im.ssao) {
     im.ssao->run(im.gbuffer, clip_from_world, s, im.empty_vao.get());

@@ -41,6 +41,10 @@ inline constexpr int kMaxScatterSamples = 1024;
 // RandomStream keyed by the kernel size (deterministic, thread-independent).
 std::vector<glm::vec4> make_ssao_kernel(int kernel_size);
 
+// Ground cover within the last fifth of render.cover_distance shrinks smoothly to nothing
+// (a scale factor for the instance) instead of vanishing at the distance (popping).
+float cover_fade(double distance, double cover_distance);
+
 // RenderParams with the quality preset applied (fields that were 0 take the preset value).
 struct RenderSettings {
   int width = 1400, height = 780;
@@ -49,10 +53,13 @@ struct RenderSettings {
   int shadow_lod = 0;          // LOD drawn into the shadow map (high 0, low 1)
   double shadow_bias = 0.0015;
   double lod_distance = 60, cover_distance = 60;
+  double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour
   double exposure = 0.6, gamma = 2.2, ambient = 0.4, specular_power = 16;
   glm::dvec3 sun_direction{0.25, 1, -0.25}, sun_colour{3.8, 3.3, 3.2};
   double sky_strength = 1;
   int sky_resolution = 512;
+  bool normal_maps = true;       // low: off (the shading normal is the mesh normal)
+  bool trilinear = true;         // low: bilinear filtering on the nearest mip level
   // lighting effects (issue 9); the presets are in RenderSettings::from
   bool ssao = true;
   int ssao_kernel = 32;  // <= kMaxSsaoKernel

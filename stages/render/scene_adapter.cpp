@@ -80,8 +80,15 @@ class QuadtreeVisibility final : public Visibility {
       for (uint32_t k = q.first_cover; k < q.first_cover + q.cover_count; ++k) {
         const Placed& p = cover[k];
         glm::dvec3 c(p.world_from_object[3]);
-        if (glm::length(c - view.pose.position) > s.cover_distance) continue;
-        add(model_lods[p.model][0], p.world_from_object, p.id);
+        const double dist = glm::length(c - view.pose.position);
+        const float fade = cover_fade(dist, s.cover_distance);
+        if (fade <= 0) continue;
+        // billboards switch to their low LOD (two upright boards) beyond render.lod_distance,
+        // as trees do (the low preset: everywhere); single-LOD kinds keep their one mesh
+        const auto& lods = model_lods[p.model];
+        const glm::mat4 placed = fade < 1 ? p.world_from_object * glm::scale(glm::mat4(1), glm::vec3(fade))
+                                          : p.world_from_object;
+        add(lods[std::min<size_t>(dist > s.lod_distance ? 1 : 0, lods.size() - 1)], placed, p.id);
       }
     }
     // Front to back: within a mesh by instance distance, meshes by their nearest instance,

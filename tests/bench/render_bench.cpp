@@ -4,6 +4,11 @@
 // start view (0.2, 0.4, 1) so that the scattering pass runs there; its median is over the
 // frames where the sun was in front.
 // Usage: render_bench [--frames N] [--width W --height H] [--scene FILE [--materials FILE]]
+//                     [--quality LIST] [--threads LIST] [--set key=value]...
+// --quality picks configurations (default low,high-off,high), --threads the LP_NUM_THREADS
+// values (default 1,2); --set overrides a `render` recipe key (e.g. cover_distance=15) in
+// every configuration, except width, height, quality and sun_direction, which the benchmark
+// fixes.
 // --scene renders the quadtree scene of a dataset (e.g. out/default/quadtree/scene.sylvascene
 // after `sylva run recipes/default.yaml`) with its quadtree LOD and culling, from seeded
 // eye-level random poses (1.4–1.9 m, as recipes/default.yaml); --materials its material set.
@@ -15,11 +20,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "pipeline/core/params.h"
+#include "pipeline/core/yaml.h"
 #include "stages/render/builtin_scenes.h"
 #include "stages/render/frame_output.h"
 #include "stages/render/gl_context.h"
@@ -33,6 +41,14 @@ using namespace sylva::render;
 
 namespace {
 
+// Process CPU time (all threads, llvmpipe's included), ms: on a shared machine the CPU time a
+// frame costs is steadier than its wall-clock time.
+double cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[v.size() / 2];
@@ -40,7 +56,31 @@ double median(std::vector<double> v) {
 
 struct Inputs {
   std::string scene, materials;
+  std::vector<std::string> sets;  // render.* overrides
 };
+
+// The render section with the --set overrides applied (each key relative to `render`).
+sylva::RenderParams params_with(const std::vector<std::string>& sets) {
+  if (sets.empty()) return {};
+  sylva::YamlFile yf = sylva::parse_yaml_text("{}\n", "--set");
+  sylva::DiagnosticSink sink;
+  sylva::params::Overrides ov;
+  YAML::Node root = sylva::params::apply_overrides(yf.root, sets, ov, sink);
+  sink.throw_if_any();
+  return sylva::params::read<sylva::RenderParams>(yf.name, root, "", &ov);
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  size_t b = 0;
+  while (b <= s.size()) {
+    size_t e = s.find(',', b);
+    if (e == std::string::npos) e = s.size();
+    if (e > b) out.push_back(s.substr(b, e - b));
+    b = e + 1;
+  }
+  return out;
+}
 
 int child(const std::string& quality, int frames, int width, int height, const Inputs& in) {
   GlContext gl(Backend::kOsmesa);
@@ -61,7 +101,7 @@ int child(const std::string& quality, int frames, int width, int height, const I
   }
   if (!in.materials.empty()) attach_material_set(scene, in.materials);
   double scene_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  sylva::RenderParams params;
+  sylva::RenderParams params = params_with(in.sets);
   const bool effects_off = quality == "high-off";
   params.width = width, params.height = height, params.quality = effects_off ? "high" : quality;
   params.sun_direction = {0.2, 0.4, 1.0};
@@ -91,12 +131,14 @@ int child(const std::string& quality, int frames, int width, int height, const I
   FrameImage img;
   PassTimes first;
   renderer.render(views[0], img, &first);  // JIT + shadow map
-  std::vector<double> geo, light, post, read, cull, total, write, ssao, scatter;
+  std::vector<double> geo, light, post, read, cull, total, write, ssao, scatter, cpu;
   uint64_t tris = 0, tris_max = 0;
   for (int rep = 0; rep < 2; ++rep)
     for (const CameraView& v : views) {
       PassTimes t;
+      const double c0 = cpu_ms();
       renderer.render(v, img, &t);
+      cpu.push_back(cpu_ms() - c0);
       geo.push_back(t.geometry_ms), light.push_back(t.lighting_ms), post.push_back(t.post_ms);
       read.push_back(t.readback_ms), cull.push_back(t.cull_ms), total.push_back(t.total_ms);
       ssao.push_back(t.ssao_ms);
@@ -109,10 +151,10 @@ int child(const std::string& quality, int frames, int width, int height, const I
       write.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
     }
   const char* lp = std::getenv("LP_NUM_THREADS");
-  std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
+  std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
               quality.c_str(), lp ? lp : "default", first.shadow_ms, median(cull), median(geo),
               median(ssao), median(light), median(scatter),
-              median(post), median(read), setup_ms, median(total), median(write),
+              median(post), median(read), setup_ms, median(total), median(cpu), median(write),
               tris / 1e6 / static_cast<double>(total.size()), tris_max / 1e6, first.shadow_triangles / 1e6);
   std::fprintf(stderr, "scene build %.0f ms, %zu instances, first frame %.0f ms\n", scene_ms,
                scene.instance_count(), first.total_ms);
@@ -125,6 +167,7 @@ int main(int argc, char** argv) {
   int frames = 4, width = 1400, height = 780;
   std::string role, quality;
   Inputs in;
+  std::vector<std::string> qualities{"low", "high-off", "high"}, thread_counts{"1", "2"};
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
@@ -133,21 +176,29 @@ int main(int argc, char** argv) {
     else if (a == "--child" && i + 1 < argc) role = "child", quality = argv[++i];
     else if (a == "--scene" && i + 1 < argc) in.scene = argv[++i];
     else if (a == "--materials" && i + 1 < argc) in.materials = argv[++i];
+    else if (a == "--quality" && i + 1 < argc) qualities = split_list(argv[++i]);
+    else if (a == "--threads" && i + 1 < argc) thread_counts = split_list(argv[++i]);
+    else if (a == "--set" && i + 1 < argc) in.sets.push_back(argv[++i]);
+    else {
+      std::fprintf(stderr, "render_bench: unknown or incomplete argument '%s'\n", a.c_str());
+      return 2;
+    }
   }
   if (role == "child") return child(quality, frames, width, height, in);
   std::printf("sylva-render benchmark: %dx%d, %s%s, %d views x 2, medians (ms)\n", width, height,
               in.scene.empty() ? "builtin:forest" : in.scene.c_str(),
               in.materials.empty() ? "" : (" + " + in.materials).c_str(), frames);
-  std::printf("| quality | LP threads | shadow (once) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | EXR write | tris/frame | shadow tris |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| quality | LP threads | shadow (once) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | CPU/frame | EXR write | tris/frame | shadow tris |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
-  for (const char* q : {"low", "high-off", "high"})
-    for (const char* threads : {"1", "2"}) {
+  for (const std::string& q : qualities)
+    for (const std::string& threads : thread_counts) {
       std::string cmd = std::string("LP_NUM_THREADS=") + threads + " " + argv[0] + " --child " + q +
                         " --frames " + std::to_string(frames) + " --width " + std::to_string(width) +
                         " --height " + std::to_string(height);
       if (!in.scene.empty()) cmd += " --scene '" + in.scene + "'";
       if (!in.materials.empty()) cmd += " --materials '" + in.materials + "'";
+      for (const std::string& set : in.sets) cmd += " --set '" + set + "'";
       if (std::system(cmd.c_str()) != 0) return 1;
     }
   return 0;
