@@ -135,6 +135,7 @@ struct RenderParams {
   int shadow_map_size = 0;            // texels per side; 0 = preset (low 2048, high 4096)
   double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
   double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
+  double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high: by the quadtree only)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
   double cover_tint = 0.85;           // terrain beyond the drawn cover takes this much of its colour
   double exposure = 0.6;              // E in 1 - exp(-E c)
@@ -170,6 +171,10 @@ struct RenderParams {
     v.field("shadow_bias", shadow_bias, "shadow depth bias (depth units)",
             params::between(0, 0.1));
     v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 or coarser (m); 0 = preset (low: all trees, high: 60)",
+            params::at_least(0));
+    v.field("far_lod_distance", far_lod_distance,
+            "distance beyond which trees use their far LOD 2 (m); 0 = preset (low: 40, high: "
+            "only where the quadtree selects it)",
             params::at_least(0));
     v.field("cover_distance", cover_distance,
             "distance beyond which ground cover is culled (m); 0 = preset", params::at_least(0));

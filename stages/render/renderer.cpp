@@ -34,6 +34,11 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   // low = the paper's low quality: every tree drawn with its low LOD
   s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 0);
   s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
+  // low: most of a frame's triangles are trees at LOD 1 beyond 40 m, which the far LOD
+  // (merged leaf cards, ≤ 10 % of LOD 0) draws at a fraction of the vertex work, which
+  // llvmpipe does on one thread
+  s.far_lod_distance = p.far_lod_distance > 0 ? p.far_lod_distance
+                                              : (high ? std::numeric_limits<double>::infinity() : 40);
   s.cover_tint = p.cover_tint;
   s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;
   s.specular_power = p.specular_power;
@@ -137,6 +142,7 @@ void InstanceVisibility::select(const RenderScene& scene, const CameraView& view
         if (fade < 1) placed = m * glm::scale(glm::mat4(1), glm::vec3(fade));
       }
       if (b.kind != BatchKind::kTerrain && dist > s.lod_distance) lod = 1;
+      if (b.kind == BatchKind::kTree && dist > s.far_lod_distance) lod = 2;
       lod = std::min(lod, lods - 1);
       buckets_[lod].push_back({placed, b.instance_ids[i], {0, 0, 0}});
     }

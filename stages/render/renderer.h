@@ -19,6 +19,7 @@
 // Renderer. Not thread-safe.
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -53,6 +54,7 @@ struct RenderSettings {
   int shadow_lod = 0;          // LOD drawn into the shadow map (high 0, low 1)
   double shadow_bias = 0.0015;
   double lod_distance = 60, cover_distance = 60;
+  double far_lod_distance = std::numeric_limits<double>::infinity();  // trees at LOD 2 beyond
   double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour
   double exposure = 0.6, gamma = 2.2, ambient = 0.4, specular_power = 16;
   glm::dvec3 sun_direction{0.25, 1, -0.25}, sun_colour{3.8, 3.3, 3.2};

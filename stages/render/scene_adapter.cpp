@@ -71,10 +71,13 @@ class QuadtreeVisibility final : public Visibility {
       for (uint32_t k = q.first_tree; k < q.first_tree + q.tree_count; ++k) {
         const Placed& p = trees[k];
         const auto& lods = model_lods[p.model];
-        // the node's LOD, and at least LOD 1 beyond render.lod_distance (the quality preset)
+        // the node's LOD, at least LOD 1 beyond render.lod_distance and LOD 2 beyond
+        // render.far_lod_distance (the quality preset)
         glm::dvec3 c(p.world_from_object[3]);
         size_t lod = static_cast<size_t>(sn.lod);
-        if (glm::length(c - view.pose.position) > s.lod_distance) lod = std::max<size_t>(lod, 1);
+        const double dist = glm::length(c - view.pose.position);
+        if (dist > s.lod_distance) lod = std::max<size_t>(lod, 1);
+        if (dist > s.far_lod_distance) lod = std::max<size_t>(lod, 2);
         add(lods[std::min(lod, lods.size() - 1)], p.world_from_object, p.id);
       }
       for (uint32_t k = q.first_cover; k < q.first_cover + q.cover_count; ++k) {
