@@ -203,29 +203,43 @@ std::string render_hdri_input(const LoadedRecipe& lr) {
 }
 
 // The user texture files of the materials section, resolved against the recipe as
-// sylva-materials resolves them, canonical (a recipe and its lock name the same file).
+// sylva-materials resolves them, and those of the species files (`textures:`, already
+// absolute), canonical (a recipe and its lock name the same file).
 std::vector<std::string> material_user_files(const LoadedRecipe& lr) {
   std::set<std::string> out;
+  auto add = [&](const fs::path& file) {
+    std::error_code ec;
+    out.insert(fs::weakly_canonical(file, ec).string());
+  };
   for (const auto& f : lr.recipe.materials.files)
-    for (const std::string* p : {&f.albedo, &f.normal, &f.roughness, &f.translucency, &f.thickness, &f.hl2}) {
-      if (p->empty()) continue;
-      fs::path file = fs::path(*p).is_absolute() ? fs::path(*p) : lr.dir / *p;
-      std::error_code ec;
-      out.insert(fs::weakly_canonical(file, ec).string());
-    }
+    for (const auto& [kind, p] : f.kinds())
+      if (!p->empty()) add(fs::path(*p).is_absolute() ? fs::path(*p) : lr.dir / *p);
+  for (const auto& s : lr.recipe.species)
+    for (const UserMaps* maps : {&s.params.textures.bark, &s.params.textures.leaf})
+      for (const auto& [kind, p] : maps->kinds())
+        if (!p->empty()) add(*p);
   return {out.begin(), out.end()};
 }
 
 // The materials section as read, but user files by content (inputs) and only their
 // extension by name (it names the copied map), not by their path text, which the lock
-// file rebases; and the species names (each gets bark_ and leaf_ materials styled by name).
+// file rebases; and the species names (each gets bark_ and leaf_ materials styled by name)
+// with the maps their species files name, the same way.
 std::string materials_params_text(const Recipe& r) {
   MaterialParams mp = r.materials;
   for (auto& f : mp.files)
-    for (std::string* p : {&f.albedo, &f.normal, &f.roughness, &f.translucency, &f.thickness, &f.hl2})
+    for (auto& [kind, p] : f.kinds())
       if (!p->empty()) *p = "<input>" + fs::path(*p).extension().string();
   std::string text = seed_text(r) + text_of(mp, "materials");
-  for (const auto& s : r.species) text += "species = " + s.name + "\n";
+  for (const auto& s : r.species) {
+    text += "species = " + s.name + "\n";
+    for (auto [material, maps] : {std::pair{"bark", &s.params.textures.bark},
+                                  std::pair{"leaf", &s.params.textures.leaf}})
+      for (const auto& [kind, p] : maps->kinds())
+        if (!p->empty())
+          text += "species." + s.name + ".textures." + material + "." + kind + " = <input>" +
+                  fs::path(*p).extension().string() + "\n";
+  }
   return text;
 }
 

@@ -6,8 +6,11 @@
 // names a material (bark_<species>, leaf_<species>, grass, fern1, fern2, fallen_leaf, twig,
 // terrain, rock) and any of its maps; a named map is copied into the material set instead of
 // being generated (paths relative to the recipe; the other maps are still generated).
+// A species file may name the files of its own bark_<species> and leaf_<species> under
+// `textures:` (pipeline/recipe/species_params.h); an entry here wins over them map by map.
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -39,8 +42,9 @@ struct MaterialSpeciesParams {
   }
 };
 
-struct MaterialFiles {
-  std::string name;          // material name
+// The user texture files of one material, by map kind ("" = generated). Shared by the
+// recipe's `materials.files` entries and a species file's `textures.bark` / `textures.leaf`.
+struct UserMaps {
   std::string albedo;        // colour (+ alpha) map, sRGB
   std::string normal;        // tangent-space normal map (OpenGL/glTF: +Y up)
   std::string roughness;     // roughness map (grey)
@@ -48,14 +52,37 @@ struct MaterialFiles {
   std::string thickness;     // leaves: thickness map
   std::string hl2;           // leaves: HL2 basis coefficients (RGB)
 
+  // (map kind, file) in declaration order, for code that treats every map alike.
+  std::vector<std::pair<const char*, std::string*>> kinds() {
+    return {{"albedo", &albedo},         {"normal", &normal},       {"roughness", &roughness},
+            {"translucency", &translucency}, {"thickness", &thickness}, {"hl2", &hl2}};
+  }
+  std::vector<std::pair<const char*, const std::string*>> kinds() const {
+    return {{"albedo", &albedo},         {"normal", &normal},       {"roughness", &roughness},
+            {"translucency", &translucency}, {"thickness", &thickness}, {"hl2", &hl2}};
+  }
+  bool empty() const {
+    for (const auto& [kind, file] : kinds())
+      if (!file->empty()) return false;
+    return true;
+  }
+
   template <class V> void visit(V& v) {
-    v.field("name", name, "material name (bark_<species>, leaf_<species>, grass, fern1, ...)");
     v.field("albedo", albedo, "user albedo file (replaces the generated one)");
     v.field("normal", normal, "user normal map file");
     v.field("roughness", roughness, "user roughness map file");
     v.field("translucency", translucency, "user translucency colour map (leaves)");
     v.field("thickness", thickness, "user thickness map (leaves)");
     v.field("hl2", hl2, "user HL2 basis coefficient map (leaves)");
+  }
+};
+
+struct MaterialFiles : UserMaps {
+  std::string name;          // material name
+
+  template <class V> void visit(V& v) {
+    v.field("name", name, "material name (bark_<species>, leaf_<species>, grass, fern1, ...)");
+    UserMaps::visit(v);
   }
 };
 

@@ -1,6 +1,8 @@
 #include "pipeline/recipe/species.h"
 
+#include <map>
 #include <set>
+#include <utility>
 
 #include "pipeline/core/yaml.h"
 
@@ -16,6 +18,44 @@ struct SpeciesFileView {
     s.params.visit(v);
   }
 };
+namespace fs = std::filesystem;
+
+// Every texture path of `s` as ("bark.albedo", &path).
+std::vector<std::pair<std::string, std::string*>> texture_paths(Species& s) {
+  std::vector<std::pair<std::string, std::string*>> out;
+  for (auto [material, maps] : {std::pair{"bark", &s.params.textures.bark},
+                                std::pair{"leaf", &s.params.textures.leaf}})
+    for (auto [kind, path] : maps->kinds()) out.emplace_back(std::string(material) + "." + kind, path);
+  return out;
+}
+
+// Makes the texture paths of `s` that are relative absolute against `base` and records
+// where each was written (`locs`: the reader's key path → location, keys under `prefix`).
+// Only paths that differ from `before` (the species file's, for a recipe entry) are
+// recorded again, so that restating a value keeps its first location.
+void resolve_textures(Species& s, const fs::path& base, const params::LocationMap& locs,
+                      const std::string& prefix, const char* relative_to,
+                      const std::map<std::string, std::string>& before) {
+  for (auto& [key, path] : texture_paths(s)) {
+    if (path->empty()) {
+      s.texture_sources.erase(key);
+      continue;
+    }
+    const std::string written = *path;
+    fs::path p = written;
+    if (p.is_relative()) {
+      std::error_code ec;
+      p = fs::absolute(base / p, ec);
+    }
+    *path = p.lexically_normal().generic_string();
+    auto was = before.find(key);
+    if (was != before.end() && was->second == *path) continue;  // restated unchanged
+    auto at = locs.find(prefix + "textures." + key);
+    s.texture_sources[key] =
+        TextureSource{at != locs.end() ? at->second : SourceLoc{}, written, relative_to};
+  }
+}
+
 }  // namespace
 
 void check_species(const Species& s, const std::string& file, const YAML::Node& node,
@@ -47,9 +87,11 @@ Species load_species(const std::filesystem::path& file) {
     sink.throw_if_any();
   }
   SpeciesFileView view{s};
-  params::Reader r(yf.name, yf.root, sink);
+  params::LocationMap locs;
+  params::Reader r(yf.name, yf.root, sink, "", nullptr, &locs);
   view.visit(r);
   r.finish();
+  resolve_textures(s, file.parent_path(), locs, "", "the species file", {});
   if (!yf.root["grammar"])
     sink.error(SourceLoc{yf.name, 1, 1}, "missing 'grammar:' (the species' L-system)");
   check_species(s, yf.name, yf.root, sink);
@@ -89,9 +131,15 @@ std::vector<Species> load_species_list(const std::string& recipe_name, const YAM
       continue;
     }
     // Overrides: the entry is read over the file's values (absent keys keep them).
-    params::Reader r(recipe_name, entry, sink, path);
+    std::map<std::string, std::string> textures_before;
+    for (auto& [key, p] : texture_paths(s)) textures_before[key] = *p;
+    params::LocationMap locs;
+    params::Reader r(recipe_name, entry, sink, path, nullptr, &locs);
     s.visit(r);
     r.finish();
+    // Texture paths given by the entry are relative to the recipe (the lock file restates
+    // the file's, already absolute).
+    resolve_textures(s, recipe_dir, locs, path + ".", "the recipe", textures_before);
     s.use = entry["use"].Scalar();
     check_species(s, recipe_name, entry, sink);
     if (!names.insert(s.name).second)

@@ -10,8 +10,13 @@
 //     - {use: species/pine.yaml, name: pine-tall, max_iterations: 16}
 //
 // `name` defaults to the file's stem and must be unique in a recipe.
+//
+// `textures:` (SpeciesTextures) names user texture files relative to the species file (an
+// entry's override: relative to the recipe); they are stored absolute, with where each
+// was written (texture_sources) for the errors of sylva-materials, which checks them.
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -23,10 +28,21 @@
 
 namespace sylva {
 
+// Where a texture path of SpeciesTextures was written, and as what (it is stored absolute).
+struct TextureSource {
+  SourceLoc loc;         // the key's value in the species file, or in the recipe entry
+  std::string text;      // the path as written
+  std::string relative_to;  // "the species file" or "the recipe"
+};
+
 struct Species {
   std::string name;
   std::filesystem::path file;  // the species file as resolved (used to read the grammar)
   SpeciesParams params;
+  // "bark.albedo", "leaf.normal", ... → where each non-empty params.textures path was
+  // written. A value restated unchanged by the recipe entry (as the lock file does) keeps
+  // the species file's location.
+  std::map<std::string, TextureSource> texture_sources;
 
   // The recipe-level view: `use` (rewritten relative to the lock file when written), the
   // name, and every resolved parameter, so a lock file is self-contained.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "pipeline/core/params.h"
+#include "pipeline/materials/material_params.h"
 
 namespace sylva {
 
@@ -126,17 +127,35 @@ struct SpeciesGeometry {
   }
 };
 
+// The species' own texture files, used by sylva-materials for its bark_<name> and
+// leaf_<name> materials instead of the generated maps (the maps not named are still
+// generated). Paths in a species file are relative to that file; in a recipe's species
+// entry (an override), relative to the recipe. Once loaded they are absolute
+// (load_species), so that the lock file and the dataset's copy of the species file name
+// the same files. A recipe `materials.files` entry for the same material wins, map by map.
+struct SpeciesTextures {
+  UserMaps bark;  // bark_<name>: albedo, normal, roughness
+  UserMaps leaf;  // leaf_<name>: albedo, normal, roughness, translucency, thickness, hl2
+
+  template <class V> void visit(V& v) {
+    v.section("bark", bark, "user texture files of the bark_<species> material");
+    v.section("leaf", leaf, "user texture files of the leaf_<species> material");
+  }
+};
 
 // Every non-grammar field of a species file, flat at its top level.
 struct SpeciesParams {
   SpeciesEcology ecology;
   SpeciesGrowth growth;
   SpeciesGeometry geometry;
+  SpeciesTextures textures;  // read by sylva-materials only
 
   template <class V> void visit(V& v) {
     ecology.visit(v);
     growth.visit(v);
     geometry.visit(v);
+    v.section("textures", textures,
+              "user texture files for bark_<species> and leaf_<species> (relative to the species file)");
   }
 };
 

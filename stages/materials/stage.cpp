@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <fstream>
 #include <map>
 #include <set>
 
@@ -17,12 +18,6 @@ namespace {
 
 // The map kinds a `files` entry may name, in MaterialFiles order.
 constexpr const char* kMapKinds[] = {"albedo", "normal", "roughness", "translucency", "thickness", "hl2"};
-
-std::vector<std::pair<const char*, const std::string*>> user_maps(const MaterialFiles& f) {
-  return {{"albedo", &f.albedo},         {"normal", &f.normal},
-          {"roughness", &f.roughness},   {"translucency", &f.translucency},
-          {"thickness", &f.thickness},   {"hl2", &f.hl2}};
-}
 
 // Location of a key path: its own, else the first recorded key inside it (a list item has
 // no location of its own, its fields do), else the nearest enclosing key, else the file.
@@ -86,7 +81,79 @@ void remove_stale_maps(const fs::path& out, const materials::MaterialSet& set) {
 
 }  // namespace
 
-MaterialParams effective_params(const LoadedRecipe& lr) {
+namespace {
+
+// Where a user map of the effective table was named: for messages about it.
+struct MapOrigin {
+  SourceLoc loc;
+  std::string key;  // "materials.files[0].albedo", "textures.bark.albedo", ...
+};
+using MapOrigins = std::map<std::string, MapOrigin>;  // "<material>.<kind>" → origin
+
+// A user file the stage can copy: a regular file that opens for reading.
+bool readable(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec) && std::ifstream(p, std::ios::binary).good();
+}
+
+// Merges the `textures:` of every recipe species into `p.files` as its bark_<name> and
+// leaf_<name> entries. Precedence: a map the recipe's `materials.files` names for the same
+// material wins (the species file's is reported as unused); the species' other maps are
+// added to that entry. Unreadable files are errors at the species file's key.
+void add_species_textures(const LoadedRecipe& lr, MaterialParams& p, DiagnosticSink& sink,
+                          MapOrigins* origins) {
+  const auto& all = lr.recipe.species;
+  for (size_t si = 0; si < all.size(); ++si) {
+    const Species& s = all[si];
+    for (auto [material, maps] : {std::pair{"bark", &s.params.textures.bark},
+                                  std::pair{"leaf", &s.params.textures.leaf}}) {
+      if (maps->empty()) continue;
+      const std::string name = std::string(material) + "_" + s.name;
+      auto entry = std::find_if(p.files.begin(), p.files.end(),
+                                [&](const MaterialFiles& f) { return f.name == name; });
+      if (entry == p.files.end()) {
+        MaterialFiles f;
+        f.name = name;
+        p.files.push_back(f);
+        entry = p.files.end() - 1;
+      }
+      const size_t recipe_index = static_cast<size_t>(entry - p.files.begin());
+      std::vector<std::pair<const char*, std::string*>> target = entry->kinds();
+      for (size_t k = 0; k < target.size(); ++k) {
+        const std::string& file = *maps->kinds()[k].second;
+        if (file.empty()) continue;
+        const char* kind = target[k].first;
+        const std::string sub = std::string(material) + "." + kind;
+        const auto src_it = s.texture_sources.find(sub);
+        const TextureSource src = src_it != s.texture_sources.end()
+                                      ? src_it->second
+                                      : TextureSource{SourceLoc{s.file.generic_string()}, file,
+                                                      "the species file"};
+        const std::string key = (src.relative_to == "the recipe"
+                                     ? "species[" + std::to_string(si) + "].textures."
+                                     : std::string("textures.")) + sub;
+        if (!target[k].second->empty()) {
+          const std::string recipe_key =
+              "materials.files[" + std::to_string(recipe_index) + "]." + kind;
+          log::warn(src.loc.str(), ": '", key, "' (", src.text, ") is not used: '", recipe_key,
+                    "' at ", loc_of(lr, recipe_key).str(), " names the ", kind, " map of '",
+                    name, "' (the recipe wins)");
+          continue;
+        }
+        if (!readable(file)) {
+          sink.error(src.loc, "'" + key + "': cannot read '" + src.text + "' (resolved relative to " +
+                                  src.relative_to + ": " + file + ")");
+          continue;
+        }
+        *target[k].second = file;  // absolute (load_species)
+        if (origins) (*origins)[name + "." + kind] = MapOrigin{src.loc, key};
+      }
+    }
+  }
+}
+
+// effective_params(), recording where each user map was named when `origins` is given.
+MaterialParams effective(const LoadedRecipe& lr, MapOrigins* origins) {
   const Recipe& r = lr.recipe;
   MaterialParams p = r.materials;
   DiagnosticSink sink;
@@ -135,26 +202,32 @@ MaterialParams effective_params(const LoadedRecipe& lr) {
       sink.error(loc_of(lr, key + ".name"), "'" + key + ".name': material '" + f.name + "' is listed twice");
       continue;
     }
-    for (const auto& [kind, file] : user_maps(f)) {
+    for (const auto& [kind, file] : f.kinds()) {
       if (file->empty()) continue;
       const fs::path src = resolve(lr.dir, *file);
-      std::error_code ec;
-      if (!fs::is_regular_file(src, ec))
+      if (origins) (*origins)[f.name + "." + kind] = MapOrigin{loc_of(lr, key + "." + kind), key + "." + kind};
+      if (!readable(src))
         sink.error(loc_of(lr, key + "." + kind),
                    "'" + key + "." + kind + "': cannot read '" + *file +
                        "' (resolved relative to the recipe: " + src.lexically_normal().generic_string() + ")");
     }
   }
+  add_species_textures(lr, p, sink, origins);
   sink.throw_if_any();
   return p;
 }
+
+}  // namespace
+
+MaterialParams effective_params(const LoadedRecipe& lr) { return effective(lr, nullptr); }
 
 materials::MaterialSet run(const MaterialsOptions& o) {
   if (o.recipe.empty()) throw InputError(SourceLoc{"command line"}, "--recipe FILE is required");
   if (o.out.empty()) throw InputError(SourceLoc{"command line"}, "-o/--out FOLDER is required");
   const auto t0 = std::chrono::steady_clock::now();
   const LoadedRecipe lr = load_recipe(o.recipe, o.sets);
-  const MaterialParams p = effective_params(lr);
+  MapOrigins origins;
+  const MaterialParams p = effective(lr, &origins);
   const uint64_t seed = o.seed ? *o.seed : lr.recipe.seed;
   materials::MaterialSet set;
   try {
@@ -169,15 +242,18 @@ materials::MaterialSet run(const MaterialsOptions& o) {
   }
   remove_stale_maps(o.out, set);
   // A user map the material does not have (a translucency map for bark) is not used.
-  for (size_t i = 0; i < p.files.size(); ++i) {
-    const materials::MaterialEntry* m = set.find(p.files[i].name);
+  for (const MaterialFiles& f : p.files) {
+    const materials::MaterialEntry* m = set.find(f.name);
     if (!m) continue;
-    for (const auto& [kind, file] : user_maps(p.files[i]))
-      if (!file->empty() &&
-          std::find(m->user_maps.begin(), m->user_maps.end(), kind) == m->user_maps.end())
-        log::warn(loc_of(lr, "materials.files[" + std::to_string(i) + "]." + kind).str(),
-                  ": material '", m->name, "' (", m->kind, ") has no ", kind, " map; '", *file,
-                  "' is not used");
+    for (const auto& [kind, file] : f.kinds()) {
+      if (file->empty() ||
+          std::find(m->user_maps.begin(), m->user_maps.end(), kind) != m->user_maps.end())
+        continue;
+      auto at = origins.find(f.name + "." + kind);
+      const MapOrigin origin = at != origins.end() ? at->second : MapOrigin{loc_of(lr, "materials"), "materials"};
+      log::warn(origin.loc.str(), ": '", origin.key, "': material '", m->name, "' (", m->kind, ") has no ",
+                kind, " map; '", *file, "' is not used");
+    }
   }
   size_t maps = 0;
   for (const auto& m : set.materials) maps += m.maps.size();

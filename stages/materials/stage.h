@@ -8,7 +8,10 @@
 // The set holds bark_<species> and leaf_<species> for every species of the recipe (those
 // the `materials.species` list does not mention get styles and colours chosen by name)
 // plus grass, fern1, fern2, fallen_leaf, twig, terrain and rock. User texture files
-// (`materials.files`) resolve against the recipe's folder. Maps of an earlier run that
+// (`materials.files`) resolve against the recipe's folder; a species file's `textures:`
+// (bark, leaf) against the species file, and become its bark_<name> / leaf_<name> maps
+// unless `materials.files` names the same map of that material (the recipe wins, with a
+// warning naming both keys). Maps of an earlier run that
 // this run does not produce (a species removed) are removed. Nothing is written when the
 // input is invalid.
 
@@ -34,7 +37,9 @@ struct MaterialsOptions {
 // (styles by name) for every recipe species the section's `species` list does not mention,
 // in recipe order. Checks what the parameter table cannot express, with recipe locations:
 // entries without a name or listed twice, entries naming no species of the recipe, `files`
-// entries naming an unknown material or listed twice, user files that do not exist.
+// entries naming an unknown material or listed twice, user files that cannot be read
+// (a species file's at its `textures` key). The species' textures are merged into
+// `files` (absolute paths; see above for the precedence).
 // Throws InputError listing every problem.
 MaterialParams effective_params(const LoadedRecipe& recipe);
 

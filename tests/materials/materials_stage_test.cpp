@@ -16,6 +16,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/hash.h"
+#include "pipeline/materials/image.h"
 #include "pipeline/materials/material_set.h"
 #include "pipeline/recipe/recipe.h"
 #include "tests/support/run_command.h"
@@ -203,4 +204,129 @@ TEST(materials_stage, the_lock_file_and_includes_keep_user_files_pointing_at_the
                              d / "base/textures/bark.png"))
       << again.recipe.materials.files[0].albedo;
   EXPECT_EQ(lock_yaml(again.recipe, again.dir, ds), lock);  // a fixed point
+}
+
+// ---- textures named in a species file ------------------------------------------------
+
+namespace {
+
+// A 4×4 albedo PNG of one colour, written as a user would.
+void write_albedo_png(const fs::path& file, float red) {
+  fs::create_directories(file.parent_path());
+  materials::Image img(4, 4, 3, 0.2f);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x) img.at(x, y, 0) = red;
+  materials::write_png(img, file, materials::Encoding::kSrgb);
+}
+
+}  // namespace
+
+TEST(materials_stage, species_file_textures_become_the_species_materials) {
+  const fs::path d = work("species_tex");
+  // Relative to the species file (species/tex/...); nothing lies at <recipe dir>/tex/.
+  write_albedo_png(d / "species/tex/oak_bark.png", 0.9f);
+  write_albedo_png(d / "species/tex/oak_leaf.png", 0.1f);
+  write_file_atomic(d / "species/oak.yaml",
+                    "grammar: {axiom: A}\n"
+                    "textures:\n"
+                    "  bark: {albedo: tex/oak_bark.png}\n"
+                    "  leaf: {albedo: tex/oak_leaf.png}\n");
+  write_file_atomic(d / "recipe.yaml", recipe_text(""));
+  std::string out;
+  ASSERT_EQ(run("--recipe " + (d / "recipe.yaml").string() + kTiny + " -o " + (d / "m").string(), &out), 0)
+      << out;
+  const materials::MaterialSet set = materials::read_material_set(d / "m/materials.json");
+  for (const char* name : {"bark_oak", "leaf_oak"}) {
+    const materials::MaterialEntry* m = set.find(name);
+    ASSERT_NE(m, nullptr) << name;
+    EXPECT_EQ(m->user_maps, std::vector<std::string>{"albedo"}) << name;
+    ASSERT_TRUE(m->maps.count("normal")) << name;
+    EXPECT_TRUE(fs::is_regular_file(d / "m" / m->maps.at("normal"))) << name;  // still generated
+  }
+  EXPECT_EQ(read_file(d / "m" / set.find("bark_oak")->maps.at("albedo")),
+            read_file(d / "species/tex/oak_bark.png"));
+  EXPECT_EQ(read_file(d / "m" / set.find("leaf_oak")->maps.at("albedo")),
+            read_file(d / "species/tex/oak_leaf.png"));
+  // The other species keeps its generated maps.
+  ASSERT_NE(set.find("bark_elm"), nullptr);
+  EXPECT_TRUE(set.find("bark_elm")->user_maps.empty());
+
+  // From a lock file in another folder (as the driver runs the stage): the same files.
+  LoadedRecipe lr = load_recipe(d / "recipe.yaml");
+  const fs::path ds = d / "out/ds";
+  fs::create_directories(ds);
+  write_file_atomic(ds / "recipe.lock.yaml", lock_yaml(lr.recipe, lr.dir, ds));
+  ASSERT_EQ(run("--recipe " + (ds / "recipe.lock.yaml").string() + kTiny + " -o " + (ds / "m").string(),
+                &out), 0) << out << read_file(ds / "recipe.lock.yaml");
+  EXPECT_EQ(file_hashes(ds / "m"), file_hashes(d / "m"));
+}
+
+TEST(materials_stage, the_recipe_files_entry_wins_over_the_species_file_map_by_map) {
+  const fs::path d = work("species_prec");
+  write_albedo_png(d / "species/tex/bark.png", 0.9f);
+  write_albedo_png(d / "species/tex/bark_n.png", 0.5f);
+  write_albedo_png(d / "recipe_bark.png", 0.3f);
+  write_file_atomic(d / "species/oak.yaml",
+                    "grammar: {axiom: A}\n"
+                    "textures:\n"
+                    "  bark:\n"
+                    "    albedo: tex/bark.png\n"
+                    "    normal: tex/bark_n.png\n");
+  write_file_atomic(d / "recipe.yaml",
+                    recipe_text("materials:\n  files:\n    - {name: bark_oak, albedo: recipe_bark.png}\n"));
+  std::string out;
+  ASSERT_EQ(run("--recipe " + (d / "recipe.yaml").string() + kTiny + " -o " + (d / "m").string(), &out), 0)
+      << out;
+  const materials::MaterialSet set = materials::read_material_set(d / "m/materials.json");
+  const materials::MaterialEntry* bark = set.find("bark_oak");
+  ASSERT_NE(bark, nullptr);
+  EXPECT_EQ(bark->user_maps, (std::vector<std::string>{"albedo", "normal"}));
+  EXPECT_EQ(read_file(d / "m" / bark->maps.at("albedo")), read_file(d / "recipe_bark.png"));  // recipe
+  EXPECT_EQ(read_file(d / "m" / bark->maps.at("normal")), read_file(d / "species/tex/bark_n.png"));
+  // The unused species map is reported at both keys.
+  EXPECT_NE(out.find((d / "species/oak.yaml").string() + ":4:13: 'textures.bark.albedo'"), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("'materials.files[0].albedo' at " + (d / "recipe.yaml").string() + ":6:"),
+            std::string::npos) << out;
+}
+
+TEST(materials_stage, bad_species_textures_exit_2_with_the_species_file_location) {
+  const fs::path d = work("species_bad");
+  struct Case {
+    const char* name;
+    std::string textures;
+    std::string expect;  // after "<d>/species/oak.yaml:"
+  } cases[] = {
+      {"missing", "textures:\n  bark:\n    albedo: tex/nowhere.png\n",
+       "4:13: 'textures.bark.albedo': cannot read 'tex/nowhere.png' (resolved relative to the "
+       "species file: " + (d / "species/tex/nowhere.png").string() + ")"},
+      {"unknown", "textures:\n  leaf: {albedoo: a.png}\n",
+       "3:10: unknown key 'albedoo' in 'textures.leaf' (did you mean 'albedo'?)"},
+      {"material", "textures:\n  barc: {albedo: a.png}\n",
+       "3:3: unknown key 'barc' in 'textures' (did you mean 'bark'?)"},
+  };
+  for (const auto& c : cases) {
+    write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\n" + c.textures);
+    write_file_atomic(d / "recipe.yaml", recipe_text(""));
+    std::string out;
+    const fs::path o = d / (std::string(c.name) + ".out");
+    EXPECT_EQ(run("--recipe " + (d / "recipe.yaml").string() + " -o " + o.string(), &out), 2)
+        << c.name << ": " << out;
+    EXPECT_NE(out.find((d / "species/oak.yaml").string() + ":" + c.expect), std::string::npos)
+        << c.name << ": " << out;
+    EXPECT_FALSE(fs::exists(o)) << c.name << ": something was written";
+  }
+  // Run from a lock file elsewhere (the driver's way), a missing file is still reported at
+  // the species file's key, not at the lock's restatement of it.
+  write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\n" + cases[0].textures);
+  LoadedRecipe lr = load_recipe(d / "recipe.yaml");
+  fs::create_directories(d / "ds");
+  write_file_atomic(d / "ds/recipe.lock.yaml", lock_yaml(lr.recipe, lr.dir, d / "ds"));
+  std::string out;
+  EXPECT_EQ(run("--recipe " + (d / "ds/recipe.lock.yaml").string() + " -o " + (d / "ds/m").string(), &out), 2)
+      << out;
+  // (the species file as the lock names it: ds/../species/oak.yaml)
+  EXPECT_NE(out.find("/species/oak.yaml:" + cases[0].expect), std::string::npos) << out;
+  EXPECT_EQ(out.find("recipe.lock.yaml:"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(d / "ds/m"));
 }
