@@ -200,6 +200,17 @@ std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir,
     if (!ec && !rel.empty()) path = rel.generic_string();
   };
   for (Species* sp : all) rebase(sp->use);
+  // Species-file textures were made absolute when the species was read (they are relative
+  // to their species file); written relative to the lock, a dataset moved together with its
+  // sources still finds them.
+  for (Species* sp : all)
+    for (auto* maps : {&sp->params.textures.bark, &sp->params.textures.leaf})
+      for (auto [kind, path] : maps->kinds()) {
+        if (lock_dir.empty() || path->empty() || !std::filesystem::path(*path).is_absolute()) continue;
+        std::error_code ec;
+        auto rel = std::filesystem::relative(*path, std::filesystem::absolute(lock_dir, ec), ec);
+        if (!ec && !rel.empty()) *path = rel.generic_string();
+      }
   for (auto& m : copy.terrain.ground_cover.models) rebase(m.path);
   rebase(copy.render.camera.file);
   for (auto& f : copy.materials.files)

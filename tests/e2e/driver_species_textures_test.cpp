@@ -88,7 +88,10 @@ TEST(e2e_graph, species_file_textures_are_inputs_of_the_materials_node) {
   const fs::path ds = root() / "elsewhere/out";
   fs::create_directories(ds);
   LoadedRecipe copy = lr;
-  write_file_atomic(ds / "recipe.lock.yaml", lock_yaml(copy.recipe, copy.dir, ds));
+  const std::string lock_text = lock_yaml(copy.recipe, copy.dir, ds);
+  // relocatable: the texture is named relative to the lock, never by an absolute path
+  EXPECT_EQ(lock_text.find(root().string()), std::string::npos) << lock_text;
+  write_file_atomic(ds / "recipe.lock.yaml", lock_text);
   const LoadedRecipe locked = load_recipe(ds / "recipe.lock.yaml");
   const auto again = driver::build_graph(locked, ds, stand_in_bin(), nullptr);
   const driver::Node* m2 = materials_node(again);
