@@ -113,6 +113,20 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
           fs::path abs = fs::absolute(dir / e["use"].Scalar(), ec);
           e["use"] = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
         }
+        // texture overrides of the entry (textures.<bark|leaf>.<map>) likewise
+        YAML::Node tex = e.IsMap() ? e["textures"] : YAML::Node();
+        if (tex && tex.IsMap())
+          for (const char* material : {"bark", "leaf"}) {
+            YAML::Node maps = tex[material];
+            if (!maps || !maps.IsMap()) continue;
+            for (auto it = maps.begin(); it != maps.end(); ++it) {
+              YAML::Node v = it->second;
+              if (!v.IsScalar() || v.Scalar().empty() || fs::path(v.Scalar()).is_absolute()) continue;
+              std::error_code ec;
+              fs::path abs = fs::absolute(dir / v.Scalar(), ec);
+              it->second = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
+            }
+          }
       }
     }
     // User texture files too (materials.files[i].<map>), so that every path of the merged

@@ -140,6 +140,31 @@ TEST(recipe, includes_merge_maps_and_replace_lists) {
   EXPECT_EQ(lock_yaml(back.recipe, d, d), lock);
 }
 
+TEST(recipe, texture_overrides_of_an_included_species_entry_resolve_against_the_included_file) {
+  fs::path d = include_dir("textures");
+  // Relative to the species file when the species file names them ...
+  write_file_atomic(d / "species/aspen.yaml",
+                    "grammar: {axiom: A}\ndensity: 0.5\ntextures: {leaf: {albedo: tex/leaf.png}}\n");
+  // ... and to the included recipe when its species entry overrides them.
+  write_file_atomic(d / "base/base.yaml",
+                    "sylva_recipe: 1\nname: base\nspecies:\n  - use: ../species/aspen.yaml\n"
+                    "    textures: {bark: {albedo: maps/bark.png}}\n");
+  write_file_atomic(d / "top.yaml", "sylva_recipe: 1\ninclude: base/base.yaml\nname: top\n");
+  auto r = load_recipe(d / "top.yaml");
+  ASSERT_EQ(r.recipe.species.size(), 1u);
+  const auto& t = r.recipe.species[0].params.textures;
+  EXPECT_EQ(fs::path(t.bark.albedo), (d / "base/maps/bark.png").lexically_normal());
+  EXPECT_EQ(fs::path(t.leaf.albedo), (d / "species/tex/leaf.png").lexically_normal());
+  // The lock names both relative to itself and reloads to the same files.
+  std::string lock = lock_yaml(r.recipe, r.dir, d / "base");
+  EXPECT_EQ(lock.find(d.string()), std::string::npos) << lock;
+  write_file_atomic(d / "base/top.lock.yaml", lock);
+  auto back = load_recipe(d / "base/top.lock.yaml");
+  ASSERT_EQ(back.recipe.species.size(), 1u);
+  EXPECT_EQ(back.recipe.species[0].params.textures.bark.albedo, t.bark.albedo);
+  EXPECT_EQ(back.recipe.species[0].params.textures.leaf.albedo, t.leaf.albedo);
+}
+
 TEST(recipe, include_errors_name_the_included_file) {
   fs::path d = include_dir("errors");
   write_file_atomic(d / "base/base.yaml", "lsystem:\n  max_modlues: 5\n");
