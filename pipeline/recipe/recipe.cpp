@@ -102,50 +102,39 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
     r.finish();
     load_species_list(name, root["species"], dir, sink);
     load_species_list(name, root["twig_species"], dir, sink);
-    // Species files resolve relative to this file; rewrite them relative to the top recipe.
+    // Every path of an included file is relative to it; rewrite each relative to the top
+    // recipe, so that every path of the merged recipe is: species files, their entries'
+    // texture overrides (textures.<bark|leaf>.<map>) and user texture files
+    // (materials.files[i].<map>).
+    auto to_top = [&](YAML::Node v) {
+      if (!v || !v.IsScalar() || v.Scalar().empty() || fs::path(v.Scalar()).is_absolute()) return;
+      std::error_code ec;
+      fs::path abs = fs::absolute(dir / v.Scalar(), ec);
+      v = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
+    };
     for (const char* key : {"species", "twig_species"}) {
-    YAML::Node list = root[key];
-    if (list && list.IsSequence())
+      YAML::Node list = root[key];
+      if (!list || !list.IsSequence()) continue;
       for (size_t i = 0; i < list.size(); ++i) {
         YAML::Node e = list[i];
-        if (e.IsMap() && e["use"] && e["use"].IsScalar()) {
-          std::error_code ec;
-          fs::path abs = fs::absolute(dir / e["use"].Scalar(), ec);
-          e["use"] = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
+        if (!e.IsMap()) continue;
+        to_top(e["use"]);
+        YAML::Node tex = e["textures"];
+        if (!tex || !tex.IsMap()) continue;
+        for (const char* material : {"bark", "leaf"}) {
+          YAML::Node maps = tex[material];
+          if (maps && maps.IsMap())
+            for (auto it = maps.begin(); it != maps.end(); ++it) to_top(it->second);
         }
-        // texture overrides of the entry (textures.<bark|leaf>.<map>) likewise
-        YAML::Node tex = e.IsMap() ? e["textures"] : YAML::Node();
-        if (tex && tex.IsMap())
-          for (const char* material : {"bark", "leaf"}) {
-            YAML::Node maps = tex[material];
-            if (!maps || !maps.IsMap()) continue;
-            for (auto it = maps.begin(); it != maps.end(); ++it) {
-              YAML::Node v = it->second;
-              if (!v.IsScalar() || v.Scalar().empty() || fs::path(v.Scalar()).is_absolute()) continue;
-              std::error_code ec;
-              fs::path abs = fs::absolute(dir / v.Scalar(), ec);
-              it->second = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
-            }
-          }
       }
     }
-    // User texture files too (materials.files[i].<map>), so that every path of the merged
-    // recipe is relative to the top recipe.
     const YAML::Node mats = root["materials"];
     if (mats && mats.IsMap() && mats["files"] && mats["files"].IsSequence()) {
       YAML::Node files = mats["files"];
-      for (size_t i = 0; i < files.size(); ++i) {
-        YAML::Node e = files[i];
-        if (!e.IsMap()) continue;
-        for (const char* map : {"albedo", "normal", "roughness", "translucency", "thickness", "hl2"}) {
-          if (!e[map] || !e[map].IsScalar() || e[map].Scalar().empty() ||
-              fs::path(e[map].Scalar()).is_absolute())
-            continue;
-          std::error_code ec;
-          fs::path abs = fs::absolute(dir / e[map].Scalar(), ec);
-          e[map] = fs::relative(abs, fs::absolute(top_dir.empty() ? "." : top_dir, ec), ec).generic_string();
-        }
-      }
+      for (size_t i = 0; i < files.size(); ++i)
+        if (files[i].IsMap())
+          for (const char* map : {"albedo", "normal", "roughness", "translucency", "thickness", "hl2"})
+            to_top(files[i][map]);
     }
   }
   if (!have_merged) return root;

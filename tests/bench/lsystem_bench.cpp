@@ -227,7 +227,7 @@ void bench(const char* name, const char* yaml, uint64_t target, int repeats, boo
 
 int main(int argc, char** argv) {
   uint64_t target = 20'000'000;
-  int repeats = 3;
+  int repeats = 9;  // (a) lasts ≈ 40 ms per run: best of a few is decided by one scheduler hiccup
   std::string only;
   bool with_phases = false;
   for (int i = 1; i + 1 < argc; i += 2) {
