@@ -13,6 +13,8 @@
 #include <cstdio>
 #include <ctime>
 #include <functional>
+#include <utility>
+#include <vector>
 
 #include "pipeline/core/hash.h"
 #include "stages/terrain/ground_cover.h"
@@ -140,5 +142,26 @@ int main() {
               instances / c_gc[1] / 1e6);
   std::printf("2-thread speed-up: heightmap %.2fx, tiles %.2fx, ground cover %.2fx\n", t_hm[1] / t_hm[2],
               t_tiles[1] / t_tiles[2], t_gc[1] / t_gc[2]);
+  // Each available noise kernel alone, 1 thread, on the same grid (the heightmap row by row):
+  // what a CPU without AVX-512 or AVX2 gets.
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    const int n = hf.resolution();
+    std::vector<double> xs(static_cast<size_t>(n)), zs(static_cast<size_t>(n)), out(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) xs[static_cast<size_t>(i)] = hf.grid_coord(i);
+    for (auto [k, name] : {std::pair{FractalNoise::Kernel::avx512, "avx512"},
+                           std::pair{FractalNoise::Kernel::avx2, "avx2"},
+                           std::pair{FractalNoise::Kernel::portable, "portable"}}) {
+      if (!FractalNoise::kernel_available(k)) continue;
+      double cpu = 0;
+      best_seconds(3, [&] {
+        for (int j = 0; j < n; ++j) {
+          std::fill(zs.begin(), zs.end(), hf.grid_coord(j));
+          noise.heights(xs.data(), zs.data(), xs.size(), out.data(), k);
+        }
+      }, &cpu);
+      std::printf("noise kernel %s alone (1 thread, CPU time): %.1f M samples/s\n", name, samples / cpu / 1e6);
+    }
+  }
   return 0;
 }
