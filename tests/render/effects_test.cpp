@@ -216,3 +216,44 @@ TEST(render_effects, scattering_brightens_towards_a_sun_in_front_only) {
     for (size_t i = 0; i < f.rgba.size(); ++i) ASSERT_EQ(f.rgba[i], off.rgba[i]) << "sun behind: no rays";
   }
 }
+
+// ---- ground tint ---------------------------------------------------------------------------
+
+// Beyond render.cover_distance the terrain takes the ground cover's colour (cover_tint);
+// near terrain, inside the ramp's start (0.6 x cover_distance), is unchanged to the bit.
+TEST(render_effects, ground_tint_colours_only_the_terrain_beyond_the_cover) {
+  const std::string cam = camera({-12, 1.6, -12}, 45, -20) + " --set render.cover_distance=6";
+  ExrFrame bare = render("tint_off", "builtin:forest-small", cam + " --set render.cover_tint=0");
+  ExrFrame tinted = render("tint_on", "builtin:forest-small", cam + " --set render.cover_tint=1");
+  ASSERT_EQ(bare.rgba.size(), tinted.rgba.size());
+  auto green_share = [](const ExrFrame& f, size_t i) {
+    const float* p = &f.rgba[i * 4];
+    return static_cast<double>(p[1]) / (static_cast<double>(p[0]) + p[1] + p[2] + 1e-9);
+  };
+  int near = 0, far = 0;
+  double g_bare = 0, g_tinted = 0;
+  for (size_t i = 0; i < bare.z.size(); ++i) {
+    if (bare.cls[i] != 1 || tinted.cls[i] != 1) continue;  // terrain in both
+    // planar depth 2.8 m is within 3.5 m along any ray of this view: before the ramp (3.6 m)
+    if (bare.z[i] < 2.8) {
+      ++near;
+      for (int c = 0; c < 4; ++c) ASSERT_EQ(bare.rgba[i * 4 + c], tinted.rgba[i * 4 + c]) << "near terrain pixel " << i;
+    } else if (bare.z[i] > 6.5) {  // beyond the cover: the full tint
+      ++far;
+      g_bare += green_share(bare, i);
+      g_tinted += green_share(tinted, i);
+    }
+  }
+  ASSERT_GT(near, 20);
+  ASSERT_GT(far, 100);
+  g_bare /= far;
+  g_tinted /= far;
+  std::printf("ground tint: %d near and %d far terrain pixels, green share %.3f -> %.3f\n", near, far,
+              g_bare, g_tinted);
+  EXPECT_GT(g_tinted, g_bare + 0.02) << "far terrain takes the (green) cover's colour";
+  // A scene without ground cover has nothing to take the colour of: the tint changes nothing.
+  const std::string plane = camera({0, 1.7, 0}, 0, -10);
+  ExrFrame a = render("tint_plane_off", "builtin:plane", plane + " --set render.cover_tint=0");
+  ExrFrame b = render("tint_plane_on", "builtin:plane", plane + " --set render.cover_tint=1");
+  ASSERT_EQ(a.rgba, b.rgba);
+}
