@@ -212,6 +212,23 @@ inline double lattice_value(const uint8_t* lat, double x, double y) {
   return 70.0 * n;
 }
 
+// Runs `block` (W points from x, z into out) over n points; the tail is padded with its
+// last point. Shared by the SIMD kernels; `block` carries the target-specific code.
+template <size_t W, class Block>
+void for_each_block(const double* x, const double* z, size_t n, double* out, const Block& block) {
+  size_t k = 0;
+  for (; k + W <= n; k += W) block(x + k, z + k, out + k);
+  if (k < n) {
+    double xb[W], zb[W], ob[W];
+    for (size_t m = 0; m < W; ++m) {
+      xb[m] = x[std::min(k + m, n - 1)];
+      zb[m] = z[std::min(k + m, n - 1)];
+    }
+    block(xb, zb, ob);
+    for (size_t m = 0; k + m < n; ++m) out[k + m] = ob[m];
+  }
+}
+
 }  // namespace
 
 void FractalNoise::heights_portable(const double* x, const double* z, size_t n,
@@ -321,17 +338,7 @@ void FractalNoise::heights_avx2(const double* x, const double* z, size_t n, doub
     _mm256_storeu_pd(ob, _mm256_mul_pd(sum, vscale));
   };
 
-  size_t k = 0;
-  for (; k + 4 <= n; k += 4) block(x + k, z + k, out + k);
-  if (k < n) {  // the tail, padded with its last point
-    double xb[4], zb[4], ob[4];
-    for (size_t m = 0; m < 4; ++m) {
-      xb[m] = x[std::min(k + m, n - 1)];
-      zb[m] = z[std::min(k + m, n - 1)];
-    }
-    block(xb, zb, ob);
-    for (size_t m = 0; k + m < n; ++m) out[k + m] = ob[m];
-  }
+  for_each_block<4>(x, z, n, out, block);
 }
 #pragma GCC pop_options
 
@@ -427,17 +434,7 @@ void FractalNoise::heights_avx512(const double* x, const double* z, size_t n, do
     _mm512_storeu_pd(ob, _mm512_mul_pd(sum, vscale));
   };
 
-  size_t k = 0;
-  for (; k + 8 <= n; k += 8) block(x + k, z + k, out + k);
-  if (k < n) {  // the tail, padded with its last point
-    double xb[8], zb[8], ob[8];
-    for (size_t m = 0; m < 8; ++m) {
-      xb[m] = x[std::min(k + m, n - 1)];
-      zb[m] = z[std::min(k + m, n - 1)];
-    }
-    block(xb, zb, ob);
-    for (size_t m = 0; k + m < n; ++m) out[k + m] = ob[m];
-  }
+  for_each_block<8>(x, z, n, out, block);
 }
 #pragma GCC diagnostic pop
 #pragma GCC pop_options
