@@ -52,8 +52,7 @@ class MaterialPrograms {
   // `relevant`: the flags the fragment shader reads; others are dropped before choosing.
   MaterialPrograms(std::string vertex, std::string fragment, int relevant);
   int relevant() const { return relevant_; }
-  // The variant for `flags` (already masked by relevant()); `fresh` is set when it was
-  // compiled by this call.
+  // The variant for `flags` (already masked by relevant()), compiled on first use.
   Variant& get(int flags);
 
  private:
