@@ -168,6 +168,24 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
   r.finish();
   out.recipe.species = load_species_list(yf.name, root["species"], out.dir, sink);
   out.recipe.twig_species = load_species_list(yf.name, root["twig_species"], out.dir, sink);
+  // Twig ground cover is drawn with the one shared 'twig' material, so per-species maps
+  // would be silently ignored: say where they are and where they belong instead.
+  for (const auto& t : out.recipe.twig_species)
+    for (auto [material, maps] : {std::pair{"bark", &t.params.textures.bark},
+                                  std::pair{"leaf", &t.params.textures.leaf}})
+      for (auto [kind, map_file] : maps->kinds()) {
+        auto src = t.texture_sources.find(std::string(material) + "." + kind);
+        if (map_file->empty() || src == t.texture_sources.end()) continue;
+        std::error_code ec;  // the suggestion is relative to the recipe, where it goes
+        fs::path dir = fs::absolute(out.dir.empty() ? fs::path(".") : out.dir, ec).lexically_normal();
+        if (!dir.has_filename()) dir = dir.parent_path();  // "/a/b/" from "/a/b/."
+        std::string rel = fs::path(*map_file).lexically_relative(dir).generic_string();
+        sink.error(src->second.loc,
+                   "twig species '" + t.name + "': 'textures." + src->first +
+                       "' is not used: twig ground cover shares the 'twig' material; give the "
+                       "map in the recipe as materials: {files: [{name: twig, " + kind + ": " +
+                       (rel.empty() ? *map_file : rel) + "}]} and remove it here");
+      }
   for (const auto& t : out.recipe.twig_species)
     for (const auto& s : out.recipe.species)
       if (t.name == s.name)

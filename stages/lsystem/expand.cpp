@@ -134,9 +134,10 @@ struct View {
   const uint8_t* ar;
   const double* par;
   size_t n;
+  size_t np;  // parameters
 };
 
-View view_of(const Str& s) { return {s.sym.data, s.ar.data, s.par.data, s.sym.size}; }
+View view_of(const Str& s) { return {s.sym.data, s.ar.data, s.par.data, s.sym.size, s.par.size}; }
 
 struct LimitHit {};  // thrown inside a chunk; turned into a LimitError with the iteration
 
@@ -553,8 +554,11 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
   }
   if (items.empty()) items.push_back({0, 0, 0, 0, 0});
   const size_t nitems = items.size();
-  // Parameter offset of each item's first module (items of one view are consecutive).
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nitems, 1), [&](const tbb::blocked_range<size_t>& r) {
+  // Parameter offset of each item's first module (items of one view are consecutive). A
+  // string without parameters (a plain bracketed tree) needs no pass over its arities.
+  bool any_params = false;
+  for (const View& v : views) any_params |= v.np > 0;
+  if (any_params) tbb::parallel_for(tbb::blocked_range<size_t>(0, nitems, 1), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t c = r.begin(); c != r.end(); ++c) {
       size_t s = 0;
       const View& v = views[items[c].view];
@@ -638,7 +642,7 @@ ModuleString to_module_string(const Str& s) {
 
 void axiom_into(const Grammar& g, const ModelValues& m, const ExpandOptions& o, Arena& arena,
                 Str& out) {
-  View none{nullptr, nullptr, nullptr, 0};
+  View none{nullptr, nullptr, nullptr, 0, 0};
   std::vector<std::vector<double>> no_cdf;
   Rewriter rw(g, g.rules, m, no_cdf, none, 0, o);
   std::vector<double> locals(std::max<uint32_t>(g.axiom_locals, 1));

@@ -5,13 +5,20 @@
 //
 //   lsystem_bench [--target-modules N] [--repeats R] [--only a|b] [--phases 1]
 //
+// --repeats R: rounds of six runs (1 thread on each of two CPUs, 2 threads twice, 1 thread on
+// each CPU again); the speedup, and the ceiling the two CPUs' own speeds allow, are medians
+// over the rounds (see measure()).
+//
 // --phases 1 adds, per thread count, where the time goes: the rewriting steps, the final
 // join into a ModuleString, and freeing the result, each as wall time, process CPU time
 // (user and system: first-touch page faults and unmapping are system time) and minor page
 // faults. CPU time and fault counts do not depend on other load, wall time does.
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -96,30 +103,87 @@ double cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-struct Timing {
-  double wall = 1e30;  // best wall-clock time
-  double cpu = 1e30;   // CPU time of that process over the same run (all threads)
+struct Run {
+  double wall = 0;  // wall-clock seconds
+  double cpu = 0;   // CPU time of the process over the same run (all threads)
 };
 
-// Best of `repeats`. On a shared machine the wall time includes waiting for a core; the CPU
-// time does not, so modules per CPU-second is the per-core throughput.
-Timing best_seconds(const Grammar& g, int n, int threads, int repeats) {
-  tbb::global_control c(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
-  Timing best;
-  for (int r = 0; r < repeats; ++r) {
-    ExpandOptions o;
-    o.iterations = n;
-    o.seed = 1;
-    double c0 = cpu_seconds();
-    auto t0 = Clock::now();
-    ModuleString s = expand(g, o);
-    double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    double dc = cpu_seconds() - c0;
-    if (s.empty()) std::abort();
-    best.wall = std::min(best.wall, dt);
-    best.cpu = std::min(best.cpu, dc);
+// The two CPUs the bench runs on: the first two it may use. The whole process is confined
+// to them (main() does it before TBB starts its worker), so the 2-thread runs use exactly
+// the two CPUs whose single-thread speeds are measured.
+struct CpuPair {
+  int cpu[2] = {-1, -1};
+  cpu_set_t both{};
+};
+CpuPair g_cpus;
+
+void set_thread_cpus(const cpu_set_t& set) {
+  if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) != 0) std::abort();
+}
+
+// One expansion with `threads` TBB threads; with `pin` >= 0 (and 1 thread) the calling
+// thread, which then does all the work, runs on that CPU only.
+Run run_once(const Grammar& g, int n, int threads, int pin = -1) {
+  if (pin >= 0) {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(pin, &one);
+    set_thread_cpus(one);
   }
-  return best;
+  tbb::global_control c(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
+  ExpandOptions o;
+  o.iterations = n;
+  o.seed = 1;
+  double c0 = cpu_seconds();
+  auto t0 = Clock::now();
+  ModuleString s = expand(g, o);
+  Run r{std::chrono::duration<double>(Clock::now() - t0).count(), cpu_seconds() - c0};
+  if (s.empty()) std::abort();
+  if (pin >= 0) set_thread_cpus(g_cpus.both);
+  return r;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+// Why the bench measures each CPU alone: on the shared VMs of CI the host does not give
+// both vCPUs the same speed, and the gap moves from minute to minute (BENCHMARKS.md
+// "L-system": one vCPU at 65 % of the other's speed for this workload). An unpinned 1-thread
+// run lands on either one, and no 2-thread run can beat the two speeds added. So each round
+// times the work on each CPU alone; the 2-thread speedup is taken over the faster one (the
+// honest baseline), and the ceiling is what both together could do at best: 1 + slow/fast.
+// Rounds are mirrored (cpu A, cpu B, 2 threads, 2 threads, cpu B, cpu A), which cancels a
+// drift that is steady over a round, and the medians of the rounds are reported.
+struct Rounds {
+  Run best1{1e30, 1e30}, best2{1e30, 1e30};  // fastest run (wall; its CPU time) per thread count
+  std::vector<double> solo[2], two;          // per round: seconds on each CPU alone, 2 threads
+  std::vector<double> speedup, ceiling;      // per round
+};
+
+Rounds measure(const Grammar& g, int n, int rounds) {
+  Rounds out;
+  run_once(g, n, 2);  // warm-up: TBB's worker thread and the allocator's first mappings
+  auto keep = [](Run& best, const Run& r) {
+    if (r.wall < best.wall) best = r;
+  };
+  const int c0 = g_cpus.cpu[0], c1 = g_cpus.cpu[1];
+  for (int i = 0; i < rounds; ++i) {
+    Run a0 = run_once(g, n, 1, c0), a1 = run_once(g, n, 1, c1);
+    Run b = run_once(g, n, 2), c = run_once(g, n, 2);
+    Run d1 = run_once(g, n, 1, c1), d0 = run_once(g, n, 1, c0);
+    for (const Run* r : {&a0, &a1, &d1, &d0}) keep(out.best1, *r);
+    keep(out.best2, b), keep(out.best2, c);
+    double t0 = 0.5 * (a0.wall + d0.wall), t1 = 0.5 * (a1.wall + d1.wall);
+    double t2 = 0.5 * (b.wall + c.wall);
+    double fast = std::min(t0, t1), slow = std::max(t0, t1);
+    out.solo[0].push_back(t0), out.solo[1].push_back(t1), out.two.push_back(t2);
+    out.speedup.push_back(fast / t2);
+    out.ceiling.push_back(1 + fast / slow);
+  }
+  return out;
 }
 
 // A point in time for the phase breakdown.
@@ -205,18 +269,37 @@ void bench(const char* name, const char* yaml, uint64_t target, int repeats, boo
   int n = pick_iterations(g, target, w);
   // Each iteration's string is written twice (chunk buffers, then the in-order join); the
   // memcpy reference copies the bytes produced once.
-  Timing t1 = best_seconds(g, n, 1, repeats);
-  Timing t2 = best_seconds(g, n, 2, repeats);
+  Rounds m = measure(g, n, repeats);
   double tm = memcpy_seconds(w.bytes, repeats);
   const double mods = static_cast<double>(w.modules);
+  std::vector<double> eff;
+  for (size_t i = 0; i < m.speedup.size(); ++i) eff.push_back(m.speedup[i] / m.ceiling[i]);
+  auto range = [](const std::vector<double>& v) {
+    auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    char t[64];
+    std::snprintf(t, sizeof t, "%.2f-%.2f", *lo, *hi);
+    return std::string(t);
+  };
+  int at_target = 0;
+  for (double x : m.speedup) at_target += x >= 1.7;
   std::printf("%s: n=%d, %llu modules and %.1f MB produced over all iterations\n", name, n,
               static_cast<unsigned long long>(w.modules), static_cast<double>(w.bytes) / 1e6);
-  std::printf("  wall:  1 thread %7.1f M modules/s | 2 threads %7.1f M modules/s | speedup %.2f\n",
-              mods / t1.wall / 1e6, mods / t2.wall / 1e6, t1.wall / t2.wall);
-  std::printf("  per CPU-second (= per core): 1 thread %7.1f M/s | 2 threads %7.1f M/s\n",
-              mods / t1.cpu / 1e6, mods / t2.cpu / 1e6);
+  std::printf("  1 thread on CPU %d alone %6.1f ms | on CPU %d alone %6.1f ms | 2 threads %6.1f ms "
+              "(medians of %zu rounds)\n",
+              g_cpus.cpu[0], 1e3 * median(m.solo[0]), g_cpus.cpu[1], 1e3 * median(m.solo[1]),
+              1e3 * median(m.two), m.two.size());
+  std::printf("  speedup 1 -> 2 threads (over the faster CPU): median %.2f (range %s, %d of %zu "
+              "rounds >= 1.7)\n",
+              median(m.speedup), range(m.speedup).c_str(), at_target, m.speedup.size());
+  std::printf("  ceiling (1 + slower/faster CPU's speed): median %.2f (range %s); speedup / ceiling: "
+              "median %.2f (range %s)\n",
+              median(m.ceiling), range(m.ceiling).c_str(), median(eff), range(eff).c_str());
+  std::printf("  fastest runs: 1 thread %7.1f M modules/s (%7.1f M per CPU-second) | 2 threads %7.1f "
+              "M modules/s (%7.1f M per CPU-second) | ratio %.2f\n",
+              mods / m.best1.wall / 1e6, mods / m.best1.cpu / 1e6, mods / m.best2.wall / 1e6,
+              mods / m.best2.cpu / 1e6, m.best1.wall / m.best2.wall);
   std::printf("  memcpy of the same bytes: %.2f GB/s, %.3f s; 1-thread expand takes %.0fx as long\n",
-              static_cast<double>(w.bytes) / tm / 1e9, tm, t1.wall / tm);
+              static_cast<double>(w.bytes) / tm / 1e9, tm, m.best1.wall / tm);
   if (with_phases) {
     phases(g, n, 1, repeats);
     phases(g, n, 2, repeats);
@@ -227,7 +310,7 @@ void bench(const char* name, const char* yaml, uint64_t target, int repeats, boo
 
 int main(int argc, char** argv) {
   uint64_t target = 20'000'000;
-  int repeats = 9;  // (a) lasts ≈ 40 ms per run: best of a few is decided by one scheduler hiccup
+  int repeats = 9;  // rounds; (a) lasts ≈ 40 ms per run, so one scheduler hiccup is one round
   std::string only;
   bool with_phases = false;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -236,8 +319,19 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--phases")) with_phases = std::atoi(argv[i + 1]) != 0;
   }
-  std::printf("lsystem_bench: %d hardware threads, final strings up to %llu modules, best of %d\n",
-              tbb::info::default_concurrency(), static_cast<unsigned long long>(target), repeats);
+  // Confine the process to two CPUs before TBB creates its worker (which inherits this).
+  cpu_set_t allowed;
+  if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) std::abort();
+  CPU_ZERO(&g_cpus.both);
+  for (int c = 0, k = 0; c < CPU_SETSIZE && k < 2; ++c)
+    if (CPU_ISSET(c, &allowed)) g_cpus.cpu[k++] = c, CPU_SET(c, &g_cpus.both);
+  if (g_cpus.cpu[1] < 0) {
+    std::fprintf(stderr, "lsystem_bench: needs two CPUs; this process may use one\n");
+    return 1;
+  }
+  set_thread_cpus(g_cpus.both);
+  std::printf("lsystem_bench: CPUs %d and %d, final strings up to %llu modules, %d rounds\n",
+              g_cpus.cpu[0], g_cpus.cpu[1], static_cast<unsigned long long>(target), repeats);
   if (only.empty() || only == "a") bench("(a) bracketed", kBracketed, target, repeats, with_phases);
   if (only.empty() || only == "b") bench("(b) stochastic species", kSpecies, target, repeats, with_phases);
   return 0;

@@ -165,6 +165,32 @@ TEST(recipe, texture_overrides_of_an_included_species_entry_resolve_against_the_
   EXPECT_EQ(back.recipe.species[0].params.textures.leaf.albedo, t.leaf.albedo);
 }
 
+TEST(recipe, textures_of_a_twig_species_are_an_error_naming_the_shared_twig_material) {
+  fs::path d = include_dir("twig_textures");
+  write_file_atomic(d / "species/twig.yaml",
+                    "grammar: {axiom: A}\ntextures:\n  bark: {albedo: tex/twig.png}\n");
+  write_file_atomic(d / "top.yaml", "sylva_recipe: 1\nname: top\ntwig_species:\n"
+                                    "  - use: species/twig.yaml\n"
+                                    "    textures: {leaf: {albedo: maps/l.png}}\n");
+  try {
+    load_recipe(d / "top.yaml");
+    FAIL() << "a twig species' textures were accepted";
+  } catch (const InputError& e) {
+    std::string m = e.what();
+    ASSERT_EQ(e.diagnostics().size(), 2u) << m;
+    EXPECT_NE(m.find("twig.yaml:3:18: twig species 'twig': 'textures.bark.albedo' is not used"),
+              std::string::npos) << m;
+    // The suggested path is relative to the recipe, not to the species file.
+    EXPECT_NE(m.find("{files: [{name: twig, albedo: species/tex/twig.png}]}"), std::string::npos) << m;
+    EXPECT_NE(m.find("top.yaml:5:31: twig species 'twig': 'textures.leaf.albedo'"),
+              std::string::npos) << m;
+  }
+  // Without textures the same twig species loads.
+  write_file_atomic(d / "species/twig.yaml", "grammar: {axiom: A}\n");
+  write_file_atomic(d / "top.yaml", "sylva_recipe: 1\nname: top\ntwig_species:\n  - use: species/twig.yaml\n");
+  EXPECT_EQ(load_recipe(d / "top.yaml").recipe.twig_species.size(), 1u);
+}
+
 TEST(recipe, include_errors_name_the_included_file) {
   fs::path d = include_dir("errors");
   write_file_atomic(d / "base/base.yaml", "lsystem:\n  max_modlues: 5\n");
