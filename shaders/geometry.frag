@@ -35,6 +35,7 @@ in vec3 v_world;
 uniform vec3 u_eye;
 uniform vec3 u_tint_colour;  // linear
 uniform vec3 u_tint_ramp;    // start, end (m from the eye), strength
+uniform vec4 u_tint_edge;    // terrain square: min x, min z, max x, max z
 #endif
 
 layout(location = 0) out vec4 o_albedo;
@@ -80,6 +81,9 @@ void main() {
   vec3 albedo = u_albedo * tex.rgb;
 #if (SYLVA_MATERIAL_FLAGS & 32) != 0
   float w = u_tint_ramp.z * smoothstep(u_tint_ramp.x, u_tint_ramp.y, distance(v_world, u_eye));
+  // beyond the terrain's edge (the apron): no cover drawn anywhere, the full tint after 4 m
+  vec2 beyond = max(max(u_tint_edge.xy - v_world.xz, v_world.xz - u_tint_edge.zw), vec2(0.0));
+  w = max(w, u_tint_ramp.z * smoothstep(0.0, 4.0, length(beyond)));
   albedo = mix(albedo, u_tint_colour, w);
 #endif
   o_albedo = vec4(albedo, u_specular);

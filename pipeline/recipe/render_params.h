@@ -30,6 +30,9 @@ struct RenderCameraParams {
   double pitch_max = 30;
   double margin = 5;                 // metres kept free from the terrain edge
   double trunk_clearance = 0.5;      // metres kept free around every trunk
+  // Terrain seen ahead across the whole view (metres): beyond the terrain's edge the world
+  // ends, and a random camera looking out near it would frame sky below the horizon.
+  double edge_distance = 40;
   // stdin mode (the seed's controls: 7 m/s at 30 fps, 1° per look step)
   double move_step = 7.0 / 30.0;     // metres per W/A/S/D/space/- character
   double look_step = 1;              // degrees per I/J/K/L character
@@ -57,6 +60,10 @@ struct RenderCameraParams {
             params::at_least(0));
     v.field("trunk_clearance", trunk_clearance,
             "random cameras: free distance around every trunk (m)", params::at_least(0));
+    v.field("edge_distance", edge_distance,
+            "random cameras: terrain seen ahead across the whole view before its edge (m); "
+            "the pose that sees most when none of 256 tries reaches it; 0 = any direction",
+            params::at_least(0));
     v.field("move_step", move_step, "stdin mode: metres per W/A/S/D/space/- character",
             params::greater_than(0));
     v.field("look_step", look_step, "stdin mode: degrees per I/J/K/L character",
@@ -131,6 +138,9 @@ struct RenderParams {
   double fov = 45;                    // vertical field of view, degrees
   double near = 0.1;                  // metres
   double far = 300;                   // metres (the seed's renderDistance)
+  // Ground drawn beyond the terrain's edge (stages/render/terrain_apron.h), metres; 0 = none
+  // (past the edge the world ends, and frames show sky below the horizon there).
+  double terrain_apron = 400;
   std::string quality = "high";       // low | high: presets for the fields below that are 0
   int shadow_map_size = 0;            // texels per side; 0 = preset (low 2048, high 4096)
   double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
@@ -164,6 +174,9 @@ struct RenderParams {
     v.field("fov", fov, "vertical field of view (deg)", params::between(1, 170));
     v.field("near", near, "near clipping plane (m)", params::greater_than(0));
     v.field("far", far, "far clipping plane (m)", params::greater_than(0));
+    v.field("terrain_apron", terrain_apron,
+            "ground drawn beyond the terrain's edge, so that it is not the end of the world (m); 0 = none",
+            params::at_least(0));
     v.field("quality", quality, "preset for shadow map, LOD and cover distances",
             params::one_of({"low", "high"}));
     v.field("shadow_map_size", shadow_map_size, "shadow map side (texels); 0 = preset",

@@ -37,6 +37,7 @@ add_library(sylva_render STATIC
   builtin_scenes.cpp
   gallery_scene.cpp
   camera.cpp
+  terrain_apron.cpp
   environment.cpp
   passes.cpp
   renderer.cpp

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -184,6 +186,21 @@ CameraPose CameraPath::at_frame(int frame) const {
 
 // ---- random cameras -----------------------------------------------------------------
 
+double terrain_ahead(glm::dvec2 position, double yaw, double hfov_deg, glm::dvec2 lo, glm::dvec2 hi) {
+  double nearest = std::numeric_limits<double>::infinity();
+  for (int k = -4; k <= 4; ++k) {
+    double a = (yaw + 0.125 * k * hfov_deg) * kDeg;
+    glm::dvec2 d(std::sin(a), std::cos(a));  // (x, z)
+    double t = std::numeric_limits<double>::infinity();
+    for (int axis = 0; axis < 2; ++axis) {
+      if (d[axis] > 1e-12) t = std::min(t, (hi[axis] - position[axis]) / d[axis]);
+      if (d[axis] < -1e-12) t = std::min(t, (lo[axis] - position[axis]) / d[axis]);
+    }
+    nearest = std::min(nearest, std::max(t, 0.0));
+  }
+  return nearest;
+}
+
 CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec, uint64_t seed,
                          int frame) {
   RandomStream rs(seed, {hash64("render.camera.random"), static_cast<uint64_t>(frame)});
@@ -199,6 +216,10 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
   double z0 = lo.y + spec.margin, z1 = hi.y - spec.margin;
   if (x0 > x1) x0 = x1 = 0.5 * (lo.x + hi.x);
   if (z0 > z1) z0 = z1 = 0.5 * (lo.y + hi.y);
+  const double hfov =
+      2 * std::atan(std::tan(0.5 * spec.fov * kDeg) * std::max(spec.aspect, 1e-6)) / kDeg;
+  std::optional<CameraPose> best;  // the free pose that sees the most terrain so far
+  double best_ahead = -1;
   for (int attempt = 0; attempt < 256; ++attempt) {
     double x = rs.uniform(x0, x1), z = rs.uniform(z0, z1);
     double h = rs.uniform(spec.height_min, std::max(spec.height_min, spec.height_max));
@@ -213,8 +234,12 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
     CameraPose p;
     p.position = {x, scene.ground.at(x, z) + h, z};
     p.yaw = yaw, p.pitch = pitch, p.roll = 0, p.fov = spec.fov;
-    return p;
+    if (spec.edge_distance <= 0) return p;
+    double ahead = terrain_ahead({x, z}, yaw, hfov, lo, hi);
+    if (ahead >= spec.edge_distance) return p;
+    if (ahead > best_ahead) best = p, best_ahead = ahead;
   }
+  if (best) return *best;
   throw LimitError("no camera position outside the trunks found in 256 tries for frame " +
                    std::to_string(frame) + "; lower render.camera.trunk_clearance or render.camera.margin");
 }

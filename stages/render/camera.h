@@ -74,13 +74,22 @@ struct RandomCameraSpec {
   double height_min = 0.15, height_max = 0.85;
   double pitch_min = -30, pitch_max = 30;
   double margin = 5, trunk_clearance = 0.5;
-  double fov = 45;
+  double fov = 45;            // vertical (deg)
+  double edge_distance = 0;   // ground across the view kept inside the terrain this far (m)
+  double aspect = 16.0 / 9.0; // width / height, for the horizontal field of view
 };
 // A pose inside the scene box (shrunk by margin), at height above the ground, outside
-// every trunk (+ clearance). Depends only on (seed, frame): any chunk gives the same
+// every trunk (+ clearance), and looking so that every horizontal direction of the view
+// crosses at least `edge_distance` metres of terrain before its edge (beyond it the world
+// ends, and a frame would show sky below the horizon); when no try reaches that, the free
+// pose that sees the most terrain. Depends only on (seed, frame): any chunk gives the same
 // cameras. Throws LimitError when no free spot is found in 256 tries.
 CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec, uint64_t seed,
                          int frame);
+// Metres of terrain the view of a camera at `position` (x, z) with `yaw` (deg; 0 = +z,
+// 90 = +x) crosses before the square [lo, hi], in its nearest horizontal direction
+// (nine directions across the horizontal field of view `hfov_deg`).
+double terrain_ahead(glm::dvec2 position, double yaw, double hfov_deg, glm::dvec2 lo, glm::dvec2 hi);
 
 // ---- frame ranges ---------------------------------------------------------------------
 // "7", "1-100", "1-100:5" → the frame numbers (1-based); InputError otherwise.

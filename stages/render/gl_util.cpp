@@ -131,6 +131,9 @@ void set_uniform(GLuint program, const char* name, const glm::mat4& m) {
 void set_uniform(GLuint program, const char* name, const glm::vec3& v) {
   glProgramUniform3f(program, glGetUniformLocation(program, name), v.x, v.y, v.z);
 }
+void set_uniform(GLuint program, const char* name, const glm::vec4& v) {
+  glProgramUniform4f(program, glGetUniformLocation(program, name), v.x, v.y, v.z, v.w);
+}
 void set_uniform(GLuint program, const char* name, float v) {
   glProgramUniform1f(program, glGetUniformLocation(program, name), v);
 }

@@ -79,6 +79,7 @@ void check_gl(const char* where);
 // Uniform helpers by name (looked up per call; programs are few and uniforms set once per pass).
 void set_uniform(GLuint program, const char* name, const glm::mat4& m);
 void set_uniform(GLuint program, const char* name, const glm::vec3& v);
+void set_uniform(GLuint program, const char* name, const glm::vec4& v);
 void set_uniform(GLuint program, const char* name, float v);
 void set_uniform(GLuint program, const char* name, int v);
 

@@ -347,6 +347,7 @@ uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
     set_uniform(program, "u_eye", tint.eye);  // uniforms a variant lacks are ignored (-1)
     set_uniform(program, "u_tint_colour", tint.colour);
     set_uniform(program, "u_tint_ramp", glm::vec3(tint.start, tint.end, tint.strength));
+    set_uniform(program, "u_tint_edge", tint.edge);
   });
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   check_gl("geometry pass");

@@ -36,6 +36,9 @@ struct GroundTint {
   float strength = 0;   // 0 = off
   float start = 0, end = 1;
   glm::vec3 eye{0};
+  // The terrain square (min x, min z, max x, max z): ground beyond it (the apron,
+  // terrain_apron.h) has no cover at all and takes the full tint a few metres past the edge.
+  glm::vec4 edge{-1e30f, -1e30f, 1e30f, 1e30f};
 };
 
 // One program per combination of material flags, compiled on first use with the flags as a

@@ -175,7 +175,8 @@ struct Stage {
                        "'render.camera.pitch_min' must not exceed 'render.camera.pitch_max'");
     recipe_hash = hash_text(lock_yaml(loaded.recipe)).hex();
     random_spec = {p.camera.height_min, p.camera.height_max, p.camera.pitch_min, p.camera.pitch_max,
-                   p.camera.margin, p.camera.trunk_clearance, p.fov};
+                   p.camera.margin, p.camera.trunk_clearance, p.fov, p.camera.edge_distance,
+                   static_cast<double>(p.width) / static_cast<double>(p.height)};
     std::string mode = p.camera.mode;
     fs::path camera_file = p.camera.file.empty() ? fs::path() : loaded.dir / p.camera.file;
     if (!opt.camera_file.empty()) mode = "file", camera_file = opt.camera_file;
@@ -237,7 +238,7 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     st.scene = make_gallery_scene(opt.scene.substr(8));
   } else {
 #ifdef SYLVA_HAVE_SCENE
-    LoadedScene ls = load_scene_file(opt.scene, st.loaded.recipe.quadtree);
+    LoadedScene ls = load_scene_file(opt.scene, st.loaded.recipe.quadtree, st.params().terrain_apron);
     st.scene = std::move(ls.scene);
     visibility = std::move(ls.visibility);
 #else
@@ -263,6 +264,9 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     Hasher h;
     h.add(kGenerator);
     h.add("sylva-render-frame-1");
+    // This build of the renderer (as the driver's tool_version): a frame that another build
+    // rendered, with other shaders or code, is stale even when every input is the same.
+    h.add(hash_file("/proc/self/exe"));
     h.add(pixel_params_text(st.params()));
     h.add(st.scene.content_hash);
     h.add(hash_file(hdri));

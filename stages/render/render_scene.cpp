@@ -158,6 +158,7 @@ void RenderScene::finalize() {
       throw InputError(SourceLoc{where, 0, 0}, where + ": transform and id counts differ");
     const MeshBounds& mb = meshes[b.lods[0]].bounds;
     for (const glm::mat4& m : b.world_from_object) {
+      if (!b.in_bounds) break;
       for (int c = 0; c < 8; ++c) {
         glm::vec3 p((c & 1) ? mb.max.x : mb.min.x, (c & 2) ? mb.max.y : mb.min.y,
                     (c & 4) ? mb.max.z : mb.min.z);
@@ -168,6 +169,7 @@ void RenderScene::finalize() {
     uint32_t kind = static_cast<uint32_t>(b.kind);
     h.add(std::string_view(reinterpret_cast<const char*>(&kind), sizeof kind));
     h.add(b.casts_shadow ? "s" : "n");
+    if (!b.in_bounds) h.add("o");
     add_vec(h, b.lods);
     add_vec(h, b.world_from_object);
     add_vec(h, b.instance_ids);

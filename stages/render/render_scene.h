@@ -38,7 +38,7 @@ const char* class_name(SemanticClass c);
 
 // Instance-id ranges of the EXR `instanceId` channel (a dataset contract).
 //   [0, 2^30)            trees: the plant id of ecosystem/plants.csv
-//   [2^30, 2^31)         terrain tiles: 2^30 + tile index
+//   [2^30, 2^31)         terrain tiles: 2^30 + tile index; 2^31 - 1 the apron (terrain_apron.h)
 //   [2^31, 2^32 - 1)     ground cover: 2^31 + ground-cover instance index (class = type)
 //   2^32 - 1             sky / nothing
 inline constexpr uint32_t kTreeIdEnd = 1u << 30;
@@ -127,6 +127,9 @@ struct DrawBatch {
   std::vector<glm::mat4> world_from_object;  // one per instance
   std::vector<uint32_t> instance_ids;        // one per instance (ranges above)
   bool casts_shadow = true;
+  // Part of the scene box (RenderScene::bounds_*: the shadow map's fit, random cameras); the
+  // terrain apron, which reaches far past the terrain, is not.
+  bool in_bounds = true;
 };
 
 // Trunk cylinder (for random cameras: never inside a trunk).

@@ -273,6 +273,9 @@ struct Renderer::Impl {
       tint.strength = static_cast<float>(s.cover_tint);
       tint.start = static_cast<float>(0.6 * s.cover_distance);
       tint.end = static_cast<float>(s.cover_distance);
+      const Heightfield& g = sc.ground;
+      if (g.nx >= 2 && g.nz >= 2)
+        tint.edge = glm::vec4(g.x0, g.z0, g.x0 + (g.nx - 1) * g.dx, g.z0 + (g.nz - 1) * g.dz);
     }
     light_from_world = fit_light();
   }

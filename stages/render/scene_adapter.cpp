@@ -12,6 +12,7 @@
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/scene/lod.h"
 #include "pipeline/scene/scene.h"
+#include "stages/render/terrain_apron.h"
 
 namespace sylva::render {
 
@@ -32,6 +33,7 @@ class QuadtreeVisibility final : public Visibility {
   std::vector<std::vector<uint32_t>> model_lods;  // RenderScene mesh per model LOD
   std::vector<Placed> trees, cover;               // scene order (Z-order)
   std::vector<int64_t> tile_mesh;                 // per node: RenderScene mesh or -1
+  int64_t apron_mesh = -1;                         // ground beyond the edge (terrain_apron.h)
   std::map<uint32_t, std::vector<InstanceRecord>> buckets;
 
   void add(uint32_t mesh, const glm::mat4& m, uint32_t id) {
@@ -117,6 +119,11 @@ class QuadtreeVisibility final : public Visibility {
       out.draws.push_back({mesh, static_cast<uint32_t>(out.instances.size()), static_cast<uint32_t>(list.size())});
       out.instances.insert(out.instances.end(), list.begin(), list.end());
     }
+    // The apron last: it lies behind everything else, where the depth test rejects most of it.
+    if (apron_mesh >= 0) {
+      out.draws.push_back({static_cast<uint32_t>(apron_mesh), static_cast<uint32_t>(out.instances.size()), 1});
+      out.instances.push_back({glm::mat4(1), kTerrainApronId, {0, 0, 0}});
+    }
   }
 };
 
@@ -135,7 +142,7 @@ uint32_t add_mesh(RenderScene& rs, std::map<std::string, uint32_t>& loaded, cons
 
 }  // namespace
 
-LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree) {
+LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree, double apron) {
   auto vis = std::make_unique<QuadtreeVisibility>();
   vis->scene = scene::read_scene_file(file);
   scene::validate(vis->scene, file.string());
@@ -238,6 +245,22 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
       if (!missing) break;
     }
     for (size_t c = 0; c < sum.size(); ++c) rs.ground.heights[c] = static_cast<float>(count[c] ? sum[c] / count[c] : 0);
+    if (apron > 0) {
+      const int64_t a_tile = *std::max_element(vis->tile_mesh.begin(), vis->tile_mesh.end());
+      const Mesh& tile = rs.meshes[static_cast<size_t>(a_tile)].mesh;
+      RenderMesh rm;
+      rm.mesh = make_terrain_apron(rs.ground, ground_uv_of(tile.primitives.at(0)), apron);
+      rs.meshes.push_back(std::move(rm));
+      vis->apron_mesh = static_cast<int64_t>(rs.meshes.size() - 1);
+      DrawBatch b;  // hashing and instance capacity; the scene box stays the terrain's
+      b.kind = BatchKind::kTerrain;
+      b.lods = {static_cast<uint32_t>(vis->apron_mesh)};
+      b.world_from_object = {glm::mat4(1)};
+      b.instance_ids = {kTerrainApronId};
+      b.casts_shadow = false;
+      b.in_bounds = false;
+      rs.batches.push_back(std::move(b));
+    }
   }
   rs.finalize();
   log::info("scene ", file.string(), ": ", rs.meshes.size(), " meshes, ", sc.trees.size(), " trees, ",

@@ -23,6 +23,8 @@ struct LoadedScene {
 };
 
 // IoError when a file cannot be read, InputError when the scene or a mesh is malformed.
-LoadedScene load_scene_file(const std::filesystem::path& file, const QuadtreeParams& quadtree);
+// `apron`: metres of ground drawn beyond the terrain's edge (terrain_apron.h); 0 = none.
+LoadedScene load_scene_file(const std::filesystem::path& file, const QuadtreeParams& quadtree,
+                            double apron);
 
 }  // namespace sylva::render

@@ -2,7 +2,7 @@ if(NOT TARGET sylva::render)
   return()
 endif()
 sylva_add_test(render_unit_tests
-  SOURCES camera_test.cpp stdin_commands_test.cpp
+  SOURCES camera_test.cpp stdin_commands_test.cpp terrain_apron_test.cpp
   LIBS sylva::render)
 sylva_add_test(render_image_tests
   SOURCES render_helpers.cpp analytic_test.cpp output_test.cpp determinism_test.cpp stdin_mode_test.cpp

@@ -124,3 +124,48 @@ TEST(render_camera, random_cameras_stay_over_the_ground) {
     EXPECT_LE(p.position.z, 17.0);
   }
 }
+
+TEST(render_camera, terrain_ahead_is_the_nearest_edge_across_the_view) {
+  glm::dvec2 lo(-50, -50), hi(50, 50);
+  EXPECT_DOUBLE_EQ(terrain_ahead({0, 0}, 0, 0, lo, hi), 50);     // along +z
+  EXPECT_DOUBLE_EQ(terrain_ahead({0, 40}, 0, 0, lo, hi), 10);
+  EXPECT_DOUBLE_EQ(terrain_ahead({0, 40}, 180, 0, lo, hi), 90);  // along -z
+  EXPECT_NEAR(terrain_ahead({30, 0}, 90, 0, lo, hi), 20, 1e-9);  // along +x
+  // A 90° view from the centre: the middle ray is the shortest (the side rays meet the
+  // edge 50 / cos 45° away); from beside an edge, a side ray is.
+  EXPECT_NEAR(terrain_ahead({0, 0}, 0, 90, lo, hi), 50, 1e-9);
+  EXPECT_NEAR(terrain_ahead({45, 0}, 0, 90, lo, hi), 5 / std::sin(45 * M_PI / 180), 1e-9);
+  EXPECT_DOUBLE_EQ(terrain_ahead({50, 0}, 90, 0, lo, hi), 0);    // on the edge, looking out
+}
+
+// Beyond the terrain's edge the world ends: random cameras look inward far enough that no
+// horizontal direction of the view leaves the terrain within edge_distance.
+TEST(render_camera, random_cameras_see_terrain_up_to_the_edge_distance) {
+  RenderScene scene = make_builtin_scene("builtin:plane", 1);
+  scene.ground.x0 = -50, scene.ground.z0 = -50, scene.ground.dx = 5, scene.ground.dz = 5;
+  scene.ground.nx = 21, scene.ground.nz = 21;  // x, z ∈ [−50, 50]
+  scene.ground.heights.assign(21 * 21, 0.0f);
+  scene.bounds_min = glm::vec3(-60, 0, -60), scene.bounds_max = glm::vec3(60, 30, 60);
+  RandomCameraSpec spec;
+  spec.margin = 5, spec.fov = 45, spec.aspect = 1400.0 / 780.0, spec.edge_distance = 35;
+  const double hfov = 2 * std::atan(std::tan(22.5 * M_PI / 180) * spec.aspect) * 180 / M_PI;
+  RandomCameraSpec any = spec;
+  any.edge_distance = 0;
+  int short_views = 0;
+  for (int frame = 1; frame <= 200; ++frame) {
+    CameraPose p = random_camera(scene, spec, 5, frame);
+    EXPECT_GE(terrain_ahead({p.position.x, p.position.z}, p.yaw, hfov, {-50, -50}, {50, 50}), 35)
+        << "frame " << frame;
+    CameraPose q = random_camera(scene, any, 5, frame);
+    short_views += terrain_ahead({q.position.x, q.position.z}, q.yaw, hfov, {-50, -50}, {50, 50}) < 35;
+  }
+  EXPECT_GT(short_views, 40);  // without the limit, many views would show the edge
+  // Out of reach (wider than the terrain): the pose that sees the most, still over the ground.
+  spec.edge_distance = 500;
+  for (int frame = 1; frame <= 20; ++frame) {
+    CameraPose p = random_camera(scene, spec, 5, frame);
+    EXPECT_LE(std::abs(p.position.x), 45.0);
+    EXPECT_LE(std::abs(p.position.z), 45.0);
+    EXPECT_GT(terrain_ahead({p.position.x, p.position.z}, p.yaw, hfov, {-50, -50}, {50, 50}), 20);
+  }
+}

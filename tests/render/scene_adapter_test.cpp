@@ -4,6 +4,7 @@
 
 #include <glm/gtc/quaternion.hpp>
 
+#include <cmath>
 #include <map>
 #include <tuple>
 
@@ -11,6 +12,7 @@
 #include "pipeline/scene/scene.h"
 #include "render_helpers.h"
 #include "stages/render/render_scene.h"
+#include "stages/render/terrain_apron.h"
 
 using namespace render_test;
 namespace fs = std::filesystem;
@@ -53,9 +55,11 @@ sylva::Mesh box_mesh() {  // a 1 m × 4 m × 1 m bark box standing on y = 0
 }
 }  // namespace
 
-TEST(render_scene_adapter, quadtree_scene_renders_with_plant_ids) {
-  fs::path dir = fresh_dir("scene");
-  namespace sc = sylva::scene;
+namespace sc = sylva::scene;
+
+// A 40 m terrain of four flat leaf tiles and two bark boxes (plant ids 17 and 23) ahead of
+// the origin, written in the quadtree stage's binary format into `dir`: the scene file.
+fs::path write_box_scene(const fs::path& dir) {
   sc::Scene s;
   s.width = 40;
   s.depth = 1;
@@ -89,7 +93,13 @@ TEST(render_scene_adapter, quadtree_scene_renders_with_plant_ids) {
   }
   sc::build_index(s, bounds, {});
   sc::write_scene_file(dir / "scene.bin", s, sc::SceneFormat::kBinary);
-  ASSERT_EQ(run_render("--scene " + (dir / "scene.bin").string() +
+  return dir / "scene.bin";
+}
+
+TEST(render_scene_adapter, quadtree_scene_renders_with_plant_ids) {
+  fs::path dir = fresh_dir("scene");
+  fs::path scene = write_box_scene(dir);
+  ASSERT_EQ(run_render("--scene " + scene.string() +
                            " --debug-gl --set render.width=160 --set render.height=90 "
                            "--set render.camera.mode=fixed --set 'render.camera.start_position=[0, 1.7, 0]' -o " +
                            (dir / "shot").string(), "", dir / "log.txt"), 0)
@@ -103,4 +113,41 @@ TEST(render_scene_adapter, quadtree_scene_renders_with_plant_ids) {
   EXPECT_GT(ids[sylva::render::kTerrainIdBase + uint32_t(sc::Scene::index(1, 0, 1))], 100);
   EXPECT_GT(ids[sylva::render::kTerrainIdBase + uint32_t(sc::Scene::index(1, 1, 1))], 100);
   EXPECT_GT(ids[sylva::render::kNoInstance], 100);  // sky
+}
+
+// Past the terrain's edge the world ends; the apron (stages/render/terrain_apron.h) carries
+// the ground on, so no pixel below the horizon is sky, and those beyond the edge are terrain
+// (class and depth) with the apron's id. Without it (render.terrain_apron=0) they are sky.
+TEST(render_scene_adapter, ground_beyond_the_terrain_edge_is_the_apron) {
+  fs::path dir = fresh_dir("apron");
+  fs::path scene = write_box_scene(dir);
+  auto render = [&](const std::string& name, const std::string& sets) {
+    EXPECT_EQ(run_render("--scene " + scene.string() +
+                             " --set render.width=160 --set render.height=90 --set render.camera.mode=fixed"
+                             " --set 'render.camera.start_position=[0, 1.7, 0]' " + sets + " -o " +
+                             (dir / name).string(), "", dir / "log.txt"), 0)
+        << read_bytes(dir / "log.txt");
+    return read_exr(dir / name / "frame.0001.exr");
+  };
+  ExrFrame with = render("with", ""), without = render("without", "--set render.terrain_apron=0");
+  // Rows from 48 down look at least 1.5 px below the horizon (row 45): the ground there is
+  // at most 1.7 m / tan(1.5 px) = 123 m away, inside the far plane (300 m) and the apron.
+  int apron = 0, sky_without = 0, sky_above = 0;
+  for (int y = 0; y < with.height; ++y)
+    for (int x = 0; x < with.width; ++x) {
+      const size_t i = static_cast<size_t>(y) * with.width + x;
+      if (y < 44) sky_above += with.cls[i] == 0;
+      if (y < 48) continue;
+      EXPECT_NE(with.cls[i], 0u) << "sky below the horizon at " << x << ", " << y;
+      sky_without += without.cls[i] == 0;
+      if (with.instance[i] == sylva::render::kTerrainApronId) {
+        ++apron;
+        EXPECT_EQ(with.cls[i], 1u);  // terrain
+        EXPECT_GT(with.z[i], 20.0f * 0.999f);  // beyond the edge at z = 20
+        EXPECT_TRUE(std::isfinite(with.z[i]));
+      }
+    }
+  EXPECT_GT(apron, 160 * 4);
+  EXPECT_GT(sky_without, 160 * 4);  // the same rows show the sky past the edge without it
+  EXPECT_GT(sky_above, 160 * 20);   // the sky itself is still the sky
 }
