@@ -50,6 +50,16 @@ TEST(render_determinism, same_frame_twice_and_current_frames_are_skipped) {
   ASSERT_EQ(run_render(kArgs + "--set render.exposure=0.9 -o " + a.string(), "", a / "log.txt"), 0);
   EXPECT_EQ(read_bytes(a / "log.txt").find("skipped"), std::string::npos);
   EXPECT_TRUE(read_bytes(a / "frame.0002.png") != read_bytes(b / "frame.0002.png"));
+  // another build of the renderer (here: the same program with a byte appended, which
+  // changes its hash and nothing else) does not trust this build's frames
+  fs::path other = a / "sylva-render-other-build";
+  fs::copy_file(bin_dir() / "sylva-render", other);
+  { std::FILE* f = std::fopen(other.c_str(), "ab"); std::fputc(0, f); std::fclose(f); }
+  fs::permissions(other, fs::perms::owner_exec, fs::perm_options::add);
+  std::string cmd = other.string() + " " + kArgs + "--set render.exposure=0.9 -o " + a.string() + " >" +
+                    (a / "log.txt").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << read_bytes(a / "log.txt");
+  EXPECT_EQ(read_bytes(a / "log.txt").find("skipped"), std::string::npos) << read_bytes(a / "log.txt");
   // a truncated frame is not "complete": it is rendered again
   std::string full = read_bytes(b / "frame.0003.exr");
   {
