@@ -91,7 +91,7 @@ int child(const std::string& quality, int frames, int width, int height, const I
     scene = make_builtin_scene("builtin:forest", 1);
   } else {
 #ifdef SYLVA_BENCH_SCENE
-    LoadedScene ls = load_scene_file(in.scene, sylva::QuadtreeParams{}, sylva::RenderParams{}.terrain_apron);
+    LoadedScene ls = load_scene_file(in.scene, sylva::QuadtreeParams{}, params_with(in.sets).terrain_apron);
     scene = std::move(ls.scene);
     visibility = std::move(ls.visibility);
 #else
