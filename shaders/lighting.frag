@@ -27,6 +27,8 @@ uniform int u_shadows;             // 0 = no shadow map
 uniform vec2 u_viewport;
 uniform int u_ssao;                // 1: ambient term alpha * L_ao * c_d
 uniform float u_translucency;      // beta * sqrt(3 / (2 pi)); 0 = off
+uniform vec4 u_terrain_edge;       // terrain square: min x, min z, max x, max z
+uniform float u_terrain_haze;      // metres past its edge to fade into the sky; 0 = off
 
 out vec4 o_hdr;
 
@@ -76,5 +78,12 @@ void main() {
   }
   c += (1.0 - s) * max(dot(n, l), 0.0) * u_sun_colour * albedo.rgb;
   c += (1.0 - s) * pow(max(dot(n, h), 0.0), u_specular_power) * u_sun_colour * albedo.a;
+  // Past the terrain's edge (the apron) the ground fades into the sky map along the view
+  // ray, so that the horizon is the HDRI's own distant landscape, not a flat band of ground.
+  vec2 beyond = max(max(u_terrain_edge.xy - world.xz, world.xz - u_terrain_edge.zw), vec2(0.0));
+  if (u_terrain_haze > 0.0 && (beyond.x > 0.0 || beyond.y > 0.0)) {
+    vec3 sky = texture(u_sky, normalize(world - u_eye)).rgb * u_sky_strength;
+    c = mix(c, sky, smoothstep(0.0, u_terrain_haze, length(beyond)));
+  }
   o_hdr = vec4(c, 1.0);
 }

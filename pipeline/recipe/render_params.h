@@ -61,8 +61,8 @@ struct RenderCameraParams {
     v.field("trunk_clearance", trunk_clearance,
             "random cameras: free distance around every trunk (m)", params::at_least(0));
     v.field("edge_distance", edge_distance,
-            "random cameras: terrain seen ahead across the whole view before its edge (m); "
-            "the pose that sees most when none of 256 tries reaches it; 0 = any direction",
+            "random cameras: terrain seen ahead across the whole view before its edge (m; at "
+            "most 0.4 x the terrain's shorter side); 0 = any direction",
             params::at_least(0));
     v.field("move_step", move_step, "stdin mode: metres per W/A/S/D/space/- character",
             params::greater_than(0));
@@ -141,6 +141,7 @@ struct RenderParams {
   // Ground drawn beyond the terrain's edge (stages/render/terrain_apron.h), metres; 0 = none
   // (past the edge the world ends, and frames show sky below the horizon there).
   double terrain_apron = 400;
+  double terrain_haze = 150;  // metres past the edge over which that ground fades into the sky map
   std::string quality = "high";       // low | high: presets for the fields below that are 0
   int shadow_map_size = 0;            // texels per side; 0 = preset (low 2048, high 4096)
   double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
@@ -177,6 +178,9 @@ struct RenderParams {
     v.field("terrain_apron", terrain_apron,
             "ground drawn beyond the terrain's edge, so that it is not the end of the world (m); 0 = none",
             params::at_least(0));
+    v.field("terrain_haze", terrain_haze,
+            "distance past the terrain's edge over which the ground there fades into the sky map "
+            "(m), so that the horizon is the HDRI's; 0 = none", params::at_least(0));
     v.field("quality", quality, "preset for shadow map, LOD and cover distances",
             params::one_of({"low", "high"}));
     v.field("shadow_map_size", shadow_map_size, "shadow map side (texels); 0 = preset",

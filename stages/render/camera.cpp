@@ -218,6 +218,10 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
   if (z0 > z1) z0 = z1 = 0.5 * (lo.y + hi.y);
   const double hfov =
       2 * std::atan(std::tan(0.5 * spec.fov * kDeg) * std::max(spec.aspect, 1e-6)) / kDeg;
+  // At most 0.4 × the terrain's shorter side (0.8 of the distance from its centre to an
+  // edge; such views are common there), so that a small terrain keeps varied cameras instead
+  // of the few poses near its centre that see the most.
+  const double need = std::min(spec.edge_distance, 0.4 * std::min(hi.x - lo.x, hi.y - lo.y));
   std::optional<CameraPose> best;  // the free pose that sees the most terrain so far
   double best_ahead = -1;
   for (int attempt = 0; attempt < 256; ++attempt) {
@@ -236,7 +240,7 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
     p.yaw = yaw, p.pitch = pitch, p.roll = 0, p.fov = spec.fov;
     if (spec.edge_distance <= 0) return p;
     double ahead = terrain_ahead({x, z}, yaw, hfov, lo, hi);
-    if (ahead >= spec.edge_distance) return p;
+    if (ahead >= need) return p;
     if (ahead > best_ahead) best = p, best_ahead = ahead;
   }
   if (best) return *best;

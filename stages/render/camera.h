@@ -80,9 +80,9 @@ struct RandomCameraSpec {
 };
 // A pose inside the scene box (shrunk by margin), at height above the ground, outside
 // every trunk (+ clearance), and looking so that every horizontal direction of the view
-// crosses at least `edge_distance` metres of terrain before its edge (beyond it the world
-// ends, and a frame would show sky below the horizon); when no try reaches that, the free
-// pose that sees the most terrain. Depends only on (seed, frame): any chunk gives the same
+// crosses at least `edge_distance` metres of terrain before its edge (at most 0.4 × the
+// terrain's shorter side; beyond the edge there is only the apron); when no try reaches
+// that, the free pose that sees the most terrain. Depends only on (seed, frame): any chunk gives the same
 // cameras. Throws LimitError when no free spot is found in 256 tries.
 CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec, uint64_t seed,
                          int frame);

@@ -434,6 +434,8 @@ void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderS
   set_uniform(p, "u_shadow_bias", static_cast<float>(s.shadow_bias));
   set_uniform(p, "u_shadow_texel", 1.0f / static_cast<float>(in.shadow_size));
   set_uniform(p, "u_sky_strength", static_cast<float>(s.sky_strength));
+  set_uniform(p, "u_terrain_edge", in.terrain_edge);
+  set_uniform(p, "u_terrain_haze", static_cast<float>(s.terrain_haze));
   set_uniform(p, "u_shadows", s.shadow_map_size > 0 ? 1 : 0);
   set_uniform(p, "u_ssao", in.ao != 0 ? 1 : 0);
   // Habel et al.'s normalisation sqrt(3 / (2 pi)) (the reference omits it)

@@ -152,6 +152,9 @@ struct LightingInputs {
   int shadow_size = 1;
   GLuint sky = 0;
   GLuint ao = 0;  // blurred SSAO; 0: no SSAO
+  // The terrain square (min x, min z, max x, max z): ground beyond it fades into the sky map
+  // over RenderSettings::terrain_haze metres past the edge.
+  glm::vec4 terrain_edge{-1e30f, -1e30f, 1e30f, 1e30f};
 };
 
 class LightingPass {

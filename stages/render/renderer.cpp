@@ -40,6 +40,7 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   s.far_lod_distance = p.far_lod_distance > 0 ? p.far_lod_distance
                                               : (high ? std::numeric_limits<double>::infinity() : 40);
   s.cover_tint = p.cover_tint;
+  s.terrain_haze = p.terrain_haze;
   s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;
   s.specular_power = p.specular_power;
   s.sun_direction = glm::normalize(p.sun_direction);
@@ -257,6 +258,7 @@ struct Renderer::Impl {
   bool shadow_ready = false;
   glm::mat4 light_from_world{1};
   GroundTint tint;  // strength 0 when the scene has no billboard cover or the tint is off
+  glm::vec4 terrain_edge{-1e30f, -1e30f, 1e30f, 1e30f};  // the ground's square, if it has one
   // readback staging, reused every frame
   std::vector<uint16_t> hdr_rows, normal_rows;
   std::vector<uint32_t> id_rows;
@@ -269,13 +271,14 @@ struct Renderer::Impl {
         empty_vao(make_vertex_array()), visibility(v ? v : &default_visibility) {
     if (s.ssao) ssao = std::make_unique<SsaoPass>(s.width, s.height, s.ssao_kernel);
     if (s.scattering) scatter = std::make_unique<ScatterPass>(s.width, s.height);
+    const Heightfield& g = sc.ground;
+    if (g.nx >= 2 && g.nz >= 2)
+      terrain_edge = glm::vec4(g.x0, g.z0, g.x0 + (g.nx - 1) * g.dx, g.z0 + (g.nz - 1) * g.dz);
     if (s.cover_tint > 0 && ground_cover_colour(sc, tint.colour)) {
       tint.strength = static_cast<float>(s.cover_tint);
       tint.start = static_cast<float>(0.6 * s.cover_distance);
       tint.end = static_cast<float>(s.cover_distance);
-      const Heightfield& g = sc.ground;
-      if (g.nx >= 2 && g.nz >= 2)
-        tint.edge = glm::vec4(g.x0, g.z0, g.x0 + (g.nx - 1) * g.dx, g.z0 + (g.nz - 1) * g.dz);
+      tint.edge = terrain_edge;
     }
     light_from_world = fit_light();
   }
@@ -373,6 +376,7 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   in.shadow_size = im.shadow.size();
   in.sky = im.sky.cube();
   in.ao = im.ssao ? im.ssao->result() : 0;
+  in.terrain_edge = im.terrain_edge;
   im.lighting.run(im.gbuffer, in, s, im.empty_vao.get());
   lap(&pt.lighting_ms);
   GLuint final_hdr = im.lighting.hdr(), final_fbo = im.lighting.fbo();

@@ -56,6 +56,7 @@ struct RenderSettings {
   double lod_distance = 60, cover_distance = 60;
   double far_lod_distance = std::numeric_limits<double>::infinity();  // trees at LOD 2 beyond
   double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour
+  double terrain_haze = 150;  // metres past the terrain's edge over which ground fades to sky
   double exposure = 0.6, gamma = 2.2, ambient = 0.4, specular_power = 16;
   glm::dvec3 sun_direction{0.25, 1, -0.25}, sun_colour{3.8, 3.3, 3.2};
   double sky_strength = 1;

@@ -160,12 +160,16 @@ TEST(render_camera, random_cameras_see_terrain_up_to_the_edge_distance) {
     short_views += terrain_ahead({q.position.x, q.position.z}, q.yaw, hfov, {-50, -50}, {50, 50}) < 35;
   }
   EXPECT_GT(short_views, 40);  // without the limit, many views would show the edge
-  // Out of reach (wider than the terrain): the pose that sees the most, still over the ground.
+  // More than the terrain allows: capped at 0.4 × its side (40 m here), still over the
+  // ground, and the cameras still spread over it (not only the few best poses at its centre).
   spec.edge_distance = 500;
-  for (int frame = 1; frame <= 20; ++frame) {
+  double spread = 0;
+  for (int frame = 1; frame <= 50; ++frame) {
     CameraPose p = random_camera(scene, spec, 5, frame);
     EXPECT_LE(std::abs(p.position.x), 45.0);
     EXPECT_LE(std::abs(p.position.z), 45.0);
-    EXPECT_GT(terrain_ahead({p.position.x, p.position.z}, p.yaw, hfov, {-50, -50}, {50, 50}), 20);
+    EXPECT_GE(terrain_ahead({p.position.x, p.position.z}, p.yaw, hfov, {-50, -50}, {50, 50}), 40);
+    spread = std::max(spread, std::max(std::abs(p.position.x), std::abs(p.position.z)));
   }
+  EXPECT_GT(spread, 20.0);
 }

@@ -130,13 +130,25 @@ TEST(render_scene_adapter, ground_beyond_the_terrain_edge_is_the_apron) {
     return read_exr(dir / name / "frame.0001.exr");
   };
   ExrFrame with = render("with", ""), without = render("without", "--set render.terrain_apron=0");
+  ExrFrame no_haze = render("no_haze", "--set render.terrain_haze=0");
   // Rows from 48 down look at least 1.5 px below the horizon (row 45): the ground there is
   // at most 1.7 m / tan(1.5 px) = 123 m away, inside the far plane (300 m) and the apron.
-  int apron = 0, sky_without = 0, sky_above = 0;
+  int apron = 0, sky_without = 0, sky_above = 0, far = 0;
+  double to_sky_hazed = 0, to_sky_plain = 0;  // colour distance to the sky map, far apron pixels
   for (int y = 0; y < with.height; ++y)
     for (int x = 0; x < with.width; ++x) {
       const size_t i = static_cast<size_t>(y) * with.width + x;
       if (y < 44) sky_above += with.cls[i] == 0;
+      // Far past the edge the ground fades into the sky map along the ray (render.terrain_haze,
+      // 150 m): rows 46 and 47 see the apron 100+ m past it.
+      if (with.instance[i] == sylva::render::kTerrainApronId && with.z[i] > 100 &&
+          without.cls[i] == 0) {
+        ++far;
+        for (int c = 0; c < 3; ++c) {
+          to_sky_hazed += std::abs(with.rgba[4 * i + c] - without.rgba[4 * i + c]);
+          to_sky_plain += std::abs(no_haze.rgba[4 * i + c] - without.rgba[4 * i + c]);
+        }
+      }
       if (y < 48) continue;
       EXPECT_NE(with.cls[i], 0u) << "sky below the horizon at " << x << ", " << y;
       sky_without += without.cls[i] == 0;
@@ -150,4 +162,8 @@ TEST(render_scene_adapter, ground_beyond_the_terrain_edge_is_the_apron) {
   EXPECT_GT(apron, 160 * 4);
   EXPECT_GT(sky_without, 160 * 4);  // the same rows show the sky past the edge without it
   EXPECT_GT(sky_above, 160 * 20);   // the sky itself is still the sky
+  // There the colour is much nearer the sky's than without the haze, with the same labels.
+  ASSERT_GT(far, 100);  // of 2 rows × 160 px, less the two boxes
+  EXPECT_LT(to_sky_hazed, 0.5 * to_sky_plain) << to_sky_hazed / far << " vs " << to_sky_plain / far;
+  EXPECT_EQ(no_haze.cls, with.cls);
 }
