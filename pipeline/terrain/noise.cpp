@@ -247,20 +247,33 @@ void FractalNoise::heights_portable(const double* x, const double* z, size_t n,
 }
 
 #if SYLVA_NOISE_X86
+// Each octave's lattice table, gathered per call of a batched kernel and not stored: a copied
+// FractalNoise must not point into its source. On the stack for the usual octave counts.
+namespace {
+class LatticeTables {
+ public:
+  explicit LatticeTables(const std::vector<SimplexNoise2>& octaves) {
+    if (octaves.size() > 16) large_.resize(octaves.size());
+    const uint8_t** t = large_.empty() ? small_ : large_.data();
+    for (size_t o = 0; o < octaves.size(); ++o) t[o] = octaves[o].lattice();
+  }
+  const uint8_t* const* get() const { return large_.empty() ? small_ : large_.data(); }
+
+ private:
+  const uint8_t* small_[16] = {};
+  std::vector<const uint8_t*> large_;
+};
+}  // namespace
+#endif
+
+#if SYLVA_NOISE_X86
 // The AVX2 kernel: compiled for AVX2 (the lambdas too), called only where the CPU has it.
 #pragma GCC push_options
 #pragma GCC target("avx2")
 void FractalNoise::heights_avx2(const double* x, const double* z, size_t n, double* out) const {
   const size_t octaves = octaves_.size();
-  // Table pointers per call, not stored: a copied FractalNoise must not point into its source.
-  const uint8_t* lat_small[16];
-  std::vector<const uint8_t*> lat_large;
-  const uint8_t** lat = lat_small;
-  if (octaves > 16) {
-    lat_large.resize(octaves);
-    lat = lat_large.data();
-  }
-  for (size_t o = 0; o < octaves; ++o) lat[o] = octaves_[o].lattice();
+  const LatticeTables tables(octaves_);
+  const uint8_t* const* lat = tables.get();
 
   const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0), half = _mm256_set1_pd(0.5);
   const __m256d f2 = _mm256_set1_pd(kF2), g2 = _mm256_set1_pd(kG2), g2x2 = _mm256_set1_pd(2.0 * kG2);
@@ -351,14 +364,8 @@ void FractalNoise::heights_avx2(const double* x, const double* z, size_t n, doub
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 void FractalNoise::heights_avx512(const double* x, const double* z, size_t n, double* out) const {
   const size_t octaves = octaves_.size();
-  const uint8_t* lat_small[16];
-  std::vector<const uint8_t*> lat_large;
-  const uint8_t** lat = lat_small;
-  if (octaves > 16) {
-    lat_large.resize(octaves);
-    lat = lat_large.data();
-  }
-  for (size_t o = 0; o < octaves; ++o) lat[o] = octaves_[o].lattice();
+  const LatticeTables tables(octaves_);
+  const uint8_t* const* lat = tables.get();
 
   const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0), half = _mm512_set1_pd(0.5);
   const __m512d f2 = _mm512_set1_pd(kF2), g2 = _mm512_set1_pd(kG2), g2x2 = _mm512_set1_pd(2.0 * kG2);
