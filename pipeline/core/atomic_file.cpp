@@ -1,12 +1,13 @@
 #include "pipeline/core/atomic_file.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/signals.h"
@@ -26,10 +27,17 @@ AtomicPath::AtomicPath(fs::path target) : target_(std::move(target)) {
                     "': " + ec.message());
   }
   std::string stem = target_.stem().string(), ext = target_.extension().string();
-  std::string name = stem + ".tmp-" + std::to_string(getpid()) + "-" +
-                     std::to_string(g_counter.fetch_add(1)) + ext;
-  temp_ = target_.parent_path() / name;
-  register_temp_file(temp_);
+  // Created empty here (and registered in the same step) so that an interrupt removes it
+  // whichever library later writes it. A name left by a killed process of the same pid is
+  // skipped.
+  for (int attempt = 0;; ++attempt) {
+    std::string name = stem + ".tmp-" + std::to_string(getpid()) + "-" +
+                       std::to_string(g_counter.fetch_add(1)) + ext;
+    temp_ = target_.parent_path() / name;
+    if (create_temp_file(temp_)) break;
+    if (errno != EEXIST || attempt == 100)
+      throw IoError("cannot create '" + temp_.string() + "': " + std::strerror(errno));
+  }
 }
 
 AtomicPath::~AtomicPath() {
@@ -82,13 +90,78 @@ void write_file_atomic(const fs::path& target, std::string_view bytes) {
   f.commit();
 }
 
+namespace {
+
+// "a directory", "a FIFO (named pipe)", ... for a stat mode that is not a regular file.
+std::string file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO (named pipe)";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+[[noreturn]] void not_regular(const fs::path& path, mode_t mode) {
+  const std::string kind = file_kind(mode);
+  throw NotRegularFileError("cannot read '" + path.string() + "': it is " + kind +
+                                ", not a regular file (inputs are read from regular files only)",
+                            kind, S_ISDIR(mode));
+}
+
+struct Fd {
+  int fd = -1;
+  ~Fd() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+std::string read_regular(const fs::path& path, uint64_t max_bytes, const std::string* too_large) {
+  // stat() first: a FIFO or device is never opened at all ...
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0)
+    throw IoError("cannot read '" + path.string() + "': " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) not_regular(path, st.st_mode);
+  // ... and what was opened is checked again (it may have been replaced in between);
+  // O_NONBLOCK keeps open() itself from waiting for a FIFO's writer.
+  Fd f;
+  f.fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
+  if (f.fd < 0) throw IoError("cannot read '" + path.string() + "': " + std::strerror(errno));
+  if (::fstat(f.fd, &st) != 0)
+    throw IoError("cannot read '" + path.string() + "': " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) not_regular(path, st.st_mode);
+  const uint64_t size = static_cast<uint64_t>(st.st_size);
+  if (too_large && size > max_bytes) throw InputError(SourceLoc{path.string()}, *too_large);
+  const int flags = ::fcntl(f.fd, F_GETFL);
+  if (flags >= 0) ::fcntl(f.fd, F_SETFL, flags & ~O_NONBLOCK);
+  std::string out;
+  out.reserve(static_cast<size_t>(std::min<uint64_t>(size, max_bytes)) + 1);
+  char buf[1 << 16];
+  while (true) {
+    const ssize_t n = ::read(f.fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw IoError("error while reading '" + path.string() + "': " + std::strerror(errno));
+    if (n == 0) break;
+    out.append(buf, static_cast<size_t>(n));
+    if (too_large && out.size() > max_bytes)  // it grew while being read
+      throw InputError(SourceLoc{path.string()}, *too_large);
+  }
+  return out;
+}
+
+}  // namespace
+
 std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot read '" + path.string() + "': " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw IoError("error while reading '" + path.string() + "'");
-  return ss.str();
+  return read_regular(path, UINT64_MAX, nullptr);
+}
+
+std::string read_file(const fs::path& path, uint64_t max_bytes, const std::string& too_large) {
+  return read_regular(path, max_bytes, &too_large);
+}
+
+void require_regular_file(const fs::path& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) not_regular(path, st.st_mode);
 }
 
 }  // namespace sylva

@@ -4,6 +4,7 @@
 // uncommitted temporary is removed by the destructor, and by the interrupt handler
 // (signals.h) on SIGINT/SIGTERM.
 
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string_view>
@@ -50,7 +51,22 @@ class AtomicFile {
 
 // Whole-file convenience.
 void write_file_atomic(const std::filesystem::path& target, std::string_view bytes);
-// Reads a whole file; throws IoError.
+
+// ---- inputs ---------------------------------------------------------------------------
+// Every input is a regular file. A directory, FIFO, device or socket is refused with
+// NotRegularFileError (an IoError, exit code 3) naming the path and what it is, before any
+// byte is read: the path is stat()ed, then opened with O_NONBLOCK and fstat()ed again, so a
+// FIFO that nobody writes to (or a /dev/stdin that is a pipe) never blocks.
+
+// Reads a whole regular file; throws IoError.
 std::string read_file(const std::filesystem::path& path);
+// The same, refusing a file larger than `max_bytes` without reading it: InputError at the
+// file with `too_large` as the message (which names the limit).
+std::string read_file(const std::filesystem::path& path, uint64_t max_bytes,
+                      const std::string& too_large);
+// Throws NotRegularFileError when `path` exists and is not a regular file (after following
+// symbolic links); nothing when it is one or does not exist (the reader reports that). For
+// inputs read by libraries that open files themselves (OpenImageIO, OpenEXR, Assimp).
+void require_regular_file(const std::filesystem::path& path);
 
 }  // namespace sylva

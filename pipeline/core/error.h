@@ -67,6 +67,23 @@ class IoError : public Error {
   explicit IoError(const std::string& message) : Error(ExitCode::kIo, message) {}
 };
 
+// An input path that names something other than a regular file: a directory, a FIFO, a
+// device or a socket. Refused before anything is read from it, so that a FIFO nobody
+// writes to never blocks a run (read_file, load_yaml_file). Callers that know what the
+// file was meant to be (a species file, an included recipe) turn a directory into an
+// InputError at the recipe's location.
+class NotRegularFileError : public IoError {
+ public:
+  NotRegularFileError(const std::string& message, std::string kind, bool directory)
+      : IoError(message), kind_(std::move(kind)), directory_(directory) {}
+  const std::string& kind() const { return kind_; }  // "a directory", "a FIFO (named pipe)", ...
+  bool directory() const { return directory_; }
+
+ private:
+  std::string kind_;
+  bool directory_;
+};
+
 // A configurable limit was reached; the message names the limit and how to raise it.
 class LimitError : public Error {
  public:

@@ -182,9 +182,15 @@ YAML::Node apply_overrides(const YAML::Node& root, const std::vector<std::string
     std::string text = s.substr(eq + 1);
     YAML::Node value;
     try {
-      value = YAML::Load(text);
-    } catch (const YAML::ParserException& e) {
-      sink.error(loc, "value is not valid YAML: " + e.msg);
+      // The checks of every YAML text (duplicate keys, nesting depth); messages point at
+      // the command line argument.
+      value = parse_yaml_text(text, loc.file).root;
+    } catch (const InputError& e) {
+      for (const Diagnostic& d : e.diagnostics())
+        sink.error(loc, "value is not valid YAML: " + d.message +
+                            (d.loc.column > 0 ? " (at character " + std::to_string(d.loc.column) +
+                                                    " of the value)"
+                                              : ""));
       continue;
     }
     auto parts = split(path, '.');
