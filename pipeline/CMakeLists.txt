@@ -38,6 +38,8 @@ target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE TinyGLTF::TinyGLT
 add_library(sylva_recipe STATIC
   recipe/recipe.cpp
   recipe/species.cpp
+  recipe/validate.cpp
+  recipe/estimates.cpp
 )
 add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)

@@ -3,18 +3,10 @@
 #include <algorithm>
 
 #include "pipeline/core/yaml.h"
+#include "pipeline/recipe/validate.h"
 #include "sylva/version.h"
 
 namespace sylva {
-
-static bool valid_name(const std::string& n) {
-  if (n.empty() || n.size() > 128) return false;
-  for (char c : n)
-    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-          c == '-' || c == '_' || c == '.'))
-      return false;
-  return n != "." && n != "..";
-}
 
 namespace {
 
@@ -52,11 +44,33 @@ std::vector<std::pair<std::string, YAML::Node>> include_entries(const std::strin
   return out;
 }
 
+// One file of a recipe with includes, in merge order (a later file wins): where each key
+// it gives was written, so that the merged recipe's locations name the file a value came
+// from (the merged YAML nodes keep their marks but not their file).
+struct Layer {
+  std::string name;
+  params::LocationMap locations;
+  bool species = false, twig_species = false;  // gives these lists (a later file replaces them)
+};
+
+Layer probe_layer(const std::string& name, const YAML::Node& root, DiagnosticSink& sink) {
+  Layer l;
+  l.name = name;
+  Recipe probe;
+  params::Reader r(name, root, sink, "", nullptr, &l.locations);
+  probe.visit(r);
+  r.finish();
+  l.species = static_cast<bool>(root["species"]);
+  l.twig_species = static_cast<bool>(root["twig_species"]);
+  return l;
+}
+
 // Loads `file` with its includes merged beneath it. `chain` holds the files being loaded
-// (for cycle detection); `top_dir` is the directory of the recipe given by the user.
+// (for cycle detection); `top_dir` is the directory of the recipe given by the user. Each
+// included file is appended to `layers` after the files it includes.
 YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node root,
                        std::vector<fs::path>& chain, const fs::path& top_dir, bool is_top,
-                       DiagnosticSink& sink) {
+                       std::vector<Layer>& layers, DiagnosticSink& sink) {
   fs::path dir = file.parent_path();
   YAML::Node merged;
   bool have_merged = false;  // (a default YAML::Node tests as defined)
@@ -74,6 +88,18 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
     YamlFile inc_file;
     try {
       inc_file = load_yaml_file(p);
+    } catch (const NotRegularFileError& e) {
+      const std::string resolved = shown_path(p) == fs::path(inc).lexically_normal().generic_string()
+                                       ? ""
+                                       : " (resolved relative to the including file: " + shown_path(p) + ")";
+      const std::string what = "'include': '" + inc + "'" + resolved + " is " + e.kind();
+      // A directory is a mistake in the recipe; a FIFO or device is refused as I/O.
+      if (e.directory()) {
+        sink.error(yaml_loc(name, node), what + ", not a recipe file");
+        continue;
+      }
+      throw IoError(yaml_loc(name, node).str() + ": " + what +
+                    ", not a regular file (inputs are read from regular files only)");
     } catch (const IoError&) {
       sink.error(yaml_loc(name, node), "cannot read included recipe '" + inc +
                                            "' (resolved relative to the including file: " +
@@ -88,7 +114,7 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
       continue;
     }
     chain.push_back(canon);
-    YAML::Node sub = load_merged(p, inc_file.name, inc_file.root, chain, top_dir, false, sink);
+    YAML::Node sub = load_merged(p, inc_file.name, inc_file.root, chain, top_dir, false, layers, sink);
     chain.pop_back();
     if (!have_merged) merged.reset(sub), have_merged = true;
     else merge_into(merged, sub);
@@ -96,12 +122,9 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
   root.remove("include");
   if (!is_top) {
     // Checked on its own, so that errors name this file.
-    Recipe probe;
-    params::Reader r(name, root, sink);
-    probe.visit(r);
-    r.finish();
+    layers.push_back(probe_layer(name, root, sink));
     load_species_list(name, root["species"], dir, sink);
-    load_species_list(name, root["twig_species"], dir, sink);
+    load_species_list(name, root["twig_species"], dir, sink, nullptr, "twig_species");
     // Every path of an included file is relative to it; rewrite each relative to the top
     // recipe, so that every path of the merged recipe is: species files, their entries'
     // texture overrides (textures.<bark|leaf>.<map>) and user texture files
@@ -147,13 +170,26 @@ YAML::Node load_merged(const fs::path& file, const std::string& name, YAML::Node
 LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<std::string>& sets) {
   YamlFile yf = load_yaml_file(file);
   DiagnosticSink sink;
+  std::vector<Layer> layers;  // with includes: every file, the top recipe last
   if (yf.root.IsMap() && yf.root["include"]) {
     std::error_code ec;
     std::vector<fs::path> chain = {fs::weakly_canonical(file, ec)};
-    YAML::Node merged = load_merged(file, yf.name, yf.root, chain, file.parent_path(), true, sink);
+    DiagnosticSink again;  // the top file's problems are reported by its reading below
+    Layer top = probe_layer(yf.name, yf.root, again);
+    YAML::Node merged =
+        load_merged(file, yf.name, yf.root, chain, file.parent_path(), true, layers, sink);
     sink.throw_if_any();
+    layers.push_back(std::move(top));
     yf.root.reset(merged);  // rebind (operator= would assign into the node)
   }
+  // The file that gave a list (the last one that has it).
+  auto list_file = [&](bool Layer::*has) {
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it)
+      if ((*it).*has) return it->name;
+    return yf.name;
+  };
+  const std::string species_file = list_file(&Layer::species);
+  const std::string twig_file = list_file(&Layer::twig_species);
   params::Overrides overrides;
   YAML::Node root = params::apply_overrides(yf.root, sets, overrides, sink);
   LoadedRecipe out;
@@ -166,8 +202,18 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
   params::Reader r(yf.name, root, sink, "", &overrides, &out.locations);
   out.recipe.visit(r);
   r.finish();
-  out.recipe.species = load_species_list(yf.name, root["species"], out.dir, sink);
-  out.recipe.twig_species = load_species_list(yf.name, root["twig_species"], out.dir, sink);
+  // A value merged from an included file is where that file wrote it.
+  for (auto& [key, loc] : out.locations) {
+    if (overrides.find(key)) continue;
+    for (auto it = layers.rbegin(); it != layers.rend(); ++it)
+      if (auto at = it->locations.find(key); at != it->locations.end()) {
+        loc = at->second;
+        break;
+      }
+  }
+  out.recipe.species = load_species_list(species_file, root["species"], out.dir, sink, &out.locations);
+  out.recipe.twig_species =
+      load_species_list(twig_file, root["twig_species"], out.dir, sink, &out.locations, "twig_species");
   // Twig ground cover is drawn with the one shared 'twig' material, so per-species maps
   // would be silently ignored: say where they are and where they belong instead.
   for (const auto& t : out.recipe.twig_species)
@@ -189,19 +235,61 @@ LoadedRecipe load_recipe(const std::filesystem::path& file, const std::vector<st
   for (const auto& t : out.recipe.twig_species)
     for (const auto& s : out.recipe.species)
       if (t.name == s.name)
-        sink.error(yaml_loc(yf.name, root["twig_species"]),
+        sink.error(yaml_loc(twig_file, root["twig_species"]),
                    "'twig_species': name '" + t.name + "' is also a tree species; give one a different 'name:'");
-  Recipe& rc = out.recipe;
   if (!root["sylva_recipe"])
     sink.error(SourceLoc{yf.name, 1, 1},
                "missing the header 'sylva_recipe: 1' (the recipe format version); add it as the first line");
   if (!root["name"])
     sink.error(SourceLoc{yf.name, 1, 1}, "missing 'name' (the dataset name, e.g. name: my-forest)");
-  else if (!valid_name(rc.name) && out.locations.count("name"))
-    sink.error(out.locations["name"],
-               "'name': use letters, digits, '-', '_' or '.' (it becomes a folder name)");
+  check_recipe(out, sink);
   sink.throw_if_any();
+  check_recipe_limits(out);
   return out;
+}
+
+LoadedRecipe default_recipe(const std::string& name, const std::vector<std::string>& sets) {
+  YamlFile yf = parse_yaml_text("sylva_recipe: 1\nname: " + params::Traits<std::string>::text(name) + "\n",
+                                "(defaults)");
+  DiagnosticSink sink;
+  params::Overrides overrides;
+  YAML::Node root = params::apply_overrides(yf.root, sets, overrides, sink);
+  LoadedRecipe out;
+  params::Reader r(yf.name, root, sink, "", &overrides, &out.locations);
+  out.recipe.visit(r);
+  r.finish();
+  if (root["species"] || root["twig_species"])
+    sink.error(SourceLoc{yf.name}, "species need a recipe file (their 'use:' paths are relative to it)");
+  check_recipe(out, sink);
+  sink.throw_if_any();
+  check_recipe_limits(out);
+  return out;
+}
+
+SourceLoc LoadedRecipe::locate(const std::string& key) const {
+  auto it = locations.find(key);
+  if (it != locations.end()) return it->second;
+  // The first recorded key inside it (a list item's fields).
+  const SourceLoc* first = nullptr;
+  for (auto i = locations.lower_bound(key); i != locations.end() && i->first.rfind(key, 0) == 0; ++i) {
+    const char next = i->first.size() > key.size() ? i->first[key.size()] : '\0';
+    if (next != '.' && next != '[') continue;
+    const SourceLoc& l = i->second;
+    if (!first || (l.known() && (!first->known() || l.line < first->line ||
+                                 (l.line == first->line && l.column < first->column))))
+      first = &l;
+  }
+  if (first) return *first;
+  // The nearest enclosing key.
+  std::string p = key;
+  while (true) {
+    const size_t cut = p.find_last_of(".[");
+    if (cut == std::string::npos) break;
+    p = p.substr(0, cut);
+    it = locations.find(p);
+    if (it != locations.end()) return it->second;
+  }
+  return SourceLoc{file.string()};
 }
 
 std::string lock_yaml(Recipe& recipe, const std::filesystem::path& recipe_dir,

@@ -77,10 +77,28 @@ struct LoadedRecipe {
   std::filesystem::path file;  // as given
   std::filesystem::path dir;   // paths inside the recipe resolve relative to this
   params::LocationMap locations;
+
+  // Where key path `key` ("render.camera.height_max", "terrain.ground_cover.models[0]") was
+  // written: its own location (a `--set` origin when overridden), else the first recorded
+  // key inside it (a list item has no location of its own, its fields do), else the
+  // nearest enclosing key that has one, else the recipe file.
+  SourceLoc locate(const std::string& key) const;
 };
 
 // Loads, applies `--set` overrides and validates; throws InputError listing every problem
-// with file:line:col, IoError when the file cannot be read.
+// with file:line:col, IoError when the file cannot be read (NotRegularFileError, exit code
+// 3, for a FIFO, device or socket given as the recipe, an include or a species file),
+// LimitError when what the recipe asks for is over a stage's limit.
+//
+// Validation covers, besides each parameter table's per-field constraints (types, ranges,
+// choices, unknown keys with suggestions): duplicate keys, nesting and file size
+// (load_yaml_file); the cross-field checks of validate.h (near < far, min <= max pairs, a
+// camera file for camera.mode file, frame lists, names that become dataset paths, ...);
+// and the limits estimated from the recipe (validate.h: ground-cover instances, initial
+// plants, tile vertices), so that `sylva validate` and the first second of `sylva run`
+// refuse what a stage would refuse later. Files the recipe names besides its includes and
+// species files (sky map, camera file, models, textures) are checked by
+// dataset::validate_recipe(), which resolves them as the stages do.
 //
 // Includes: `include: base.yaml` or `include: [a.yaml, b.yaml]` (paths relative to the
 // including file) merges those recipes first, in order, then this file over them: mappings
@@ -91,6 +109,10 @@ struct LoadedRecipe {
 // paths of an included file stay relative to that file.
 LoadedRecipe load_recipe(const std::filesystem::path& file,
                          const std::vector<std::string>& sets = {});
+
+// The recipe of defaults named `name` with `--set` overrides applied and validated as
+// load_recipe() does (for a tool run without --recipe); messages name "(defaults)".
+LoadedRecipe default_recipe(const std::string& name, const std::vector<std::string>& sets = {});
 
 // The resolved recipe as YAML (recipe.lock.yaml): rerunnable as a recipe. Species `use:`
 // paths are rewritten relative to `lock_dir` (where the lock file will live), so no

@@ -15,6 +15,11 @@
 
 namespace sylva {
 
+// Largest SSAO kernel: the renderer uploads the kernel as a 128-entry std140 uniform block.
+inline constexpr int kMaxSsaoKernelSize = 128;
+// Largest number of volumetric scattering samples per pixel.
+inline constexpr int kMaxScatteringSamples = 1024;
+
 struct RenderCameraParams {
   std::string mode = "random";       // file | random | fixed
   std::string file;                  // camera keyframe file (mode file), relative to the recipe
@@ -84,7 +89,7 @@ struct RenderSsaoParams {
     v.field("enabled", enabled, "screen-space ambient occlusion: auto (quality) | true | false",
             params::one_of({"auto", "true", "false"}));
     v.field("kernel_size", kernel_size, "SSAO hemisphere samples (max 128); 0 = preset",
-            params::at_least(0));
+            params::between(0, kMaxSsaoKernelSize));
     v.field("radius", radius, "SSAO sampling radius (m)", params::greater_than(0));
     v.field("bias", bias, "SSAO depth bias (m)", params::at_least(0));
     v.field("blur", blur, "SSAO box blur side (px); 0 or 1 = no blur", params::between(0, 16));
@@ -114,7 +119,7 @@ struct RenderScatteringParams {
     v.field("enabled", enabled, "volumetric light scattering: auto (quality) | true | false",
             params::one_of({"auto", "true", "false"}));
     v.field("samples", samples, "scattering samples per pixel (max 1024); 0 = preset",
-            params::at_least(0));
+            params::between(0, kMaxScatteringSamples));
     v.field("density", density, "scattering density rho", params::greater_than(0));
     v.field("decay", decay, "scattering decay per sample", params::between(0, 1));
     v.field("exposure", exposure, "scattering exposure", params::at_least(0));
@@ -216,8 +221,8 @@ struct RenderParams {
     v.field("texture_filter", texture_filter,
             "material texture filtering: auto (quality: high trilinear, low bilinear on the nearest mip level) | trilinear | bilinear",
             params::one_of({"auto", "trilinear", "bilinear"}));
-    v.field("frames", frames, "frame range a-b[:step] (1-based)");
-    v.field("shot", shot, "shot name: frames go to render/<shot>/");
+    v.field("frames", frames, "frames: a-b[:step], lists a,b,c-d (1-based)");
+    v.field("shot", shot, "shot name: frames go to render/<shot>/ (letters, digits, '-', '_', '.')");
     v.field("preview", preview, "write a tone-mapped PNG preview per frame");
     v.section("camera", camera, "camera source");
     v.section("ssao", ssao, "screen-space ambient occlusion");

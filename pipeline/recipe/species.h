@@ -55,17 +55,29 @@ struct Species {
 };
 
 // Reads a species file: every SpeciesParams key (unknown keys are errors with a
-// suggestion), `grammar` skipped, optional `name`. Checks cross-field constraints
-// (min_iterations <= max_iterations, min_scale_factor <= max_scale_factor).
+// suggestion), `grammar` skipped, optional `name` (a dataset path component: checked with
+// component_problem()). Checks cross-field constraints (check_species()). A directory,
+// FIFO or device is refused with NotRegularFileError (yaml.h).
 Species load_species(const std::filesystem::path& file);
 
-// Reads the recipe's `species:` list: loads each `use:` file (relative to `recipe_dir`)
-// and applies the entry's overrides. Problems go to `sink` with recipe locations.
+// Reads the recipe's `species:` list (`key`: "species" or "twig_species", used in
+// messages and locations): loads each `use:` file (relative to `recipe_dir`) and applies
+// the entry's overrides. Problems go to `sink` with recipe locations: a missing file, a
+// directory ("'species[0].use': 'species/' is a directory, not a species file"), a name
+// that cannot be a folder name (the entry's `name:`, or the file's stem when neither
+// names it), a name used twice. A FIFO or device is an IoError naming the entry's
+// location (exit code 3). Where each entry key was written is added to `locations`
+// ("species[1].density") when given.
 std::vector<Species> load_species_list(const std::string& recipe_name, const YAML::Node& list,
                                        const std::filesystem::path& recipe_dir,
-                                       DiagnosticSink& sink);
+                                       DiagnosticSink& sink,
+                                       params::LocationMap* locations = nullptr,
+                                       const std::string& key = "species");
 
-// Cross-field checks shared by both paths.
+// Cross-field checks shared by both paths: min_iterations <= max_iterations,
+// min_scale_factor <= max_scale_factor, min_elevation <= max_elevation, at least one
+// sub-model, each outline a convex polygon of at least 3 points with an area,
+// low_lod_edges <= edges.
 void check_species(const Species& s, const std::string& file, const YAML::Node& node,
                    DiagnosticSink& sink);
 
