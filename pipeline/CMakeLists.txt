@@ -14,6 +14,7 @@ add_library(sylva_core STATIC
   core/threads.cpp
   core/signals.cpp
   core/frames.cpp
+  core/path_names.cpp
 )
 add_library(sylva::core ALIAS sylva_core)
 target_include_directories(sylva_core PUBLIC
@@ -30,6 +31,7 @@ add_library(sylva_formats STATIC
   formats/mesh_glb.cpp
   formats/sizes_table.cpp
   formats/instance_list.cpp
+  formats/plants_csv.cpp
 )
 add_library(sylva::formats ALIAS sylva_formats)
 target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE TinyGLTF::TinyGLTF sylva::warnings)
@@ -43,6 +45,8 @@ add_library(sylva_recipe STATIC
 )
 add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)
+
+add_subdirectory(dataset)
 
 foreach(sub mesh terrain scene farm driver materials)
   sylva_area_enabled(${sub} _on)

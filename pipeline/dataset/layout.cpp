@@ -1,0 +1,88 @@
+#include "pipeline/dataset/layout.h"
+
+#include <cstdio>
+
+namespace sylva::dataset {
+
+namespace {
+std::string cat(std::string_view a, std::string_view b) {
+  std::string s(a);
+  s += '/';
+  s += b;
+  return s;
+}
+std::string num(int v) { return std::to_string(v); }
+}  // namespace
+
+std::string lock_file_path() { return cat(kLogsDir, ".lock"); }
+std::string log_path(std::string_view node_id) {
+  std::string s(node_id);
+  for (char& c : s)
+    if (c == '/') c = '.';
+  return cat(kLogsDir, s + ".log");
+}
+std::string report_path(std::string_view name) { return cat(kReportsDir, std::string(name) + ".json"); }
+
+std::string farm_bin_dir() { return cat(kFarmDir, "bin"); }
+std::string farm_logs_dir() { return cat(kFarmDir, "logs"); }
+std::string farm_jobs_path() { return cat(kFarmDir, "jobs.json"); }
+std::string farm_chunks_path() { return cat(kFarmDir, "chunks.txt"); }
+std::string farm_generate_script() { return cat(kFarmDir, "generate.sbatch"); }
+std::string farm_render_script() { return cat(kFarmDir, "render.sbatch"); }
+
+std::string manifest_path(std::string_view stage) { return cat(stage, kManifestName); }
+std::string manifest_lock_path(std::string_view stage) { return cat(stage, kManifestLockName); }
+
+std::string module_string_name(int g, int v) { return "s" + num(g) + "_v" + num(v) + ".mods"; }
+std::string module_string_path(std::string_view sp, int g, int v) {
+  return cat(cat(kLsystemDir, sp), module_string_name(g, v));
+}
+std::string species_copy_path(std::string_view sp) { return cat(cat(kLsystemDir, sp), "species.yaml"); }
+
+std::string mesh_species_dir(std::string_view sp) { return cat(kMeshDir, sp); }
+std::string model_stem(int g, int v) { return "s" + num(g) + "_v" + num(v); }
+std::string lod_mesh_name(int g, int v, int lod) { return model_stem(g, v) + "_lod" + num(lod) + ".glb"; }
+std::string lod_mesh_path(std::string_view sp, int g, int v, int lod) {
+  return cat(mesh_species_dir(sp), lod_mesh_name(g, v, lod));
+}
+std::string model_counts_name(int g, int v) { return model_stem(g, v) + ".json"; }
+std::string model_counts_path(std::string_view sp, int g, int v) {
+  return cat(mesh_species_dir(sp), model_counts_name(g, v));
+}
+std::string sizes_path(std::string_view sp) { return cat(mesh_species_dir(sp), kSizesName); }
+
+std::string heightmap_path() { return cat(kTerrainDir, kHeightmapName); }
+std::string tile_mesh_name(std::string_view key) { return cat(kTilesDir, std::string(key) + ".glb"); }
+std::string tile_instances_name(std::string_view key) {
+  return cat(kInstancesDir, std::string(key) + ".inst");
+}
+std::string cover_mesh_name(std::string_view model, int lod) {
+  return cat(kGroundCoverDir, std::string(model) + "_lod" + num(lod) + ".glb");
+}
+
+std::string plants_path() { return cat(kEcosystemDir, kPlantsName); }
+std::string scene_path() { return cat(kQuadtreeDir, "scene.sylvascene"); }
+
+std::string material_set_path() { return cat(kMaterialsDir, kMaterialSetName); }
+std::string material_map_name(std::string_view material, std::string_view kind) {
+  return std::string(material) + "_" + std::string(kind) + ".png";
+}
+
+std::string forest_path() { return cat(kExportDir, kForestName); }
+
+std::string shot_dir(std::string_view shot) { return cat(kRenderDir, shot); }
+std::string frame_stem(int frame) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "frame.%04d", frame);
+  return buf;
+}
+std::string frame_exr_name(int frame) { return frame_stem(frame) + ".exr"; }
+std::string frame_preview_name(int frame) { return frame_stem(frame) + ".png"; }
+std::string checkpoint_name(int frame) { return cat(kCheckpointsDir, frame_stem(frame) + ".yaml"); }
+std::string frame_exr_path(std::string_view shot, int frame) { return cat(shot_dir(shot), frame_exr_name(frame)); }
+std::string frame_preview_path(std::string_view shot, int frame) {
+  return cat(shot_dir(shot), frame_preview_name(frame));
+}
+std::string cameras_path(std::string_view shot) { return cat(shot_dir(shot), kCamerasName); }
+
+}  // namespace sylva::dataset

@@ -1,0 +1,139 @@
+#pragma once
+// The dataset layout: the one place where the file and folder names of a dataset are
+// spelled (DESIGN.md "Dataset layout"). The driver, every stage, the farm and the tests
+// build their paths with these functions; nothing else writes a dataset file name.
+//
+//   out/<recipe-name>/
+//     recipe.lock.yaml
+//     lsystem/<species>/species.yaml, s<g>_v<v>.mods
+//     mesh/<species>/sizes.csv, s<g>_v<v>_lod<l>.glb, s<g>_v<v>.json
+//     terrain/heightmap.exr, terrain.json, tiles/L<d>_<i>_<j>.glb,
+//             instances/L<d>_<i>_<j>.inst, ground_cover/<model>_lod<l>.glb
+//     ecosystem/plants.csv, map.png, map_initial.png, stats.json
+//     quadtree/scene.sylvascene
+//     materials/materials.json (+ maps)
+//     export/forest.glb (+ tiles)
+//     render/<shot>/frame.####.exr, frame.####.png, cameras.json, classes.json,
+//                   checkpoints/frame.####.yaml
+//     <stage>/_stage.json, <stage>/.manifest.lock
+//     logs/, logs/.lock, reports/<name>.json, farm/
+//
+// Two kinds of function: `name`s are file names inside a stage folder (what a stage
+// appends to the folder its command line gives it), `path`s are dataset-relative paths
+// with '/' separators (what the driver puts on command lines and in manifests). Each path
+// is built from the name, so the two never disagree.
+//
+// Names that become path components (species, shot, dataset and model names) are checked
+// by component_problem() before they reach these functions; the functions do not re-check.
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "pipeline/core/path_names.h"
+
+namespace sylva::dataset {
+
+namespace fs = std::filesystem;
+
+// ---- whole dataset ---------------------------------------------------------------------
+inline constexpr const char* kLockFile = "recipe.lock.yaml";
+inline constexpr const char* kLogsDir = "logs";
+inline constexpr const char* kReportsDir = "reports";
+inline constexpr const char* kFarmDir = "farm";
+std::string lock_file_path();                          // "logs/.lock"
+std::string log_path(std::string_view node_id);        // "logs/<node id, / as .>.log"
+std::string report_path(std::string_view name);        // "reports/<name>.json"
+inline constexpr const char* kDriverReport = "sylva";  // reports/sylva.json
+
+// ---- farm (sylva farm submit) ------------------------------------------------------------
+std::string farm_bin_dir();            // "farm/bin": the copied executables
+std::string farm_logs_dir();           // "farm/logs"
+std::string farm_jobs_path();          // "farm/jobs.json": submitted jobs and chunks
+std::string farm_chunks_path();        // "farm/chunks.txt": "<index> <frames>" per line
+std::string farm_generate_script();    // "farm/generate.sbatch"
+std::string farm_render_script();      // "farm/render.sbatch"
+
+// ---- stage bookkeeping -----------------------------------------------------------------
+inline constexpr const char* kManifestName = "_stage.json";
+inline constexpr const char* kManifestLockName = ".manifest.lock";
+std::string manifest_path(std::string_view stage);     // "<stage>/_stage.json"
+std::string manifest_lock_path(std::string_view stage);
+
+// ---- lsystem ---------------------------------------------------------------------------
+inline constexpr const char* kLsystemDir = "lsystem";
+std::string module_string_name(int growth_stage, int variant);       // "s<g>_v<v>.mods"
+std::string module_string_path(std::string_view species, int growth_stage, int variant);
+std::string species_copy_path(std::string_view species);             // "lsystem/<sp>/species.yaml"
+
+// ---- mesh ------------------------------------------------------------------------------
+inline constexpr const char* kMeshDir = "mesh";
+inline constexpr int kTreeLods = 3;                                   // LOD 0, 1, 2
+std::string mesh_species_dir(std::string_view species);               // "mesh/<sp>"
+std::string model_stem(int growth_stage, int variant);                // "s<g>_v<v>"
+std::string lod_mesh_name(int growth_stage, int variant, int lod);    // "s<g>_v<v>_lod<l>.glb"
+std::string lod_mesh_path(std::string_view species, int growth_stage, int variant, int lod);
+std::string model_counts_name(int growth_stage, int variant);         // "s<g>_v<v>.json"
+std::string model_counts_path(std::string_view species, int growth_stage, int variant);
+inline constexpr const char* kSizesName = "sizes.csv";
+std::string sizes_path(std::string_view species);                     // "mesh/<sp>/sizes.csv"
+
+// ---- terrain ---------------------------------------------------------------------------
+inline constexpr const char* kTerrainDir = "terrain";
+inline constexpr const char* kHeightmapName = "heightmap.exr";
+inline constexpr const char* kTerrainInfoName = "terrain.json";
+inline constexpr const char* kTilesDir = "tiles";
+inline constexpr const char* kInstancesDir = "instances";
+inline constexpr const char* kGroundCoverDir = "ground_cover";
+std::string heightmap_path();                                         // "terrain/heightmap.exr"
+// Inside the terrain folder: "tiles/<key>.glb", "instances/<key>.inst" (key "L<d>_<i>_<j>").
+std::string tile_mesh_name(std::string_view tile_key);
+std::string tile_instances_name(std::string_view tile_key);
+// Inside the terrain folder: "ground_cover/<model>_lod<l>.glb".
+std::string cover_mesh_name(std::string_view model, int lod);
+
+// ---- ecosystem -------------------------------------------------------------------------
+inline constexpr const char* kEcosystemDir = "ecosystem";
+inline constexpr const char* kPlantsName = "plants.csv";
+inline constexpr const char* kMapName = "map.png";
+inline constexpr const char* kInitialMapName = "map_initial.png";
+inline constexpr const char* kStatsName = "stats.json";
+std::string plants_path();                                            // "ecosystem/plants.csv"
+
+// ---- quadtree --------------------------------------------------------------------------
+inline constexpr const char* kQuadtreeDir = "quadtree";
+std::string scene_path();                                             // "quadtree/scene.sylvascene"
+
+// ---- materials -------------------------------------------------------------------------
+inline constexpr const char* kMaterialsDir = "materials";
+inline constexpr const char* kMaterialSetName = "materials.json";
+std::string material_set_path();                                      // "materials/materials.json"
+// "<material>_<kind>.png", e.g. "bark_oak_albedo.png".
+std::string material_map_name(std::string_view material, std::string_view kind);
+
+// ---- export ----------------------------------------------------------------------------
+inline constexpr const char* kExportDir = "export";
+inline constexpr const char* kForestName = "forest.glb";
+inline constexpr const char* kTilesetName = "tileset.json";
+std::string forest_path();                                            // "export/forest.glb"
+
+// ---- render ----------------------------------------------------------------------------
+inline constexpr const char* kRenderDir = "render";
+inline constexpr const char* kCamerasName = "cameras.json";
+inline constexpr const char* kClassesName = "classes.json";
+inline constexpr const char* kCheckpointsDir = "checkpoints";
+std::string shot_dir(std::string_view shot);                          // "render/<shot>"
+std::string frame_stem(int frame);                                    // "frame.0001"
+std::string frame_exr_name(int frame);                                // "frame.0001.exr"
+std::string frame_preview_name(int frame);                            // "frame.0001.png"
+std::string checkpoint_name(int frame);                               // "checkpoints/frame.0001.yaml"
+std::string frame_exr_path(std::string_view shot, int frame);
+std::string frame_preview_path(std::string_view shot, int frame);
+std::string cameras_path(std::string_view shot);                      // "render/<shot>/cameras.json"
+
+// ---- names that become path components (pipeline/core/path_names.h) --------------------
+using sylva::component_problem;
+using sylva::is_inside;
+using sylva::valid_component;
+
+}  // namespace sylva::dataset
