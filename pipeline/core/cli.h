@@ -17,6 +17,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <iostream>
 #include <new>
@@ -66,8 +67,8 @@ inline void add_common(CLI::App& app, Common& c, CommonFlags flags = {}) {
   app.set_version_flag("--version", std::string(kGenerator));
 }
 
-inline int run(CLI::App& app, int argc, char** argv, Common& common,
-               const std::function<void()>& body) {
+inline int run_body(CLI::App& app, int argc, char** argv, Common& common,
+                    const std::function<void()>& body) {
   install_interrupt_handling();
   log::set_program(app.get_name());
   try {
@@ -95,6 +96,9 @@ inline int run(CLI::App& app, int argc, char** argv, Common& common,
   } catch (const Error& e) {
     log::error(e.what());
     return static_cast<int>(e.code());
+  } catch (const std::filesystem::filesystem_error& e) {
+    log::error(e.what());  // an unwrapped file system call: an I/O failure with its path
+    return static_cast<int>(ExitCode::kIo);
   } catch (const std::bad_alloc&) {
     log::error("out of memory; lower the input size or raise the limits (see --help)");
     return static_cast<int>(ExitCode::kLimit);
@@ -102,6 +106,12 @@ inline int run(CLI::App& app, int argc, char** argv, Common& common,
     log::error("internal error: ", e.what(), " (this is a bug: please report it)");
     return static_cast<int>(ExitCode::kInternal);
   }
+}
+
+// Ends the process through exit_process(): an interrupt being handled wins over the code.
+[[noreturn]] inline int run(CLI::App& app, int argc, char** argv, Common& common,
+                            const std::function<void()>& body) {
+  exit_process(run_body(app, argc, argv, common, body));
 }
 
 }  // namespace sylva::cli
