@@ -234,6 +234,11 @@ Mesh decode_mesh_glb(std::string_view bytes, const std::string& name) {
     std::memcpy(p.indices.data(), ib.data() + iv.byteOffset + ia.byteOffset, ia.count * 4);
     for (uint32_t i : p.indices)
       if (i >= p.positions.size()) throw InputError(SourceLoc{name, 0, 0}, "index out of range");
+    if (auto n = p.positions.size(); (!p.normals.empty() && p.normals.size() != n) ||
+                                     (!p.tangents.empty() && p.tangents.size() != n) ||
+                                     (!p.uvs.empty() && p.uvs.size() != n) || p.indices.size() % 3)
+      throw InputError(SourceLoc{name, 0, 0}, "attribute counts differ from POSITION's, or the "
+                                              "indices are not whole triangles");
     mesh.primitives.push_back(std::move(p));
   }
   return mesh;

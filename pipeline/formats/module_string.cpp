@@ -198,6 +198,10 @@ void write_module_file(const std::filesystem::path& path, const ModuleString& s,
 ModuleString read_module_file(const std::filesystem::path& path) {
   std::string bytes = read_file(path);
   if (is_module_binary(bytes)) return decode_module_binary(bytes, path.string());
+  // Empty or a proper prefix of the magic: a truncated binary file (text always ends in '\n').
+  if (std::string_view(kModuleStringMagic, 8).starts_with(bytes))
+    throw InputError(SourceLoc{path.string(), 0, 0},
+                     "truncated: " + std::to_string(bytes.size()) + " byte(s)");
   return parse_module_text(bytes, path.string());
 }
 
