@@ -1,3 +1,19 @@
+# Format tests (STYLE.md "Files"): round trip, golden files (tests/data/), every truncated
+# prefix and corrupted byte. Parts that need a library outside formats (scene, terrain,
+# materials) are compiled in when that library is configured.
 sylva_add_test(formats_tests
-  SOURCES module_string_test.cpp mesh_glb_test.cpp
+  SOURCES module_string_test.cpp mesh_glb_test.cpp golden_test.cpp truncation_test.cpp
   LIBS sylva::formats)
+# Writes the golden files (never overwrites): build/bin/make_golden tests/data
+add_executable(make_golden make_golden.cpp)
+target_link_libraries(make_golden PRIVATE sylva::formats sylva::warnings)
+foreach(pair "scene;SCENE" "terrain_query;TERRAIN" "materials;MATERIALS")
+  list(GET pair 0 lib)
+  list(GET pair 1 flag)
+  if(TARGET sylva::${lib})
+    foreach(exe formats_tests make_golden)
+      target_link_libraries(${exe} PRIVATE sylva::${lib})
+      target_compile_definitions(${exe} PRIVATE SYLVA_HAVE_${flag}=1)
+    endforeach()
+  endif()
+endforeach()

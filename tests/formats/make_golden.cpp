@@ -1,0 +1,72 @@
+// Writes the golden files of tests/data/ from tests/formats/golden_values.h with the
+// current writers. Never overwrites: a file that exists is kept (tests/data/README.md).
+//   make_golden tests/data
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "pipeline/core/atomic_file.h"
+#include "pipeline/core/error.h"
+#include "tests/formats/golden_values.h"
+
+namespace fs = std::filesystem;
+using namespace sylva;
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: make_golden DATA_DIR\n");
+    return 2;
+  }
+  const fs::path dir = argv[1];
+  int written = 0;
+  auto make = [&](const std::string& rel, const std::function<void(const fs::path&)>& write) {
+    fs::path p = dir / rel;
+    if (fs::exists(p)) {
+      std::printf("kept     %s (golden files are never regenerated)\n", rel.c_str());
+      return;
+    }
+    fs::create_directories(p.parent_path());
+    write(p);
+    std::printf("written  %s\n", rel.c_str());
+    ++written;
+  };
+  try {
+    make("module_string/v1.mods", [](const fs::path& p) {
+      write_module_file(p, golden::module_string_v1(), ModuleFormat::kBinary);
+    });
+    make("module_string/v1.txt", [](const fs::path& p) {
+      write_module_file(p, golden::module_string_v1(), ModuleFormat::kText);
+    });
+    make("instance_list/v1.inst", [](const fs::path& p) {
+      write_instance_file(p, golden::instance_list_v1(), InstanceFormat::kBinary);
+    });
+    make("instance_list/v1.inst.txt", [](const fs::path& p) {
+      write_instance_file(p, golden::instance_list_v1(), InstanceFormat::kText);
+    });
+    make("mesh/v1.glb", [](const fs::path& p) { write_mesh_glb(p, golden::mesh_v1()); });
+    make("sizes_table/v1.csv", [](const fs::path& p) { write_sizes_csv(p, golden::sizes_table_v1()); });
+    make("plants/v1.csv", [](const fs::path& p) { write_plants_csv(p, golden::plants_v1()); });
+#ifdef SYLVA_HAVE_SCENE
+    make("scene/v1.sylvascene", [](const fs::path& p) {
+      scene::write_scene_file(p, golden::scene_v1(), scene::SceneFormat::kBinary);
+    });
+    make("scene/v1.sylvascene.txt", [](const fs::path& p) {
+      scene::write_scene_file(p, golden::scene_v1(), scene::SceneFormat::kText);
+    });
+#endif
+#ifdef SYLVA_HAVE_TERRAIN
+    make("heightmap/v1.exr", [](const fs::path& p) { terrain::write_heightmap_exr(p, golden::heightmap_v1()); });
+#endif
+#ifdef SYLVA_HAVE_MATERIALS
+    make("materials/v1.json", [](const fs::path& p) {
+      write_file_atomic(p, materials::material_set_json(golden::material_set_v1()));
+    });
+#endif
+  } catch (const Error& e) {
+    std::fprintf(stderr, "make_golden: %s\n", e.what());
+    return 1;
+  }
+  std::printf("%d file(s) written\n", written);
+  return 0;
+}
