@@ -1,6 +1,7 @@
 #include "pipeline/formats/sizes_table.h"
 
 #include <cmath>
+#include <cstdint>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -47,7 +48,7 @@ SizesTable decode_sizes_csv(const std::string& text, const std::string& name,
     GrowthStageSize r;
     auto gs = parse_int(cells[0]);
     auto it = parse_int(cells[1]);
-    if (!gs || !it || *gs < 0 || *it < 0) {
+    if (!gs || !it || *gs < 0 || *it < 0 || *gs > INT32_MAX || *it > INT32_MAX) {
       sink.error(SourceLoc{name, lineno, 1}, "growth_stage and iterations must be non-negative integers");
       continue;
     }
@@ -71,7 +72,7 @@ SizesTable decode_sizes_csv(const std::string& text, const std::string& name,
     if (!ok) continue;
     if (r.canopy_bottom > r.canopy_top)
       sink.error(SourceLoc{name, lineno, 1}, "canopy_bottom is above canopy_top");
-    if (!t.stages.empty() && r.growth_stage != t.stages.back().growth_stage + 1)
+    if (!t.stages.empty() && r.growth_stage != int64_t{t.stages.back().growth_stage} + 1)
       sink.error(SourceLoc{name, lineno, 1}, "growth stages must be consecutive from 0");
     if (t.stages.empty() && r.growth_stage != 0)
       sink.error(SourceLoc{name, lineno, 1}, "the first growth stage must be 0");

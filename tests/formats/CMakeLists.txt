@@ -3,6 +3,7 @@
 # materials) are compiled in when that library is configured.
 sylva_add_test(formats_tests
   SOURCES module_string_test.cpp mesh_glb_test.cpp golden_test.cpp truncation_test.cpp
+          reader_limits_test.cpp
   LIBS sylva::formats)
 # Writes the golden files (never overwrites): build/bin/make_golden tests/data
 add_executable(make_golden make_golden.cpp)
