@@ -12,7 +12,7 @@ add_library(sylva_materials STATIC
 )
 add_library(sylva::materials ALIAS sylva_materials)
 target_link_libraries(sylva_materials
-  PUBLIC sylva::core glm::glm TBB::tbb
+  PUBLIC sylva::core sylva::dataset glm::glm TBB::tbb
   PRIVATE OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json sylva::warnings)
 # Bitwise-reproducible texels on every machine: never fuse a*b+c into an FMA.
 target_compile_options(sylva_materials PRIVATE -ffp-contract=off)

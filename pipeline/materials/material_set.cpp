@@ -51,7 +51,7 @@ void write_maps(const MaterialMaps& m, MaterialEntry& e, const std::filesystem::
       e.user_maps.push_back(kind);
       return;
     }
-    const std::string name = e.name + "_" + kind + ".png";
+    const std::string name = dataset::material_map_name(e.name, kind);
     write_png(img, dir / name, enc);
     e.maps[kind] = name;
   };
@@ -297,6 +297,7 @@ MaterialSet read_material_set(const std::filesystem::path& file) {
       throw InputError(loc, "material set version " + std::to_string(version) +
                                 " is not supported (this build reads version " +
                                 std::to_string(kMaterialSetVersion) + ")");
+    const std::filesystem::path folder = std::filesystem::absolute(file.parent_path());
     MaterialSet set;
     for (const auto& m : root.at("materials")) {
       MaterialEntry e;
@@ -306,7 +307,15 @@ MaterialSet read_material_set(const std::filesystem::path& file) {
       e.width = m.at("width").get<int>();
       e.height = m.at("height").get<int>();
       e.tileable = m.at("tileable").get<bool>();
-      for (const auto& [k, v] : m.at("maps").items()) e.maps[k] = v.get<std::string>();
+      for (const auto& [k, v] : m.at("maps").items()) {
+        const std::string path = v.get<std::string>();
+        const std::filesystem::path p(path);
+        if (path.empty() || p.is_absolute() || !dataset::is_inside(folder, p))
+          throw InputError(loc, "'" + e.name + "': map '" + k + "' is '" + path + "', " +
+                                    (p.is_absolute() ? "an absolute path" : "outside the folder of " + file.filename().string()) +
+                                    " (map files are named relative to it, inside it)");
+        e.maps[k] = path;
+      }
       e.user_maps = m.value("user_maps", std::vector<std::string>{});
       const auto f = m.at("base_color_factor").get<std::vector<double>>();
       if (f.size() != 4) throw InputError(loc, "'" + e.name + "': base_color_factor needs 4 numbers");

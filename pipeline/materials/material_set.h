@@ -13,7 +13,8 @@
 //         "style": "furrowed",              // bark style / leaf shape / fern variant ("" if none)
 //         "width": 512, "height": 512,      // texels of the generated maps
 //         "tileable": true,                 // repeats seamlessly in u and v
-//         "maps": {                         // file names relative to materials.json
+//         "maps": {                         // file names relative to materials.json, inside
+//                                           // its folder (no absolute path, no escaping "..")
 //           "albedo": "bark_oak_albedo.png",      // sRGB, RGB or RGBA (alpha = coverage)
 //           "normal": "bark_oak_normal.png",      // linear, tangent space, +X right, +Y up (GL)
 //           "roughness": "bark_oak_roughness.png" // linear grey
@@ -38,13 +39,14 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/dataset/layout.h"
 #include "pipeline/materials/material_params.h"
 
 namespace sylva::materials {
 
 inline constexpr int kMaterialSetVersion1 = 1;
 inline constexpr int kMaterialSetVersion = kMaterialSetVersion1;
-inline constexpr const char* kMaterialSetFile = "materials.json";
+inline constexpr const char* kMaterialSetFile = dataset::kMaterialSetName;
 
 struct MaterialEntry {
   std::string name, kind, style;
@@ -95,8 +97,9 @@ MaterialSet generate_material_set(const MaterialParams& params, uint64_t seed,
                                   const std::filesystem::path& user_dir = {});
 
 std::string material_set_json(const MaterialSet& set);
-// Reads materials.json; throws IoError when unreadable, InputError when malformed or of an
-// unknown version.
+// Reads materials.json; throws IoError when unreadable, InputError (naming the file and the
+// entry) when malformed, of an unknown version, or when a map path is absolute or leaves
+// the folder of materials.json: the maps a dataset names stay inside it.
 MaterialSet read_material_set(const std::filesystem::path& file);
 
 }  // namespace sylva::materials

@@ -1,6 +1,6 @@
 sylva_add_test(materials_tests
   SOURCES textures_test.cpp sky_test.cpp material_set_test.cpp
-  LIBS sylva::materials sylva::core OpenImageIO::OpenImageIO)
+  LIBS sylva::materials sylva::core OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json)
 # Not a test: writes the contact sheet (tests/materials/gallery/materials.png) and HDRI sun
 # markers for looking at the outputs: materials_gallery OUT.png [HDRI_DIR MARKER_DIR].
 add_executable(materials_gallery gallery_main.cpp)

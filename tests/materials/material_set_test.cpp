@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
 #include "pipeline/core/atomic_file.h"
@@ -167,5 +168,43 @@ TEST(materials_set, rejects_malformed_json_and_unknown_versions) {
   sylva::write_file_atomic(dir / "c.json", "{not json");
   EXPECT_THROW(read_material_set(dir / "c.json"), sylva::InputError);
   EXPECT_THROW(read_material_set(dir / "missing.json"), sylva::IoError);
+  fs::remove_all(dir);
+}
+
+// Files a dataset names stay inside it (issue 15, defect 6): a map path that is absolute,
+// climbs out of the folder of materials.json, or is a link leading out of it is invalid
+// input naming materials.json and the entry; maps in subfolders are fine.
+TEST(materials_set, map_paths_outside_the_set_folder_are_refused) {
+  const fs::path dir = temp_dir("escape");
+  const fs::path set_dir = dir / "dataset/materials";
+  const MaterialSet set = generate_material_set(small_params(), 7, set_dir);
+  const std::string good = sylva::read_file(set_dir / kMaterialSetFile);
+  fs::create_directories(dir / "outside");
+  sylva::write_file_atomic(dir / "outside/secret.png", "not yours");
+  fs::create_symlink(dir / "outside/secret.png", set_dir / "link.png");
+  fs::create_directories(set_dir / "sub");
+  fs::copy_file(set_dir / "bark_oak_albedo.png", set_dir / "sub/bark.png");
+  auto with_albedo = [&](const std::string& path) {
+    std::string text = good;
+    const std::string from = "\"bark_oak_albedo.png\"";
+    text.replace(text.find(from), from.size(), nlohmann::json(path).dump());
+    sylva::write_file_atomic(set_dir / kMaterialSetFile, text);
+  };
+  for (const std::string& evil : std::vector<std::string>{"../../../etc/passwd", "/etc/passwd", "../materials.json",
+                                                          "sub/../../outside/secret.png", "link.png",
+                                                          (dir / "outside/secret.png").string(), ""}) {
+    with_albedo(evil);
+    try {
+      read_material_set(set_dir / kMaterialSetFile);
+      ADD_FAILURE() << "'" << evil << "' was accepted";
+    } catch (const sylva::InputError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("materials.json"), std::string::npos) << m;
+      EXPECT_NE(m.find("'bark_oak'"), std::string::npos) << "the entry is named: " << m;
+      EXPECT_NE(m.find("albedo"), std::string::npos) << m;
+    }
+  }
+  with_albedo("sub/bark.png");
+  EXPECT_EQ(read_material_set(set_dir / kMaterialSetFile).find("bark_oak")->maps.at("albedo"), "sub/bark.png");
   fs::remove_all(dir);
 }
