@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <optional>
 #include <set>
 
 #include "pipeline/core/error.h"
@@ -77,6 +78,19 @@ std::vector<FrameChunk> chunk_frames(const std::vector<int>& frames, int chunk_s
     out.push_back(std::move(c));
   }
   return out;
+}
+
+std::vector<int> frames_of_part(const std::vector<int>& frames, std::string_view part,
+                                const std::string& origin) {
+  const std::string text(part);
+  const auto slash = text.find('/');
+  const auto n = slash == std::string::npos ? std::nullopt : parse_int(trim(text.substr(0, slash)));
+  const auto m = slash == std::string::npos ? std::nullopt : parse_int(trim(text.substr(slash + 1)));
+  if (!n || !m || *m < 1 || *n < 1 || *n > *m || *m > kMaxFrame)
+    throw InputError(SourceLoc{origin, 1, 1}, "expected N/M with 1 <= N <= M, found '" + text + "'");
+  const size_t count = frames.size(), parts = static_cast<size_t>(*m), k = static_cast<size_t>(*n - 1);
+  const size_t begin = count * k / parts, end = count * (k + 1) / parts;
+  return {frames.begin() + static_cast<long>(begin), frames.begin() + static_cast<long>(end)};
 }
 
 std::string frame_name(int frame, std::string_view prefix, std::string_view ext) {

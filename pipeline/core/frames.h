@@ -28,7 +28,16 @@ struct FrameChunk {
 };
 std::vector<FrameChunk> chunk_frames(const std::vector<int>& frames, int chunk_size);
 
-// "frame.0001.exr" style names: zero-padded to at least 4 digits.
+// The part "N/M" (1 <= N <= M) of a frame list: the N-th of M contiguous parts whose sizes
+// differ by at most one (the later parts are the larger ones), in the list's order; the M
+// parts of any list together are the list. A farm task renders `--chunk $TASK/$TASKS`
+// without knowing the list. Throws InputError naming `origin` for a malformed part; a part
+// may be empty when M exceeds the frame count.
+std::vector<int> frames_of_part(const std::vector<int>& frames, std::string_view part,
+                                const std::string& origin = "--chunk");
+
+// Deprecated: dataset::frame_exr_name() (pipeline/dataset/layout.h) names frames. Kept until
+// the committed driver no longer calls it.
 std::string frame_name(int frame, std::string_view prefix = "frame.", std::string_view ext = ".exr");
 
 }  // namespace sylva
