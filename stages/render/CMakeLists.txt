@@ -34,7 +34,6 @@ add_library(sylva_render STATIC
   render_scene.cpp
   materials.cpp
   material_layers.cpp
-  builtin_scenes.cpp
   gallery_scene.cpp
   camera.cpp
   terrain_apron.cpp
@@ -46,9 +45,8 @@ add_library(sylva_render STATIC
 )
 add_library(sylva::render ALIAS sylva_render)
 target_include_directories(sylva_render PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(sylva_render PRIVATE SYLVA_RECIPES_DIR="${PROJECT_SOURCE_DIR}/recipes")
 target_link_libraries(sylva_render
-  PUBLIC sylva::core sylva::formats sylva::recipe glm::glm
+  PUBLIC sylva::core sylva::formats sylva::recipe sylva::dataset glm::glm
   PRIVATE sylva_glad PkgConfig::OSMesa OpenEXR::OpenEXR Imath::Imath OpenImageIO::OpenImageIO
           sylva::warnings)
 # The quadtree stage's scene (pipeline/scene) → RenderScene + per-frame node selection.

@@ -248,33 +248,4 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
                    std::to_string(frame) + "; lower render.camera.trunk_clearance or render.camera.margin");
 }
 
-// ---- frame ranges ---------------------------------------------------------------------
-
-std::vector<int> parse_frames(const std::string& text, const std::string& origin) {
-  auto bad = [&]() {
-    return InputError(SourceLoc{origin, 0, 0}, origin + ": bad frame range '" + text +
-                                                   "' (expected N, A-B or A-B:STEP with 1 <= A <= B)");
-  };
-  std::string range = text, step_text = "1";
-  if (auto c = text.find(':'); c != std::string::npos) range = text.substr(0, c), step_text = text.substr(c + 1);
-  std::string a_text = range, b_text = range;
-  if (auto d = range.find('-'); d != std::string::npos) a_text = range.substr(0, d), b_text = range.substr(d + 1);
-  auto a = parse_int(trim(a_text)), b = parse_int(trim(b_text)), s = parse_int(trim(step_text));
-  if (!a || !b || !s || *a < 1 || *b < *a || *s < 1 || *b > 9999999) throw bad();
-  std::vector<int> frames;
-  for (long long f = *a; f <= *b; f += *s) frames.push_back(static_cast<int>(f));
-  return frames;
-}
-
-std::vector<int> chunk_frames(const std::vector<int>& frames, const std::string& chunk) {
-  auto slash = chunk.find('/');
-  auto n = slash == std::string::npos ? std::nullopt : parse_int(chunk.substr(0, slash));
-  auto m = slash == std::string::npos ? std::nullopt : parse_int(chunk.substr(slash + 1));
-  if (!n || !m || *m < 1 || *n < 1 || *n > *m)
-    throw InputError(SourceLoc{"--chunk", 0, 0}, "--chunk: expected N/M with 1 <= N <= M, got '" + chunk + "'");
-  size_t count = frames.size(), parts = static_cast<size_t>(*m), k = static_cast<size_t>(*n - 1);
-  size_t begin = count * k / parts, end = count * (k + 1) / parts;
-  return {frames.begin() + static_cast<long>(begin), frames.begin() + static_cast<long>(end)};
-}
-
 }  // namespace sylva::render

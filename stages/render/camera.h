@@ -1,6 +1,6 @@
 #pragma once
 // Cameras: poses, the view/projection matrices and intrinsics of a frame, keyframe files,
-// seeded random cameras inside the forest, frame ranges and chunks.
+// seeded random cameras inside the forest. (Frame lists: pipeline/core/frames.h.)
 //
 // Conventions (also in the dataset README):
 //   world: metres, right-handed, y up.
@@ -90,11 +90,5 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
 // 90 = +x) crosses before the square [lo, hi], in its nearest horizontal direction
 // (nine directions across the horizontal field of view `hfov_deg`).
 double terrain_ahead(glm::dvec2 position, double yaw, double hfov_deg, glm::dvec2 lo, glm::dvec2 hi);
-
-// ---- frame ranges ---------------------------------------------------------------------
-// "7", "1-100", "1-100:5" → the frame numbers (1-based); InputError otherwise.
-std::vector<int> parse_frames(const std::string& text, const std::string& origin);
-// "N/M" (1-based N ≤ M) → the N-th of M contiguous, near-equal parts of `frames`.
-std::vector<int> chunk_frames(const std::vector<int>& frames, const std::string& chunk);
 
 }  // namespace sylva::render

@@ -1,7 +1,15 @@
 #include "stages/render/frame_output.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <map>
+#include <set>
 
 #include <Imath/ImathMatrix.h>
 #include <Imath/ImathVec.h>
@@ -20,16 +28,12 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/log.h"
 #include "pipeline/core/text.h"
+#include "pipeline/dataset/layout.h"
 #include "sylva/version.h"
 
 namespace sylva::render {
-
-std::string frame_stem(int frame) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "frame.%04d", frame);
-  return buf;
-}
 
 namespace {
 
@@ -144,7 +148,7 @@ nlohmann::ordered_json frame_json(const FrameMeta& f) {
   const CameraView& v = f.view;
   nlohmann::ordered_json j;
   j["frame"] = f.frame;
-  j["file"] = frame_stem(f.frame) + ".exr";
+  j["file"] = dataset::frame_exr_name(f.frame);
   j["width"] = v.width;
   j["height"] = v.height;
   j["fx"] = v.fx, j["fy"] = v.fy, j["cx"] = v.cx, j["cy"] = v.cy;
@@ -154,13 +158,35 @@ nlohmann::ordered_json frame_json(const FrameMeta& f) {
   j["world_from_camera_opengl"] = matrix_json(v.world_from_camera_gl());
   j["pose"] = {{"position", {v.pose.position.x, v.pose.position.y, v.pose.position.z}},
                {"yaw", v.pose.yaw}, {"pitch", v.pose.pitch}, {"roll", v.pose.roll}, {"fov", v.pose.fov}};
+  j["fingerprint"] = f.fingerprint;
   return j;
 }
-}  // namespace
 
-std::string camera_json(const FrameMeta& meta) { return frame_json(meta).dump(); }
+// An exclusive flock(2) on a lock file, released by the destructor (and by the kernel when
+// the process dies, so a killed chunk never leaves the shot locked).
+class FileLock {
+ public:
+  explicit FileLock(const std::filesystem::path& file) {
+    std::error_code ec;
+    std::filesystem::create_directories(file.parent_path(), ec);
+    fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw IoError("cannot open the lock file " + file.string() + ": " + std::strerror(errno));
+    while (::flock(fd_, LOCK_EX) != 0) {
+      if (errno == EINTR) continue;
+      const int e = errno;
+      ::close(fd_);
+      throw IoError("cannot lock " + file.string() + ": " + std::strerror(e));
+    }
+  }
+  ~FileLock() { ::close(fd_); }  // closing releases the lock
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
 
-void write_cameras_json(const std::filesystem::path& file, const std::vector<FrameMeta>& frames) {
+ private:
+  int fd_ = -1;
+};
+
+nlohmann::ordered_json cameras_document(const std::vector<nlohmann::ordered_json>& records) {
   nlohmann::ordered_json j;
   j["generator"] = kGenerator;
   j["conventions"] = {
@@ -169,10 +195,60 @@ void write_cameras_json(const std::filesystem::path& file, const std::vector<Fra
       {"opengl", "camera axes x right, y up, z backward (NeRF / Blender transform_matrix)"},
       {"matrices", "4x4, row-major nested lists; world_from_camera maps camera to world"},
       {"depth", "EXR Z is planar depth along the camera's forward axis, metres"}};
-  nlohmann::ordered_json list = nlohmann::ordered_json::array();
-  for (const FrameMeta& f : frames) list.push_back(frame_json(f));
-  j["frames"] = list;
-  write_file_atomic(file, j.dump(2) + "\n");
+  j["frames"] = records;
+  return j;
+}
+
+// The records of an existing cameras.json by frame number; none when the file is missing
+// or not ours (it is regenerated from the frames on disk).
+std::map<int, nlohmann::ordered_json> read_camera_records(const std::filesystem::path& file) {
+  std::map<int, nlohmann::ordered_json> out;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) return out;
+  try {
+    const nlohmann::ordered_json j = nlohmann::ordered_json::parse(read_file(file));
+    for (const auto& r : j.at("frames")) out[r.at("frame").get<int>()] = r;
+  } catch (const std::exception& e) {
+    log::warn(dataset::kCamerasName, " of the shot is unreadable (", e.what(), "): rewritten");
+    out.clear();
+  }
+  return out;
+}
+}  // namespace
+
+std::string camera_json(const FrameMeta& meta) { return frame_json(meta).dump(); }
+
+std::string frame_fingerprint(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) return "";
+  try {
+    Imf::InputFile in(file.c_str());
+    const auto* a = in.header().findTypedAttribute<Imf::StringAttribute>("sylva:fingerprint");
+    return a ? a->value() : "";
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+void merge_cameras_json(const std::filesystem::path& shot_dir, const std::vector<FrameMeta>& frames,
+                        const std::optional<std::vector<int>>& shot) {
+  const std::set<int> in_shot = shot ? std::set<int>(shot->begin(), shot->end()) : std::set<int>();
+  FileLock lock(shot_dir / (std::string(".") + dataset::kCamerasName + ".lock"));
+  const std::filesystem::path file = shot_dir / dataset::kCamerasName;
+  std::map<int, nlohmann::ordered_json> records;
+  for (auto& [frame, r] : read_camera_records(file)) {
+    // the frame file is named by the layout, never by the record's "file" text
+    const std::string fingerprint = r.contains("fingerprint") && r["fingerprint"].is_string()
+                                        ? r["fingerprint"].get<std::string>() : "";
+    if ((shot && !in_shot.count(frame)) || fingerprint.empty() ||
+        frame_fingerprint(shot_dir / dataset::frame_exr_name(frame)) != fingerprint)
+      continue;
+    records.emplace(frame, std::move(r));
+  }
+  for (const FrameMeta& f : frames) records.insert_or_assign(f.frame, frame_json(f));
+  std::vector<nlohmann::ordered_json> sorted;
+  for (auto& [frame, r] : records) sorted.push_back(std::move(r));
+  write_file_atomic(file, cameras_document(sorted).dump(2) + "\n");
 }
 
 void write_classes_json(const std::filesystem::path& file) {

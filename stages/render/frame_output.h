@@ -20,14 +20,19 @@
 //                    sylva:recipeHash, sylva:generator, sylva:fingerprint (strings),
 //                    sylva:depth, sylva:normals (descriptions).
 //   frame.####.png   tone-mapped, gamma-encoded RGB8 preview
-//   cameras.json     intrinsics and extrinsics per frame, OpenCV and OpenGL forms
+//   cameras.json     intrinsics and extrinsics per frame, OpenCV and OpenGL forms, sorted
+//                    by frame: every frame of the shot whose EXR is on disk, whichever
+//                    process (chunk) rendered it (merge_cameras_json)
 //   classes.json     the class legend and instance-id ranges
+//   .cameras.json.lock  the (empty) lock file of the cameras.json merges
+// File names come from pipeline/dataset/layout.h.
 //
-// Every file is written atomically. Nothing depends on the wall clock, so the same frame
-// is byte-identical in any run or chunk.
+// Every file is written atomically. Nothing depends on the wall clock or on the order in
+// which chunks finish, so the same frame is byte-identical in any run or chunk.
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,18 +50,34 @@ struct FrameMeta {
   CameraView view;
 };
 
-std::string frame_stem(int frame);  // "frame.0001"
-
 void write_frame_exr(const std::filesystem::path& file, const FrameImage& image, const FrameMeta& meta);
 void write_preview_png(const std::filesystem::path& file, const FrameImage& image);
 
 // True when `file` is a complete EXR whose sylva:fingerprint equals `fingerprint`.
 bool frame_is_current(const std::filesystem::path& file, const std::string& fingerprint);
 
-// cameras.json: {"convention": ..., "frames": [{frame, file, width, height, fx, fy, cx, cy,
-//   K, world_from_camera_opencv, world_from_camera_opengl, camera_from_world_opencv,
-//   pose: {position, yaw, pitch, roll, fov}}]} — matrices row-major, nested lists.
-void write_cameras_json(const std::filesystem::path& file, const std::vector<FrameMeta>& frames);
+// The sylva:fingerprint of a frame EXR's header; "" when the file is missing or unreadable.
+std::string frame_fingerprint(const std::filesystem::path& file);
+
+// cameras.json: {"generator": ..., "conventions": ..., "frames": [{frame, file, width,
+//   height, fx, fy, cx, cy, K, world_from_camera_opencv, camera_from_world_opencv,
+//   world_from_camera_opengl, pose: {position, yaw, pitch, roll, fov}, fingerprint}]} —
+//   matrices row-major, nested lists; `fingerprint` is the EXR's sylva:fingerprint, which
+//   ties the record to the frame file it describes.
+//
+// Merges the records of `frames` (just rendered, or found current) into `shot_dir`'s
+// cameras.json, under an exclusive flock of the shot's lock file, so that concurrent
+// processes (farm chunks, finishing in any order) each add theirs: read, merge by frame
+// number, sort, write a temporary, rename. A record already in the file is kept when it is
+// not one of `frames`, its EXR is on disk with the record's fingerprint, and, when `shot`
+// is given (the frames the recipe declares, with this run's), its frame belongs to the
+// shot; every other record is dropped, so a record always describes the EXR beside it and
+// frames that left the shot leave the file. The result depends only on which records
+// survive, never on the order of the merges: byte-identical to a single run over the same
+// frames. IoError when the lock or the file cannot be written.
+void merge_cameras_json(const std::filesystem::path& shot_dir, const std::vector<FrameMeta>& frames,
+                        const std::optional<std::vector<int>>& shot);
+
 // One frame's entry of cameras.json (also the pose of a stdin-mode JSON line).
 std::string camera_json(const FrameMeta& meta);
 void write_classes_json(const std::filesystem::path& file);

@@ -8,13 +8,19 @@ int main(int argc, char** argv) {
   CLI::App app{"Renders frames of the forest into multi-layer EXR files with ground truth",
                "sylva-render"};
   sylva::cli::add_common(app, common, {.seed = true});
+  {
+    sylva::RenderParams defaults;
+    app.footer("\nParameters (recipe section `render`, or --set render.KEY=VALUE):\n" +
+               sylva::params::help_table(sylva::params::describe(defaults, "render")));
+  }
   std::string recipe, camera;
   app.add_option("--recipe", recipe, "recipe or recipe.lock.yaml (default: built-in defaults)");
   app.add_option("--scene", opt.scene,
-                 "scene file of sylva-quadtree, gallery:LIST (species gallery, stages/render/gallery_scene.h), or builtin:forest | builtin:forest-small | builtin:plane | builtin:trunk")
-      ->capture_default_str();
-  app.add_option("--frames", opt.frames, "frames A-B[:STEP] (default: render.frames)");
-  app.add_option("--chunk", opt.chunk, "render only chunk N of M of the frames: N/M");
+                 "scene file of sylva-quadtree (quadtree/scene.sylvascene), or gallery:LIST "
+                 "(a species gallery from mesh files, stages/render/gallery_scene.h)");
+  app.add_option("--frames", opt.frames,
+                 "frames: 7, 1-100, 1-100:5 or lists such as 1-10,20,30-32 (default: render.frames)");
+  app.add_option("--chunk", opt.chunk, "render only part N of M of the frames: N/M");
   app.add_option("--camera", camera, "camera keyframe file (selects render.camera.mode file)");
   app.add_option("--materials", opt.materials,
                  "materials.json of sylva-materials: its maps replace the built-in textures");

@@ -18,11 +18,13 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/frames.h"
 #include "pipeline/core/hash.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/text.h"
+#include "pipeline/dataset/layout.h"
+#include "pipeline/dataset/resolve.h"
 #include "sylva/version.h"
-#include "stages/render/builtin_scenes.h"
 #include "stages/render/environment.h"
 #include "stages/render/frame_output.h"
 #include "stages/render/gallery_scene.h"
@@ -111,24 +113,14 @@ StdinStep apply_stdin_line(const std::string& raw, CameraPose& pose, double move
 
 namespace {
 
-fs::path resolve_hdri(const std::string& hdri, const fs::path& recipe_dir) {
-  fs::path p(hdri);
-  if (p.is_absolute()) return p;
-  fs::path first = recipe_dir.empty() ? p : recipe_dir / p;
-  if (fs::exists(first)) return first;
-#ifdef SYLVA_RECIPES_DIR
-  fs::path shipped = fs::path(SYLVA_RECIPES_DIR) / p;
-  if (fs::exists(shipped)) return shipped;
-#endif
-  return first;  // reported as unreadable by read_equirect
-}
-
 // Canonical text of the render parameters that change pixels (not frames/shot/camera
-// source: the pose itself is hashed per frame).
+// source: the pose itself is hashed per frame; not the sky map's path, which depends on
+// where the recipe and the dataset are: its content is hashed instead).
 std::string pixel_params_text(RenderParams p) {
   std::string text;
   for (const params::Entry& e : params::describe(p, "render")) {
-    if (e.path == "render.frames" || e.path == "render.shot" || e.path.rfind("render.camera.", 0) == 0)
+    if (e.path == "render.frames" || e.path == "render.shot" || e.path == "render.hdri" ||
+        e.path.rfind("render.camera.", 0) == 0)
       continue;
     text += e.path + " = " + e.value + "\n";
   }
@@ -149,43 +141,20 @@ struct Stage {
   explicit Stage(const RunOptions& o) : opt(o) {}
 
   void load() {
-    if (!opt.recipe.empty()) {
-      loaded = load_recipe(opt.recipe, opt.sets);
-    } else {
-      loaded.recipe.sylva_recipe = kRecipeVersion;
-      loaded.recipe.name = "adhoc";
-      if (!opt.sets.empty()) {
-        // --set without a recipe: apply onto an empty one
-        YamlFile yf = parse_yaml_text("sylva_recipe: 1\nname: adhoc\n", "(defaults)");
-        DiagnosticSink sink;
-        params::Overrides ov;
-        YAML::Node root = params::apply_overrides(yf.root, opt.sets, ov, sink);
-        sink.throw_if_any();
-        loaded.recipe = params::read<Recipe>(yf.name, root, "", &ov, &loaded.locations);
-      }
-    }
+    // Both validate the render section (camera height/pitch ranges, camera.mode file with a
+    // file, near < far, ...) with the recipe's locations (pipeline/recipe/validate.h).
+    loaded = opt.recipe.empty() ? default_recipe("adhoc", opt.sets) : load_recipe(opt.recipe, opt.sets);
     if (opt.seed_given) loaded.recipe.seed = opt.seed;
     seed = loaded.recipe.seed;
     RenderParams& p = params();
-    if (p.camera.height_min > p.camera.height_max)
-      throw InputError(SourceLoc{"render.camera.height_min", 0, 0},
-                       "'render.camera.height_min' must not exceed 'render.camera.height_max'");
-    if (p.camera.pitch_min > p.camera.pitch_max)
-      throw InputError(SourceLoc{"render.camera.pitch_min", 0, 0},
-                       "'render.camera.pitch_min' must not exceed 'render.camera.pitch_max'");
-    recipe_hash = hash_text(lock_yaml(loaded.recipe)).hex();
+    recipe_hash = dataset::recipe_hash(loaded);
     random_spec = {p.camera.height_min, p.camera.height_max, p.camera.pitch_min, p.camera.pitch_max,
                    p.camera.margin, p.camera.trunk_clearance, p.fov, p.camera.edge_distance,
                    static_cast<double>(p.width) / static_cast<double>(p.height)};
     std::string mode = p.camera.mode;
-    fs::path camera_file = p.camera.file.empty() ? fs::path() : loaded.dir / p.camera.file;
+    fs::path camera_file = dataset::camera_file(loaded);
     if (!opt.camera_file.empty()) mode = "file", camera_file = opt.camera_file;
-    if (mode == "file" && !opt.stdin_mode) {
-      if (camera_file.empty())
-        throw InputError(SourceLoc{"render.camera.file", 0, 0},
-                         "render.camera.mode is 'file' but no camera file is given (render.camera.file or --camera)");
-      path = read_camera_path(camera_file, p.camera.fps, p.fov);
-    }
+    if (mode == "file" && !opt.stdin_mode) path = read_camera_path(camera_file, p.camera.fps, p.fov);
     p.camera.mode = mode;
   }
 
@@ -232,8 +201,10 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
 
   // inputs: scene, sky (checked before any output is written)
   std::unique_ptr<Visibility> visibility;
-  if (opt.scene.rfind("builtin:", 0) == 0) {
-    st.scene = make_builtin_scene(opt.scene, st.seed);
+  if (opt.scene.empty()) {
+    throw InputError(SourceLoc{"--scene", 0, 0},
+                     "--scene: give the scene (" + dataset::scene_path() +
+                         " of sylva-quadtree, or gallery:LIST for a species gallery)");
   } else if (opt.scene.rfind("gallery:", 0) == 0) {
     st.scene = make_gallery_scene(opt.scene.substr(8));
   } else {
@@ -243,22 +214,31 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     visibility = std::move(ls.visibility);
 #else
     throw InputError(SourceLoc{"--scene", 0, 0}, "this sylva-render was built without pipeline/scene; "
-                                                 "only builtin: scenes can be rendered");
+                                                 "only gallery: scenes can be rendered");
 #endif
   }
   if (!opt.materials.empty()) attach_material_set(st.scene, opt.materials);
-  fs::path hdri = resolve_hdri(st.params().hdri, st.loaded.dir);
+  const fs::path hdri = dataset::sky_file(st.loaded);
   EquirectImage sky = read_equirect(hdri);
   if (settings.sun_from_hdri) {
     settings.sun_direction = sun_from_sky(sky);
-    log::info("sun from ", hdri.string(), ": (", settings.sun_direction.x, ", ",
+    // the map as the recipe names it: where it was found is no part of any output
+    log::info("sun from ", st.params().hdri, ": (", settings.sun_direction.x, ", ",
               settings.sun_direction.y, ", ", settings.sun_direction.z, ")");
   }
+  // This run's frames (--frames or render.frames, then one --chunk part of them) and, with a
+  // recipe, the shot it declares (render.frames, and this run's frames), whose records
+  // cameras.json keeps; without a recipe every frame rendered into the folder.
   std::vector<int> frames;
+  std::optional<std::vector<int>> shot;
   if (!opt.stdin_mode) {
-    frames = parse_frames(opt.frames.empty() ? st.params().frames : opt.frames,
-                          opt.frames.empty() ? "render.frames" : "--frames");
-    if (!opt.chunk.empty()) frames = chunk_frames(frames, opt.chunk);
+    const bool given = !opt.frames.empty();
+    frames = parse_frames(given ? opt.frames : st.params().frames, given ? "--frames" : "render.frames");
+    if (!opt.chunk.empty()) frames = frames_of_part(frames, opt.chunk, "--chunk");
+    if (!opt.recipe.empty()) {
+      shot = parse_frames(st.params().frames, "render.frames");
+      shot->insert(shot->end(), frames.begin(), frames.end());
+    }
   }
   {
     Hasher h;
@@ -281,13 +261,13 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
   GlContext gl(parse_backend(opt.backend));
   log::info("GL: ", gl.renderer(), ", ", gl.version());
   Renderer renderer(settings, st.scene, sky, visibility.get());
-  write_classes_json(opt.out / "classes.json");
+  write_classes_json(opt.out / dataset::kClassesName);
 
   FrameImage image;
   const bool preview = st.params().preview;
   auto render_frame = [&](const FrameMeta& meta) -> bool {
-    fs::path exr = opt.out / (frame_stem(meta.frame) + ".exr");
-    fs::path png = opt.out / (frame_stem(meta.frame) + ".png");
+    const fs::path exr = opt.out / dataset::frame_exr_name(meta.frame);
+    const fs::path png = opt.out / dataset::frame_preview_name(meta.frame);
     if (frame_is_current(exr, meta.fingerprint) && (!preview || fs::exists(png))) {
       log::info("frame ", meta.frame, ": up to date, skipped");
       return false;
@@ -302,28 +282,29 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
   };
 
   if (!opt.stdin_mode) {
-    // cameras.json lists the whole shot, so every chunk writes the same file
-    std::vector<int> all = parse_frames(opt.frames.empty() ? st.params().frames : opt.frames, "--frames");
+    // every pose first: a frame without one fails the run before any frame is written
     std::vector<FrameMeta> metas;
-    for (int f : all) metas.push_back(st.meta_for(f, st.pose_for(f)));
-    write_cameras_json(opt.out / "cameras.json", metas);
-    for (int f : frames) render_frame(st.meta_for(f, st.pose_for(f)));
+    for (int f : frames) metas.push_back(st.meta_for(f, st.pose_for(f)));
+    for (const FrameMeta& m : metas) render_frame(m);
+    // after the frames: a record always describes an EXR on disk. Chunks of one shot,
+    // running at once, each add theirs (merge_cameras_json locks the shot).
+    merge_cameras_json(opt.out, metas, shot);
     return;
   }
 
   // stdin mode: frame 1 at the start pose, then one frame per line
   const RenderCameraParams& cam = st.params().camera;
   CameraPose pose = st.start_pose();
-  std::vector<FrameMeta> metas;
+  std::vector<int> session;  // the frames of this session: the shot of stdin mode
   int frame = 1;
   auto emit = [&](const std::string& checkpoint) {
     FrameMeta meta = st.meta_for(frame, pose);
     bool rendered = render_frame(meta);
-    metas.push_back(meta);
-    write_cameras_json(opt.out / "cameras.json", metas);
+    session.push_back(frame);
+    merge_cameras_json(opt.out, {meta}, session);
     nlohmann::ordered_json j;
     j["frame"] = frame;
-    j["file"] = frame_stem(frame) + ".exr";
+    j["file"] = dataset::frame_exr_name(frame);
     j["pose"] = {{"position", {pose.position.x, pose.position.y, pose.position.z}},
                  {"yaw", pose.yaw}, {"pitch", pose.pitch}, {"roll", pose.roll}, {"fov", pose.fov}};
     j["rendered"] = rendered;
@@ -351,9 +332,11 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
       r.render.camera.start_pitch = std::clamp(pose.pitch, -89.9, 89.9);
       r.render.camera.start_roll = pose.roll;
       r.render.fov = pose.fov;
-      checkpoint = "checkpoints/" + frame_stem(frame) + ".yaml";
-      fs::create_directories(opt.out / "checkpoints", ec);
-      write_file_atomic(opt.out / checkpoint, lock_yaml(r));
+      checkpoint = dataset::checkpoint_name(frame);
+      fs::create_directories(opt.out / dataset::kCheckpointsDir, ec);
+      // paths rewritten relative to the checkpoint's folder: rerunnable, none absolute
+      write_file_atomic(opt.out / checkpoint,
+                        lock_yaml(r, st.loaded.dir, (opt.out / checkpoint).parent_path()));
     }
     if (!step.render) break;
     emit(checkpoint);

@@ -1,11 +1,12 @@
 #pragma once
 // sylva-render: the stage entry point (the thin main.cpp parses options and calls run()).
 //
-//   sylva-render [--recipe R] [--scene S] [--frames A-B[:STEP]] [--chunk N/M]
+//   sylva-render [--recipe R] --scene S [--frames SPEC] [--chunk N/M]
 //                [--camera FILE] [--materials materials.json] [--stdin] [--backend osmesa|egl]
 //                [--seed S] -o render/<shot>
 //
-// Batch mode renders the frames of render.frames (or --frames), optionally one chunk of
+// S is the scene file of sylva-quadtree or gallery:LIST (gallery_scene.h). Batch mode renders
+// the frames of render.frames (or --frames: pipeline/core/frames.h), optionally one part of
 // them, with cameras from the keyframe file (render.camera.mode file / --camera), seeded
 // random cameras (mode random) or the start pose (mode fixed). A frame whose EXR exists
 // with a matching fingerprint is skipped. stdin mode renders frame 1 at the start pose,
@@ -25,9 +26,9 @@ namespace sylva::render {
 struct RunOptions {
   std::filesystem::path recipe;     // empty: defaults
   std::vector<std::string> sets;    // --set render.width=... (applied to the recipe)
-  std::string scene = "builtin:forest";
+  std::string scene;                // quadtree/scene.sylvascene or gallery:LIST (required)
   std::string frames;               // empty: render.frames
-  std::string chunk;                // "N/M" or empty
+  std::string chunk;                // "N/M" (frames_of_part) or empty
   std::filesystem::path camera_file;  // overrides render.camera.file and selects mode file
   std::filesystem::path materials;  // materials.json of sylva-materials (empty: built-in textures)
   bool stdin_mode = false;

@@ -2,8 +2,9 @@
 // The renderer's input: an in-memory scene of pooled meshes drawn by instanced batches.
 //
 // This is the seam between the renderer and the scene format (pipeline/scene, written by
-// the quadtree stage): an adapter turns a scene file into a RenderScene; tests and the
-// built-in scenes (builtin_scenes.h) build one directly.
+// the quadtree stage): an adapter turns a scene file into a RenderScene (scene_adapter.h),
+// the species gallery builds one from mesh files (gallery_scene.h), and unit tests build
+// small ones directly.
 //
 // Coordinates: metres, right-handed, y up (glTF). Transforms map object → world.
 // Thread-safety: plain data.

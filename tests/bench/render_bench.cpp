@@ -1,5 +1,7 @@
-// sylva-render benchmark: per-pass times and triangles of a 1400×780 frame of the built-in
-// default-proportion forest, low and high quality (and high with every effect off, so the
+// sylva-render benchmark: per-pass times and triangles of a 1400×780 frame of the synthetic
+// default-proportion forest (the "forest" test scene of tests/support/render_scenes.h, written
+// as a real scene by the sylva_test_scene tool beside this executable and read through the
+// scene adapter with its quadtree LOD and culling), low and high quality (and high with every effect off, so the
 // effect passes can be compared), LP_NUM_THREADS 1 and 2. The sun is low and ahead of the
 // start view (0.2, 0.4, 1) so that the scattering pass runs there; its median is over the
 // frames where the sun was in front.
@@ -9,8 +11,9 @@
 // values (default 1,2); --set overrides a `render` recipe key (e.g. cover_distance=15) in
 // every configuration, except width, height, quality and sun_direction, which the benchmark
 // fixes.
-// --scene renders the quadtree scene of a dataset (e.g. out/default/quadtree/scene.sylvascene
-// after `sylva run recipes/default.yaml`) with its quadtree LOD and culling, from seeded
+// The synthetic forest is seen from the seed's start pose (pitched down 5°), then seeded
+// random poses. --scene renders the quadtree scene of a dataset instead (e.g.
+// out/default/quadtree/scene.sylvascene after `sylva run recipes/default.yaml`), from seeded
 // eye-level random poses (1.4–1.9 m, as recipes/default.yaml); --materials its material set.
 // The parent re-runs itself once per configuration (llvmpipe reads LP_NUM_THREADS when the
 // context is created) and prints one table. Figures go to BENCHMARKS.md "## Rendering".
@@ -28,7 +31,6 @@
 
 #include "pipeline/core/params.h"
 #include "pipeline/core/yaml.h"
-#include "stages/render/builtin_scenes.h"
 #include "stages/render/frame_output.h"
 #include "stages/render/gl_context.h"
 #include "stages/render/material_layers.h"
@@ -56,6 +58,7 @@ double median(std::vector<double> v) {
 
 struct Inputs {
   std::string scene, materials;
+  bool synthetic = false;         // the scene is the synthetic forest (start-pose view first)
   std::vector<std::string> sets;  // render.* overrides
 };
 
@@ -87,18 +90,14 @@ int child(const std::string& quality, int frames, int width, int height, const I
   auto t0 = std::chrono::steady_clock::now();
   RenderScene scene;
   std::unique_ptr<Visibility> visibility;
-  if (in.scene.empty()) {
-    scene = make_builtin_scene("builtin:forest", 1);
-  } else {
 #ifdef SYLVA_BENCH_SCENE
-    LoadedScene ls = load_scene_file(in.scene, sylva::QuadtreeParams{}, params_with(in.sets).terrain_apron);
-    scene = std::move(ls.scene);
-    visibility = std::move(ls.visibility);
+  LoadedScene ls = load_scene_file(in.scene, sylva::QuadtreeParams{}, params_with(in.sets).terrain_apron);
+  scene = std::move(ls.scene);
+  visibility = std::move(ls.visibility);
 #else
-    std::fprintf(stderr, "built without pipeline/scene: --scene is unavailable\n");
-    return 1;
+  std::fprintf(stderr, "built without pipeline/scene: no scene can be read\n");
+  return 1;
 #endif
-  }
   if (!in.materials.empty()) attach_material_set(scene, in.materials);
   double scene_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   sylva::RenderParams params = params_with(in.sets);
@@ -117,7 +116,7 @@ int child(const std::string& quality, int frames, int width, int height, const I
   CameraPose start;
   start.pitch = -5;
   RandomCameraSpec spec;
-  if (in.scene.empty()) {
+  if (in.synthetic) {
     views.push_back(make_view(start, width, height, 0.1, 300));
   } else {
     spec.height_min = 1.4, spec.height_max = 1.9, spec.pitch_min = -8, spec.pitch_max = 12;
@@ -175,6 +174,7 @@ int main(int argc, char** argv) {
     else if (a == "--height" && i + 1 < argc) height = std::atoi(argv[++i]);
     else if (a == "--child" && i + 1 < argc) role = "child", quality = argv[++i];
     else if (a == "--scene" && i + 1 < argc) in.scene = argv[++i];
+    else if (a == "--synthetic") in.synthetic = true;
     else if (a == "--materials" && i + 1 < argc) in.materials = argv[++i];
     else if (a == "--quality" && i + 1 < argc) qualities = split_list(argv[++i]);
     else if (a == "--threads" && i + 1 < argc) thread_counts = split_list(argv[++i]);
@@ -185,8 +185,20 @@ int main(int argc, char** argv) {
     }
   }
   if (role == "child") return child(quality, frames, width, height, in);
+  if (in.scene.empty()) {
+    // the synthetic forest as a real dataset, written once for every configuration
+    const std::filesystem::path dir = std::filesystem::temp_directory_path() / "sylva_render_bench_forest";
+    const std::filesystem::path tool = std::filesystem::path(argv[0]).parent_path() / "sylva_test_scene";
+    const std::string cmd = "'" + tool.string() + "' forest '" + dir.string() + "' 1 >/dev/null";
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "render_bench: %s failed (build the sylva_test_scene target)\n", cmd.c_str());
+      return 1;
+    }
+    in.scene = (dir / "quadtree/scene.sylvascene").string();
+    in.synthetic = true;
+  }
   std::printf("sylva-render benchmark: %dx%d, %s%s, %d views x 2, medians (ms)\n", width, height,
-              in.scene.empty() ? "builtin:forest" : in.scene.c_str(),
+              in.synthetic ? "synthetic forest (test scene)" : in.scene.c_str(),
               in.materials.empty() ? "" : (" + " + in.materials).c_str(), frames);
   std::printf("| quality | LP threads | shadow (once) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | CPU/frame | EXR write | tris/frame | shadow tris |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -196,10 +208,12 @@ int main(int argc, char** argv) {
       std::string cmd = std::string("LP_NUM_THREADS=") + threads + " " + argv[0] + " --child " + q +
                         " --frames " + std::to_string(frames) + " --width " + std::to_string(width) +
                         " --height " + std::to_string(height);
-      if (!in.scene.empty()) cmd += " --scene '" + in.scene + "'";
+      cmd += " --scene '" + in.scene + "'";
+      if (in.synthetic) cmd += " --synthetic";
       if (!in.materials.empty()) cmd += " --materials '" + in.materials + "'";
       for (const std::string& set : in.sets) cmd += " --set '" + set + "'";
       if (std::system(cmd.c_str()) != 0) return 1;
     }
+  if (in.synthetic) std::filesystem::remove_all(std::filesystem::path(in.scene).parent_path().parent_path());
   return 0;
 }

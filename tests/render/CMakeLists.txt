@@ -2,29 +2,38 @@ if(NOT TARGET sylva::render)
   return()
 endif()
 sylva_add_test(render_unit_tests
-  SOURCES camera_test.cpp stdin_commands_test.cpp terrain_apron_test.cpp
+  SOURCES stdin_commands_test.cpp terrain_apron_test.cpp
   LIBS sylva::render)
-sylva_add_test(render_image_tests
-  SOURCES render_helpers.cpp analytic_test.cpp output_test.cpp determinism_test.cpp stdin_mode_test.cpp
-          material_layers_test.cpp
-  LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json)
-add_dependencies(render_image_tests sylva-render)
 sylva_add_test(render_effects_unit_tests
   SOURCES effects_unit_test.cpp
   LIBS sylva::render)
-sylva_add_test(render_effects_tests
-  SOURCES render_helpers.cpp effects_test.cpp
-  LIBS sylva::render OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
-add_dependencies(render_effects_tests sylva-render)
 sylva_add_test(render_gallery_tests
   SOURCES gallery_scene_test.cpp
   LIBS sylva::render sylva::formats)
+
+# The tests below render real scene files (tests/support: the test scenes as datasets).
+if(NOT TARGET sylva::scene)
+  return()
+endif()
+if(NOT TARGET sylva_test_scenes)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_BINARY_DIR}/tests/support)
+endif()
+sylva_add_test(render_camera_tests
+  SOURCES camera_test.cpp
+  LIBS sylva::render sylva_test_scenes)
+sylva_add_test(render_image_tests
+  SOURCES render_helpers.cpp analytic_test.cpp output_test.cpp determinism_test.cpp stdin_mode_test.cpp
+          material_layers_test.cpp cameras_test.cpp relocation_test.cpp
+  LIBS sylva::render sylva_test_scenes OpenImageIO::OpenImageIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json)
+add_dependencies(render_image_tests sylva-render)
+sylva_add_test(render_effects_tests
+  SOURCES render_helpers.cpp effects_test.cpp
+  LIBS sylva::render sylva_test_scenes OpenImageIO::OpenImageIO OpenEXR::OpenEXR)
+add_dependencies(render_effects_tests sylva-render)
 sylva_add_test(render_gl_tests
   SOURCES gl_hygiene_test.cpp
-  LIBS sylva::render)
-if(TARGET sylva::scene)
-  sylva_add_test(render_scene_tests
-    SOURCES render_helpers.cpp scene_adapter_test.cpp
-    LIBS sylva::render sylva::scene sylva::formats OpenImageIO::OpenImageIO)
-  add_dependencies(render_scene_tests sylva-render)
-endif()
+  LIBS sylva::render sylva_test_scenes)
+sylva_add_test(render_scene_tests
+  SOURCES render_helpers.cpp scene_adapter_test.cpp
+  LIBS sylva::render sylva::scene sylva::formats sylva_test_scenes OpenImageIO::OpenImageIO)
+add_dependencies(render_scene_tests sylva-render)

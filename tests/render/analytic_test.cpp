@@ -53,7 +53,7 @@ TEST(render_analytic, flat_plane_depth_normals_class_and_sky) {
   fs::path dir = fresh_dir("plane");
   const glm::dvec3 eye(0.3, 2.0, -0.7);
   const double yaw = 30, pitch = -20;
-  ASSERT_EQ(run_render("--scene builtin:plane --debug-gl " + camera_args(eye, yaw, pitch) + " -o " +
+  ASSERT_EQ(run_render("--scene " + scene_file("plane") + " --debug-gl " + camera_args(eye, yaw, pitch) + " -o " +
                            dir.string(), "", dir / "log.txt"), 0)
       << read_bytes(dir / "log.txt");
   ExrFrame f = read_exr(dir / "frame.0001.exr");
@@ -95,13 +95,13 @@ TEST(render_analytic, single_trunk_instance_mask_matches_projected_cylinder) {
   fs::path dir = fresh_dir("trunk");
   const glm::dvec3 eye(0.2, 1.5, 0);
   const double yaw = 4, pitch = 3;
-  ASSERT_EQ(run_render("--scene builtin:trunk --debug-gl " + camera_args(eye, yaw, pitch) + " -o " +
+  ASSERT_EQ(run_render("--scene " + scene_file("trunk") + " --debug-gl " + camera_args(eye, yaw, pitch) + " -o " +
                            dir.string(), "", dir / "log.txt"), 0)
       << read_bytes(dir / "log.txt");
   ExrFrame f = read_exr(dir / "frame.0001.exr");
   ASSERT_EQ(f.width, kW);
   Cam cam(eye, yaw, pitch, 45);
-  // builtin:trunk: radius 0.5, height 20, base (0, 0, 6), id 42
+  // the trunk scene: radius 0.5, height 20, base (0, 0, 6), id 42
   auto hits = [&](double x, double y) {
     Ray ray = cam.ray(x, y);
     glm::dvec3 o = ray.origin - glm::dvec3(0, 0, 6), d = ray.dir;

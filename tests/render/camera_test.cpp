@@ -4,33 +4,30 @@
 #include <filesystem>
 #include <fstream>
 
+#include <unistd.h>
+
 #include <glm/geometric.hpp>
 
 #include "pipeline/core/error.h"
-#include "stages/render/builtin_scenes.h"
 #include "stages/render/camera.h"
+#include "stages/render/scene_adapter.h"
+#include "tests/support/render_scenes.h"
 
 using namespace sylva;
 using namespace sylva::render;
 
-TEST(render_camera, frame_ranges_and_chunks) {
-  EXPECT_EQ(parse_frames("3", "t"), std::vector<int>({3}));
-  EXPECT_EQ(parse_frames("1-5", "t"), std::vector<int>({1, 2, 3, 4, 5}));
-  EXPECT_EQ(parse_frames("2-11:3", "t"), std::vector<int>({2, 5, 8, 11}));
-  EXPECT_THROW(parse_frames("5-1", "t"), InputError);
-  EXPECT_THROW(parse_frames("0-3", "t"), InputError);
-  EXPECT_THROW(parse_frames("a-b", "t"), InputError);
-  std::vector<int> all = parse_frames("1-10", "t");
-  std::vector<int> joined;
-  for (int n = 1; n <= 3; ++n) {
-    auto part = chunk_frames(all, std::to_string(n) + "/3");
-    EXPECT_GE(part.size(), 3u);
-    joined.insert(joined.end(), part.begin(), part.end());
-  }
-  EXPECT_EQ(joined, all);
-  EXPECT_THROW(chunk_frames(all, "4/3"), InputError);
-  EXPECT_THROW(chunk_frames(all, "x"), InputError);
+namespace {
+// A test scene (tests/support/render_scenes.h) through the real scene file and adapter.
+RenderScene load_test_scene(const std::string& name, uint64_t seed) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("sylva_render_camera_scene_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  LoadedScene ls = load_scene_file(sylva::test::write_scene_dataset(sylva::test::named_scene(name, seed), dir),
+                                   QuadtreeParams{}, 0);
+  std::filesystem::remove_all(dir);
+  return std::move(ls.scene);
 }
+}  // namespace
 
 TEST(render_camera, view_axes_and_reversed_depth) {
   CameraPose p;
@@ -86,7 +83,7 @@ TEST(render_camera, keyframe_file_interpolates_and_reports_errors) {
 }
 
 TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
-  RenderScene scene = make_builtin_scene("builtin:forest-small", 7);
+  RenderScene scene = load_test_scene("forest-small", 7);
   RandomCameraSpec spec;
   spec.margin = 2;
   spec.trunk_clearance = 0.5;
@@ -109,7 +106,7 @@ TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
 // The scene box also holds edge trees' crowns and terrain skirts: cameras stay over the
 // ground (shrunk by the margin), not beside the terrain looking at the sky.
 TEST(render_camera, random_cameras_stay_over_the_ground) {
-  RenderScene scene = make_builtin_scene("builtin:plane", 1);
+  RenderScene scene = load_test_scene("plane", 1);
   scene.ground.x0 = -10, scene.ground.z0 = -20, scene.ground.dx = 1, scene.ground.dz = 2;
   scene.ground.nx = 21, scene.ground.nz = 21;  // x ∈ [−10, 10], z ∈ [−20, 20]
   scene.ground.heights.assign(21 * 21, 0.0f);
@@ -141,7 +138,7 @@ TEST(render_camera, terrain_ahead_is_the_nearest_edge_across_the_view) {
 // Beyond the terrain's edge the world ends: random cameras look inward far enough that no
 // horizontal direction of the view leaves the terrain within edge_distance.
 TEST(render_camera, random_cameras_see_terrain_up_to_the_edge_distance) {
-  RenderScene scene = make_builtin_scene("builtin:plane", 1);
+  RenderScene scene = load_test_scene("plane", 1);
   scene.ground.x0 = -50, scene.ground.z0 = -50, scene.ground.dx = 5, scene.ground.dz = 5;
   scene.ground.nx = 21, scene.ground.nz = 21;  // x, z ∈ [−50, 50]
   scene.ground.heights.assign(21 * 21, 0.0f);

@@ -8,9 +8,10 @@ using namespace render_test;
 namespace fs = std::filesystem;
 
 namespace {
-const std::string kArgs =
-    "--scene builtin:forest-small --seed 11 --set render.width=160 --set render.height=90 "
-    "--set render.quality=low --frames 1-4 ";
+std::string args() {
+  return "--scene " + scene_file("forest-small", 11) +
+         " --seed 11 --set render.width=160 --set render.height=90 --set render.quality=low --frames 1-4 ";
+}
 
 void expect_same_files(const fs::path& a, const fs::path& b) {
   int n = 0;
@@ -21,11 +22,12 @@ void expect_same_files(const fs::path& a, const fs::path& b) {
     EXPECT_TRUE(read_bytes(e.path()) == read_bytes(b / name)) << name << " differs";
     ++n;
   }
-  EXPECT_EQ(n, 4 * 2 + 2);  // EXR + PNG per frame, cameras.json, classes.json
+  EXPECT_EQ(n, 4 * 2 + 3);  // EXR + PNG per frame, cameras.json, classes.json, the cameras lock
 }
 }  // namespace
 
 TEST(render_determinism, threads_and_chunks_give_identical_bytes) {
+  const std::string kArgs = args();
   fs::path single = fresh_dir("det_single"), chunked = fresh_dir("det_chunked");
   ASSERT_EQ(run_render(kArgs + "-o " + single.string(), "LP_NUM_THREADS=2"), 0);
   ASSERT_EQ(run_render(kArgs + "--chunk 1/2 -o " + chunked.string(), "LP_NUM_THREADS=1"), 0);
@@ -34,6 +36,7 @@ TEST(render_determinism, threads_and_chunks_give_identical_bytes) {
 }
 
 TEST(render_determinism, same_frame_twice_and_current_frames_are_skipped) {
+  const std::string kArgs = args();
   fs::path a = fresh_dir("det_a"), b = fresh_dir("det_b");
   ASSERT_EQ(run_render(kArgs + "-o " + a.string()), 0);
   ASSERT_EQ(run_render(kArgs + "-o " + b.string()), 0);

@@ -43,7 +43,7 @@ const std::string kAllOff =
 
 ExrFrame render(const std::string& name, const std::string& scene, const std::string& args) {
   fs::path dir = fresh_dir(name);
-  int rc = run_render("--scene " + scene + kAllOff + args + " -o " + dir.string(), "", dir / "log.txt");
+  int rc = run_render("--scene " + scene_file(scene) + kAllOff + args + " -o " + dir.string(), "", dir / "log.txt");
   EXPECT_EQ(rc, 0) << read_bytes(dir / "log.txt");
   return read_exr(dir / "frame.0001.exr");
 }
@@ -89,8 +89,8 @@ fs::path write_sun_hdri(const fs::path& file, const glm::dvec3& d) {
 TEST(render_effects, ssao_darkens_a_corner_and_leaves_an_open_plane_unchanged) {
   // looking into the corner of two walls from the open quadrant
   const std::string cam = camera({3.0, 1.6, 3.0}, 225, -15);
-  ExrFrame off = render("ssao_corner_off", "builtin:corner", cam);
-  ExrFrame on = render("ssao_corner_on", "builtin:corner", cam + " --set render.ssao.enabled=true");
+  ExrFrame off = render("ssao_corner_off", "corner", cam);
+  ExrFrame on = render("ssao_corner_on", "corner", cam + " --set render.ssao.enabled=true");
   // the corner edge (x = z = 0) runs vertically through the image centre
   int darker = 0, total = 0;
   double worst_gain = 0;
@@ -108,8 +108,8 @@ TEST(render_effects, ssao_darkens_a_corner_and_leaves_an_open_plane_unchanged) {
 
   // an open plane seen from above: no occluder within the radius anywhere
   const std::string pcam = camera({0.0, 2.0, 0.0}, 30, -35);
-  ExrFrame poff = render("ssao_plane_off", "builtin:plane", pcam);
-  ExrFrame pon = render("ssao_plane_on", "builtin:plane", pcam + " --set render.ssao.enabled=true "
+  ExrFrame poff = render("ssao_plane_off", "plane", pcam);
+  ExrFrame pon = render("ssao_plane_on", "plane", pcam + " --set render.ssao.enabled=true "
                                                               "--set render.ssao.kernel_size=64");
   int ground = 0, bad = 0, wx = 0, wy = 0;
   double worst = 0;
@@ -128,14 +128,14 @@ TEST(render_effects, ssao_darkens_a_corner_and_leaves_an_open_plane_unchanged) {
 
 TEST(render_effects, ssao_kernel_beyond_the_buffer_is_an_input_error) {
   fs::path dir = fresh_dir("ssao_kernel");
-  EXPECT_EQ(run_render("--scene builtin:plane --set render.ssao.enabled=true --set render.ssao.kernel_size=129" +
+  EXPECT_EQ(run_render("--scene " + scene_file("plane") + " --set render.ssao.enabled=true --set render.ssao.kernel_size=129" +
                            camera({0, 2, 0}, 0, -30) + " -o " + (dir / "out").string(), "", dir / "log.txt"), 2)
       << read_bytes(dir / "log.txt");
   EXPECT_NE(read_bytes(dir / "log.txt").find("kernel_size"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "out" / "frame.0001.exr"));
   // the largest supported kernel renders
   fs::path ok = fresh_dir("ssao_kernel_max");
-  EXPECT_EQ(run_render("--scene builtin:corner --set render.ssao.enabled=true --set render.ssao.kernel_size=128" +
+  EXPECT_EQ(run_render("--scene " + scene_file("corner") + " --set render.ssao.enabled=true --set render.ssao.kernel_size=128" +
                            camera({3, 1.6, 3}, 225, -15) + " -o " + ok.string(), "", ok / "log.txt"), 0)
       << read_bytes(ok / "log.txt");
 }
@@ -150,8 +150,8 @@ TEST(render_effects, translucency_brightens_a_back_lit_leaf_only) {
   const std::string on = " --set render.translucency.enabled=true";
   const int x0 = kW / 2 - 3, y0 = kH / 2 - 3, x1 = kW / 2 + 3, y1 = kH / 2 + 3;
 
-  ExrFrame back_off = render("tl_back_off", "builtin:leaf", cam + sun(behind));
-  ExrFrame back_on = render("tl_back_on", "builtin:leaf", cam + sun(behind) + on);
+  ExrFrame back_off = render("tl_back_off", "leaf", cam + sun(behind));
+  ExrFrame back_on = render("tl_back_on", "leaf", cam + sun(behind) + on);
   ASSERT_EQ(back_on.cls[back_on.at(kW / 2, kH / 2)], 3u) << "leaf class at the centre";
   const double b0 = mean_lum(back_off, x0, y0, x1, y1), b1 = mean_lum(back_on, x0, y0, x1, y1);
   EXPECT_GT(b1, b0 * 1.2) << "back-lit: " << b0 << " -> " << b1;
@@ -163,13 +163,13 @@ TEST(render_effects, translucency_brightens_a_back_lit_leaf_only) {
   const double expected = 0.1 * std::sqrt(3 / (2 * kPi)) * tau * cd * sun_lum;
   EXPECT_NEAR(b1 - b0, expected, 0.15 * expected);
 
-  ExrFrame front_off = render("tl_front_off", "builtin:leaf", cam + sun(front));
-  ExrFrame front_on = render("tl_front_on", "builtin:leaf", cam + sun(front) + on);
+  ExrFrame front_off = render("tl_front_off", "leaf", cam + sun(front));
+  ExrFrame front_on = render("tl_front_on", "leaf", cam + sun(front) + on);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) EXPECT_EQ(lum(front_on, x, y), lum(front_off, x, y)) << "front-lit";
 
-  ExrFrame shade_off = render("tl_shade_off", "builtin:leaf-shadowed", cam + sun(behind));
-  ExrFrame shade_on = render("tl_shade_on", "builtin:leaf-shadowed", cam + sun(behind) + on);
+  ExrFrame shade_off = render("tl_shade_off", "leaf-shadowed", cam + sun(behind));
+  ExrFrame shade_on = render("tl_shade_on", "leaf-shadowed", cam + sun(behind) + on);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) EXPECT_NEAR(lum(shade_on, x, y), lum(shade_off, x, y), 1e-4) << "in shadow";
 }
@@ -184,8 +184,8 @@ TEST(render_effects, scattering_brightens_towards_a_sun_in_front_only) {
     const glm::dvec3 d = direction(12, 45);
     const std::string sky = " --set render.hdri=" + write_sun_hdri(dir / "front.exr", d).string() +
                             " --set render.sun.from_hdri=true";
-    ExrFrame off = render("scatter_front_off", "builtin:plane", cam + sky);
-    ExrFrame f = render("scatter_front_on", "builtin:plane", cam + sky + on);
+    ExrFrame off = render("scatter_front_off", "plane", cam + sky);
+    ExrFrame f = render("scatter_front_on", "plane", cam + sky + on);
     // the sun: the brightest pixel without scattering
     int sx = 0, sy = 0;
     for (int y = 0; y < kH; ++y)
@@ -211,8 +211,8 @@ TEST(render_effects, scattering_brightens_towards_a_sun_in_front_only) {
     const glm::dvec3 d = direction(192, 45);  // behind the camera
     const std::string sky = " --set render.hdri=" + write_sun_hdri(dir / "behind.exr", d).string() +
                             " --set render.sun.from_hdri=true";
-    ExrFrame off = render("scatter_behind_off", "builtin:plane", cam + sky);
-    ExrFrame f = render("scatter_behind_on", "builtin:plane", cam + sky + on);
+    ExrFrame off = render("scatter_behind_off", "plane", cam + sky);
+    ExrFrame f = render("scatter_behind_on", "plane", cam + sky + on);
     for (size_t i = 0; i < f.rgba.size(); ++i) ASSERT_EQ(f.rgba[i], off.rgba[i]) << "sun behind: no rays";
   }
 }
@@ -223,8 +223,8 @@ TEST(render_effects, scattering_brightens_towards_a_sun_in_front_only) {
 // near terrain, inside the ramp's start (0.6 x cover_distance), is unchanged to the bit.
 TEST(render_effects, ground_tint_colours_only_the_terrain_beyond_the_cover) {
   const std::string cam = camera({-12, 1.6, -12}, 45, -20) + " --set render.cover_distance=6";
-  ExrFrame bare = render("tint_off", "builtin:forest-small", cam + " --set render.cover_tint=0");
-  ExrFrame tinted = render("tint_on", "builtin:forest-small", cam + " --set render.cover_tint=1");
+  ExrFrame bare = render("tint_off", "forest-small", cam + " --set render.cover_tint=0");
+  ExrFrame tinted = render("tint_on", "forest-small", cam + " --set render.cover_tint=1");
   ASSERT_EQ(bare.rgba.size(), tinted.rgba.size());
   auto green_share = [](const ExrFrame& f, size_t i) {
     const float* p = &f.rgba[i * 4];
@@ -253,7 +253,7 @@ TEST(render_effects, ground_tint_colours_only_the_terrain_beyond_the_cover) {
   EXPECT_GT(g_tinted, g_bare + 0.02) << "far terrain takes the (green) cover's colour";
   // A scene without ground cover has nothing to take the colour of: the tint changes nothing.
   const std::string plane = camera({0, 1.7, 0}, 0, -10);
-  ExrFrame a = render("tint_plane_off", "builtin:plane", plane + " --set render.cover_tint=0");
-  ExrFrame b = render("tint_plane_on", "builtin:plane", plane + " --set render.cover_tint=1");
+  ExrFrame a = render("tint_plane_off", "plane", plane + " --set render.cover_tint=0");
+  ExrFrame b = render("tint_plane_on", "plane", plane + " --set render.cover_tint=1");
   ASSERT_EQ(a.rgba, b.rgba);
 }

@@ -3,13 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <unistd.h>
 
-#include "stages/render/builtin_scenes.h"
 #include "stages/render/environment.h"
 #include "stages/render/gl_context.h"
 #include "stages/render/renderer.h"
+#include "stages/render/scene_adapter.h"
+#include "tests/support/render_scenes.h"
 
 using namespace sylva::render;
 
@@ -33,11 +35,17 @@ TEST(render_gl, no_errors_no_memory_growth_over_200_frames_and_repeatable) {
   set_gl_checks(true);  // every pass throws on a GL error
   GlContext gl(Backend::kOsmesa);
   EXPECT_NE(gl.version().find("4.5"), std::string::npos) << gl.version();
-  RenderScene scene = make_builtin_scene("builtin:forest-small", 3);
+  // the small test forest through the real scene file, adapter and quadtree visibility
+  const auto dir = std::filesystem::temp_directory_path() / ("sylva_render_gl_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  LoadedScene loaded = load_scene_file(
+      sylva::test::write_scene_dataset(sylva::test::named_scene("forest-small", 3), dir), sylva::QuadtreeParams{}, 0);
+  std::filesystem::remove_all(dir);
+  const RenderScene& scene = loaded.scene;
   sylva::RenderParams params;
   params.width = 64, params.height = 36, params.quality = "low", params.shadow_map_size = 512;
   RenderSettings settings = RenderSettings::from(params);
-  Renderer renderer(settings, scene, gradient_sky());
+  Renderer renderer(settings, scene, gradient_sky(), loaded.visibility.get());
   RandomCameraSpec spec;
   spec.margin = 2;
   FrameImage img, first;

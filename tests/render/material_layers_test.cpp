@@ -51,7 +51,7 @@ void write_set(const fs::path& dir, const std::vector<nlohmann::json>& materials
   std::ofstream(dir / "materials.json") << root.dump(2);
 }
 
-// A leaf set for builtin:leaf (its slot is "leaf", no species): grey albedo, a translucency
+// A leaf set for the leaf test scene (its slot is "leaf", no species): grey albedo, a translucency
 // colour map and a constant HL2 map of value `hl2` (0..255).
 fs::path leaf_set(const std::string& name, int tr, int tg, int tb, int hl2) {
   fs::path dir = fresh_dir(name);
@@ -156,7 +156,7 @@ TEST(render_material_layers, a_missing_map_is_an_io_error) {
 TEST(render_material_layers, leaf_translucency_uses_the_colour_and_hl2_maps) {
   const int w = 96, h = 64;
   const std::string args =
-      " --scene builtin:leaf --set render.width=96 --set render.height=64 --set render.camera.mode=fixed"
+      " --scene " + scene_file("leaf") + " --set render.width=96 --set render.height=64 --set render.camera.mode=fixed"
       " --set 'render.camera.start_position=[0, 2, -2.5]' --set render.camera.start_yaw=0"
       " --set render.camera.start_pitch=0 --set 'render.sun_direction=[0, 0.5, 1]'"
       " --set render.ssao.enabled=false --set render.scattering.enabled=false --set render.preview=false";

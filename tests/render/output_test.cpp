@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "render_helpers.h"
@@ -38,7 +39,7 @@ TEST(render_output, tone_mapping_of_a_constant_sky_equals_the_formula) {
   const float sky[3] = {0.8f, 0.25f, 3.5f};
   write_constant_hdri(dir / "constant.exr", sky[0], sky[1], sky[2]);
   const double exposure = 0.75, gamma = 2.2;
-  ASSERT_EQ(run_render("--scene builtin:plane " + kSmall +
+  ASSERT_EQ(run_render("--scene " + scene_file("plane") + " " + kSmall +
                            "--set render.camera.mode=fixed --set render.camera.start_pitch=80 "
                            // the scattering term adds light to the sky: this checks the tone map
                            "--set render.scattering.enabled=false "
@@ -66,7 +67,8 @@ TEST(render_output, tone_mapping_of_a_constant_sky_equals_the_formula) {
 
 TEST(render_output, exrheader_and_oiiotool_read_the_documented_channels) {
   fs::path dir = fresh_dir("tools");
-  ASSERT_EQ(run_render("--scene builtin:forest-small " + kSmall + "--frames 2-3 --seed 5 -o " + dir.string(),
+  ASSERT_EQ(run_render("--scene " + scene_file("forest-small", 5) + " " + kSmall + "--frames 2-3 --seed 5 -o " +
+                           dir.string(),
                        "", dir / "log.txt"), 0)
       << read_bytes(dir / "log.txt");
   for (const char* name : {"frame.0002.exr", "frame.0003.exr"}) {
@@ -129,9 +131,28 @@ TEST(render_output, exrheader_and_oiiotool_read_the_documented_channels) {
 
 TEST(render_output, invalid_input_exits_2_and_writes_nothing) {
   fs::path dir = fresh_dir("invalid");
-  EXPECT_EQ(run_render("--scene builtin:nowhere -o " + (dir / "a").string()), 2);
+  const std::string plane = scene_file("plane");
+  std::FILE* junk = std::fopen((dir / "junk.sylvascene").c_str(), "wb");
+  std::fputs("not a scene\n", junk);
+  std::fclose(junk);
+  EXPECT_EQ(run_render("--scene " + (dir / "junk.sylvascene").string() + " -o " + (dir / "a").string()), 2);
   EXPECT_EQ(run_render("--set render.quality=medium -o " + (dir / "b").string()), 2);
-  EXPECT_EQ(run_render("--scene builtin:plane --frames 3-1 -o " + (dir / "c").string()), 2);
-  EXPECT_EQ(run_render("--scene builtin:plane --set render.hdri=/nonexistent.exr -o " + (dir / "d").string()), 3);
-  for (const char* d : {"a", "b", "c", "d"}) EXPECT_FALSE(fs::exists(dir / d)) << d;
+  EXPECT_EQ(run_render("--scene " + plane + " --frames 3-1 -o " + (dir / "c").string()), 2);
+  EXPECT_EQ(run_render("--scene " + plane + " --set render.hdri=/nonexistent.exr -o " + (dir / "d").string()), 3);
+  EXPECT_EQ(run_render("-o " + (dir / "e").string()), 2);  // no scene
+  EXPECT_EQ(run_render("--scene " + plane + " --frames 1-4 --chunk 3/2 -o " + (dir / "f").string()), 2);
+  // a material set naming a map outside its folder (issue 15, defect 6)
+  fs::create_directories(dir / "set");
+  std::FILE* set = std::fopen((dir / "set/materials.json").c_str(), "wb");
+  std::fputs("{\"sylva_materials\": 1, \"materials\": [{\"name\": \"terrain\", \"kind\": \"terrain\", "
+             "\"width\": 4, \"height\": 4, \"tileable\": true, \"maps\": {\"albedo\": \"../../../etc/passwd\"}, "
+             "\"base_color_factor\": [1, 1, 1, 1], \"metallic_factor\": 0, \"roughness_factor\": 1, "
+             "\"alpha_mode\": \"OPAQUE\", \"alpha_cutoff\": 0.5, \"double_sided\": false, \"specular\": 0, "
+             "\"translucency_factor\": 0}]}\n", set);
+  std::fclose(set);
+  EXPECT_EQ(run_render("--scene " + plane + " --materials " + (dir / "set/materials.json").string() + " -o " +
+                           (dir / "g").string(), "", dir / "g.log"), 2);
+  EXPECT_NE(read_bytes(dir / "g.log").find("materials.json"), std::string::npos) << read_bytes(dir / "g.log");
+  EXPECT_NE(read_bytes(dir / "g.log").find("'terrain'"), std::string::npos) << read_bytes(dir / "g.log");
+  for (const char* d : {"a", "b", "c", "d", "e", "f", "g"}) EXPECT_FALSE(fs::exists(dir / d)) << d;
 }

@@ -8,10 +8,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "tests/support/render_scenes.h"
 #include "tests/support/run_command.h"
 
 namespace render_test {
@@ -28,6 +30,15 @@ fs::path fresh_dir(const std::string& name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
+}
+
+std::string scene_file(const std::string& name, uint64_t seed) {
+  static std::map<std::pair<std::string, uint64_t>, std::string> written;
+  auto it = written.find({name, seed});
+  if (it != written.end()) return it->second;
+  const fs::path dir = fresh_dir("scene_" + name + "_" + std::to_string(seed));
+  const fs::path file = sylva::test::write_scene_dataset(sylva::test::named_scene(name, seed), dir);
+  return written[{name, seed}] = file.string();
 }
 
 int run_render(const std::string& args, const std::string& env, const fs::path& log) {

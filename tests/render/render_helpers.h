@@ -10,6 +10,10 @@ namespace render_test {
 
 std::filesystem::path bin_dir();
 std::filesystem::path fresh_dir(const std::string& name);
+// The test scene `name` (tests/support/render_scenes.h: plane, trunk, corner, leaf,
+// leaf-shadowed, forest-small, ...) written as a real dataset (scene file + meshes), once
+// per test process and seed; returns the scene file, for `sylva-render --scene`.
+std::string scene_file(const std::string& name, uint64_t seed = 1);
 // Runs `sylva-render <args>` with extra environment assignments ("LP_NUM_THREADS=1");
 // returns the exit code. Output goes to <dir>/log.txt when `log` is given.
 int run_render(const std::string& args, const std::string& env = "", const std::filesystem::path& log = {});

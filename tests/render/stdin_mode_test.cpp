@@ -74,7 +74,7 @@ glm::dvec3 position(const nlohmann::json& j) {
 TEST(render_stdin_mode, poses_move_as_commanded_and_eof_exits_0) {
   fs::path dir = fresh_dir("stdin");
   Child c;
-  c.start({(bin_dir() / "sylva-render").string(), "--stdin", "--scene", "builtin:forest-small",
+  c.start({(bin_dir() / "sylva-render").string(), "--stdin", "--scene", scene_file("forest-small"),
            "--set", "render.width=96", "--set", "render.height=54", "--set", "render.quality=low",
            "--set", "render.camera.move_step=0.5", "-q", "--log-level", "error", "-o", dir.string()});
   nlohmann::json first = c.read_line();  // frame 1 at the start pose, before any input
@@ -114,7 +114,7 @@ TEST(render_stdin_mode, poses_move_as_commanded_and_eof_exits_0) {
 TEST(render_stdin_mode, x_exits_without_a_frame) {
   fs::path dir = fresh_dir("stdin_x");
   Child c;
-  c.start({(bin_dir() / "sylva-render").string(), "--stdin", "--scene", "builtin:plane",
+  c.start({(bin_dir() / "sylva-render").string(), "--stdin", "--scene", scene_file("plane"),
            "--set", "render.width=32", "--set", "render.height=18", "-q", "--log-level", "error",
            "-o", dir.string()});
   ASSERT_FALSE(c.read_line().is_null());

@@ -6,7 +6,9 @@ set -e
 bin="${1:?build dir}/bin/sylva-render"
 here=$(cd "$(dirname "$0")" && pwd)
 tmp=$(mktemp -d)
-view="--scene builtin:forest-small --set render.width=480 --set render.height=270 \
+# the small synthetic forest of the tests (tests/support/render_scenes.h) as a real scene
+"$1/bin/sylva_test_scene" forest-small "$tmp/scene" 1 >/dev/null
+view="--scene $tmp/scene/quadtree/scene.sylvascene --set render.width=480 --set render.height=270 \
  --set render.camera.mode=fixed --set render.camera.start_position=[-9,1.2,-9] \
  --set render.camera.start_yaw=40 --set render.camera.start_pitch=12 \
  --set render.sun_direction=[0.45,0.35,0.8]"
