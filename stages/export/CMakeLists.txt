@@ -3,11 +3,9 @@ find_package(ZLIB REQUIRED)
 
 add_library(sylva_export STATIC
   codecs.cpp
-  demo_scene.cpp
   export.cpp
   export_scene.cpp
   scene_adapter.cpp
-  scene_file.cpp
   stage.cpp
   view_server.cpp
 )
@@ -15,7 +13,8 @@ add_library(sylva::export ALIAS sylva_export)
 target_include_directories(sylva_export PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sylva_export
   PUBLIC sylva::core sylva::formats sylva::recipe
-  PRIVATE sylva::scene sylva::materials draco::draco meshoptimizer::meshoptimizer ZLIB::ZLIB sylva::warnings)
+  PRIVATE sylva::scene sylva::materials sylva::dataset draco::draco meshoptimizer::meshoptimizer
+          sylva::warnings)
 
 add_executable(sylva-export main.cpp)
 target_link_libraries(sylva-export PRIVATE sylva::export CLI11::CLI11 sylva::warnings)

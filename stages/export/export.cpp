@@ -14,11 +14,17 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
+#include "pipeline/dataset/layout.h"
 #include "sylva/version.h"
 #include "stages/export/codecs.h"
 
 namespace sylva::exporter {
 namespace {
+
+// A per-tile file beside forest.glb: "tiles/<level>/<x>/<y>.glb" (the tileset's URIs).
+std::string tile_file(int level, int x, int y) {
+  return "tiles/" + std::to_string(level) + "/" + std::to_string(x) + "/" + std::to_string(y) + ".glb";
+}
 
 using json = nlohmann::json;
 
@@ -701,8 +707,7 @@ TiledExport export_tiles(const ExportScene& scene, const ExportParams& params) {
       ExportStats st;
       TileFile f;
       f.level = level, f.x = x, f.y = y;
-      f.path = "tiles/" + std::to_string(level) + "/" + std::to_string(x) + "/" +
-               std::to_string(y) + ".glb";
+      f.path = tile_file(level, x, y);
       f.bytes = assemble(scene, params, pool, s, st);
       f.instances = count;
       has[static_cast<size_t>(y)][static_cast<size_t>(x)] = true;
@@ -728,8 +733,7 @@ TiledExport export_tiles(const ExportScene& scene, const ExportParams& params) {
     json t = {{"boundingVolume", {{"box", {cx, -cz, cy, hx, 0, 0, 0, hz, 0, 0, 0, hy}}}},
               {"geometricError", l == level ? 0.0 : diag / double(1 << (l + 1))}};
     if (l == level) {
-      t["content"] = {{"uri", "tiles/" + std::to_string(level) + "/" + std::to_string(x) + "/" +
-                                  std::to_string(y) + ".glb"}};
+      t["content"] = {{"uri", tile_file(level, x, y)}};
     } else {
       json children = json::array();
       for (int dy = 0; dy < 2; ++dy)
@@ -770,7 +774,7 @@ ExportStats write_export(const ExportScene& scene, const ExportParams& params,
       std::filesystem::create_directories(p.parent_path());
       write_file_atomic(p, f.bytes);
     }
-    write_file_atomic(dir / "tileset.json", tiled.tileset_json);
+    write_file_atomic(dir / dataset::kTilesetName, tiled.tileset_json);
   }
   return stats;
 }

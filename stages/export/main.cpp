@@ -22,8 +22,7 @@ int main(int argc, char** argv) {
   int tiles = -1;
   auto add_export_options = [&](CLI::App& a, bool need_scene) {
     a.add_option("--recipe", recipe, "recipe or recipe.lock.yaml (section `export`)");
-    auto* s = a.add_option("--scene", scene,
-                           "quadtree/scene.sylvascene, or an export scene (scene.yaml, FORMATS.md)");
+    auto* s = a.add_option("--scene", scene, "the scene of sylva-quadtree (quadtree/scene.sylvascene)");
     a.add_option("--materials", materials, "materials.json (default: ../materials/ beside the scene; none = neutral materials)");
     if (need_scene) s->required();
     a.add_option("--compression", compression, "none | draco | meshopt (overrides export.compression)");
@@ -31,16 +30,6 @@ int main(int argc, char** argv) {
     a.add_option("--tiles", tiles, "also write tiles/ + tileset.json at this quadtree level (0 = off)");
   };
   add_export_options(app, false);
-
-  DemoOptions demo;
-  std::string demo_dir;
-  CLI::App* demo_cmd = app.add_subcommand("demo", "write a synthetic forest scene and export it");
-  demo_cmd->add_option("DIR", demo_dir, "output folder (DIR/scene/, DIR/export/forest.glb)")->required();
-  demo_cmd->add_option("--scale", demo.scale, "default | tiny");
-  demo_cmd->add_option("--seed", demo.seed, "random seed of the synthetic scene");
-  demo_cmd->add_option("--compression", compression, "none | draco | meshopt");
-  demo_cmd->add_flag("--no-instancing", run.no_instancing, "one node per instance");
-  demo_cmd->add_option("--tiles", tiles, "quadtree level of per-tile files (0 = off)");
 
   ViewOptions view;
   std::string dataset, viewer_dir;
@@ -63,14 +52,10 @@ int main(int argc, char** argv) {
       const char* env = std::getenv("SYLVA_VIEWER_DIR");
       view.viewer_dir = !viewer_dir.empty() ? viewer_dir : env ? env : SYLVA_VIEWER_DIR;
       serve_viewer(view);
-    } else if (*demo_cmd) {
-      demo.dir = demo_dir;
-      demo.run = run;
-      run_demo(demo);
     } else {
       if (scene.empty())
         throw sylva::InputError(sylva::SourceLoc{"--scene"},
-                                "an export scene is required (or use `demo` / `view`)");
+                                "a scene is required (quadtree/scene.sylvascene), or use `view`");
       sylva::exporter::run(run);
     }
   });

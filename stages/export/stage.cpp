@@ -2,12 +2,11 @@
 
 #include <iostream>
 
-#include "pipeline/core/hash.h"
 #include "pipeline/core/log.h"
+#include "pipeline/dataset/layout.h"
+#include "pipeline/dataset/resolve.h"
 #include "pipeline/recipe/recipe.h"
-#include "stages/export/demo_scene.h"
 #include "stages/export/scene_adapter.h"
-#include "stages/export/scene_file.h"
 
 namespace sylva::exporter {
 
@@ -56,30 +55,27 @@ void report(const ExportStats& s, const std::filesystem::path& out) {
 
 std::string recipe_hash(const RunOptions& o) {
   if (o.recipe.empty()) return "";
-  LoadedRecipe r = load_recipe(o.recipe, o.sets);
-  return hash_text(params::canonical_text(r.recipe)).hex().substr(0, 16);
+  return dataset::recipe_hash(load_recipe(o.recipe, o.sets));
 }
 
 ExportScene load_scene(const RunOptions& o) {
   if (!std::filesystem::is_regular_file(o.scene))
     throw IoError("cannot read scene '" + o.scene.string() + "'");
-  ExportScene scene;
-  if (is_quadtree_scene(o.scene)) {
-    // "none": neutral materials on purpose (the driver without a materials node), so that a
-    // set an earlier run left beside the scene is not used behind the fingerprint's back
-    const bool none = o.materials == "none";
-    std::filesystem::path materials = none ? std::filesystem::path() : o.materials;
-    const std::filesystem::path beside = o.scene.parent_path() / ".." / "materials" / "materials.json";
-    if (!none && materials.empty() && std::filesystem::exists(beside)) materials = beside;
-    if (none)
-      log::info("--materials none: neutral materials");
-    else if (materials.empty())
-      log::warn("no materials.json given (--materials) or found at ", beside.string(),
-                "; using neutral materials");
-    scene = from_quadtree_scene(scene::read_scene_file(o.scene), o.scene.parent_path(), materials);
-  } else {
-    scene = read_scene_file(o.scene);
-  }
+  if (!is_quadtree_scene(o.scene))
+    throw InputError(SourceLoc{o.scene.string()},
+                     "not a scene of sylva-quadtree (" + dataset::scene_path() + ")");
+  // "none": neutral materials on purpose (the driver without a materials node), so that a
+  // set an earlier run left beside the scene is not used behind the fingerprint's back
+  const bool none = o.materials == "none";
+  std::filesystem::path materials = none ? std::filesystem::path() : o.materials;
+  const std::filesystem::path beside = o.scene.parent_path() / ".." / dataset::material_set_path();
+  if (!none && materials.empty() && std::filesystem::exists(beside)) materials = beside;
+  if (none)
+    log::info("--materials none: neutral materials");
+  else if (materials.empty())
+    log::warn("no ", dataset::kMaterialSetName, " given (--materials) or found at ",
+              beside.lexically_normal().string(), "; using neutral materials");
+  ExportScene scene = from_quadtree_scene(scene::read_scene_file(o.scene), o.scene.parent_path(), materials);
   const std::string h = recipe_hash(o);
   if (!h.empty()) scene.recipe_hash = h;
   return scene;
@@ -92,21 +88,6 @@ ExportStats run(const RunOptions& o) {
   const ExportScene scene = load_scene(o);
   const ExportStats stats = write_export(scene, params, o.out);
   report(stats, o.out);
-  return stats;
-}
-
-ExportStats run_demo(DemoOptions o) {
-  const ExportParams params = resolve_params(o.run);
-  DemoSpec spec = o.scale == "tiny" ? tiny_demo() : default_demo();
-  if (o.scale != "tiny" && o.scale != "default")
-    throw InputError(SourceLoc{"--scale"}, "expected default|tiny, found '" + o.scale + "'");
-  spec.seed = o.seed;
-  const std::filesystem::path scene_file = o.dir / "scene" / "scene.yaml";
-  const ExportScene scene = make_demo_scene(spec, o.dir / "scene" / "textures");
-  write_scene_file(scene, scene_file);
-  const std::filesystem::path out = o.run.out.empty() ? o.dir / "export" / "forest.glb" : o.run.out;
-  const ExportStats stats = write_export(scene, params, out);
-  report(stats, out);
   return stats;
 }
 

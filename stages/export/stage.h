@@ -1,9 +1,7 @@
 #pragma once
 // sylva-export's commands, called by the thin main.cpp (and by tests).
 //
-//   export   --scene scene.yaml [--recipe R] [--set export.k=v] -o forest.glb
-//   demo     writes a synthetic scene (scene.yaml + meshes) and exports it: benchmark and
-//            viewer demo while pipeline/scene is not available
+//   export   --scene quadtree/scene.sylvascene [--recipe R] [--set export.k=v] -o forest.glb
 //   view     serves DATASET/export/forest.glb and the walk-through page on 127.0.0.1
 
 #include <cstdint>
@@ -20,7 +18,7 @@ namespace sylva::exporter {
 struct RunOptions {
   std::filesystem::path recipe;  // recipe or recipe.lock.yaml; empty = defaults
   std::vector<std::string> sets;  // --set export.key=value
-  std::filesystem::path scene;   // quadtree/scene.sylvascene or an export scene (scene_file.h)
+  std::filesystem::path scene;   // quadtree/scene.sylvascene of sylva-quadtree
   std::filesystem::path materials;  // materials.json for a quadtree scene (empty = look beside, "none" = neutral)
   std::filesystem::path out;     // forest.glb
   // Command-line shortcuts that win over the recipe:
@@ -31,19 +29,13 @@ struct RunOptions {
 
 // Resolves the parameters (recipe → --set → shortcuts) and validates them.
 ExportParams resolve_params(const RunOptions& options);
-// The recipe's content hash (provenance in asset.generator), "" without a recipe.
+// The recipe's content hash (dataset::recipe_hash: the same wherever the recipe, its files
+// and the dataset are; provenance in asset.generator), "" without a recipe.
 std::string recipe_hash(const RunOptions& options);
-// Reads either kind of scene (detected from the file's first bytes).
+// Reads the scene and the material set (options.materials, else the dataset's
+// materials/materials.json beside the scene's folder when there is one, "none" = neutral).
 ExportScene load_scene(const RunOptions& options);
 ExportStats run(const RunOptions& options);
-
-struct DemoOptions {
-  std::filesystem::path dir;  // dataset-like folder: DIR/scene/..., DIR/export/forest.glb
-  std::string scale = "default";  // default | tiny
-  uint64_t seed = 1;
-  RunOptions run;  // out defaults to DIR/export/forest.glb, scene to DIR/scene/scene.yaml
-};
-ExportStats run_demo(DemoOptions options);
 
 struct ViewOptions {
   std::filesystem::path dataset;     // serves DATASET/export/forest.glb

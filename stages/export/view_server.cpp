@@ -17,6 +17,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
+#include "pipeline/dataset/layout.h"
 #include "stages/export/stage.h"
 
 namespace sylva::exporter {
@@ -44,7 +45,7 @@ fs::path resolve(const std::string& target, const ViewOptions& o) {
     return {};
   if (path == "/" || path == "/index.html") return o.viewer_dir / "index.html";
   if (path == "/viewer.js") return o.viewer_dir / "viewer.js";
-  if (path == "/forest.glb") return o.dataset / "export" / "forest.glb";
+  if (path == "/forest.glb") return o.dataset / dataset::forest_path();
   if (path.rfind("/three/", 0) == 0) return o.viewer_dir / "node_modules" / "three" / path.substr(7);
   return {};
 }
@@ -105,7 +106,7 @@ void handle(int fd, const ViewOptions& o) {
 }  // namespace
 
 void serve_viewer(const ViewOptions& o) {
-  const fs::path glb = o.dataset / "export" / "forest.glb";
+  const fs::path glb = o.dataset / dataset::forest_path();
   if (!fs::is_regular_file(glb))
     throw InputError(SourceLoc{glb.string()}, "no exported forest here; run sylva-export first");
   if (!fs::is_regular_file(o.viewer_dir / "index.html"))

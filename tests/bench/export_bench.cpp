@@ -1,5 +1,7 @@
 // sylva-export on the default-scale synthetic forest (5 species × 3 LODs of 150k/50k/17k
-// vertices, 100 trees, 64 terrain tiles, 150k grass): file size and time of the
+// vertices, 100 trees, 64 terrain tiles, 150k grass; tests/support/demo_forest.h, written as a
+// real dataset by the sylva_test_scene tool beside this executable and read back through the
+// exporter's scene reader): file size and time of the
 // uncompressed, Draco and meshopt exports, 1 vs 2 threads, against `gltf-transform draco`
 // run on our uncompressed file with the same quantisation (14/10/12, generic 10, speed 5),
 // all in one run. Medians of `kRuns` repetitions.
@@ -20,8 +22,8 @@
 #include <tbb/global_control.h>
 
 #include "pipeline/core/atomic_file.h"
-#include "stages/export/demo_scene.h"
 #include "stages/export/export.h"
+#include "stages/export/stage.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -96,7 +98,15 @@ int main(int argc, char** argv) {
   const fs::path dir = fs::temp_directory_path() / ("sylva_export_bench_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const auto t0 = std::chrono::steady_clock::now();
-  const ExportScene scene = make_demo_scene(default_demo(), dir / "textures");
+  const fs::path tool = fs::path(argv[0]).parent_path() / "sylva_test_scene";
+  const std::string write = "'" + tool.string() + "' demo '" + (dir / "dataset").string() + "' >/dev/null";
+  if (std::system(write.c_str()) != 0) {
+    std::fprintf(stderr, "export_bench: %s failed (build the sylva_test_scene target)\n", write.c_str());
+    return 1;
+  }
+  RunOptions scene_options;
+  scene_options.scene = dir / "dataset/quadtree/scene.sylvascene";
+  const ExportScene scene = load_scene(scene_options);
   size_t vertices = 0;
   for (const PooledModel& m : scene.models)
     for (const Mesh& l : m.lods) vertices += l.vertex_count();

@@ -1,6 +1,10 @@
+# Test scenes in the real formats (tests/support: the demo forest as a dataset).
+if(NOT TARGET sylva_test_scenes)
+  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_BINARY_DIR}/tests/support)
+endif()
 sylva_add_test(export_tests
   SOURCES export_test.cpp scene_adapter_test.cpp
-  LIBS sylva::export sylva::scene draco::draco meshoptimizer::meshoptimizer TBB::tbb)
+  LIBS sylva::export sylva::scene sylva_test_demo draco::draco meshoptimizer::meshoptimizer TBB::tbb)
 add_dependencies(export_tests sylva-export)
 
 # Real clients (gltf-validator, glTF-Transform, three.js in headless Chromium). Needs
@@ -10,7 +14,8 @@ add_dependencies(export_tests sylva-export)
 find_program(SYLVA_NODE node)
 if(SYLVA_NODE)
   add_test(NAME export_clients
-           COMMAND ${SYLVA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client_checks.js $<TARGET_FILE:sylva-export>)
+           COMMAND ${SYLVA_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/client_checks.js $<TARGET_FILE:sylva-export>
+                   "" $<TARGET_FILE:sylva_test_scene>)
   set_tests_properties(export_clients PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 # The same real clients on what the default recipe makes: `sylva run recipes/default.yaml`

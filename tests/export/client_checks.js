@@ -6,7 +6,9 @@
 //   3. three.js (GLTFLoader + DRACOLoader + meshopt) in headless Chromium, through
 //      `sylva-export view`: the number of InstancedMesh objects and their instance counts,
 //      every instance drawn at exactly one LOD, a non-empty screenshot.
-//   node client_checks.js SYLVA_EXPORT [WORK_DIR]
+//   node client_checks.js SYLVA_EXPORT [WORK_DIR] [SYLVA_TEST_SCENE]
+// The synthetic demo forest is written as a real dataset (scene file, meshes, materials) by
+// the tests' sylva_test_scene tool (default: beside SYLVA_EXPORT) and exported from there.
 // With SYLVA_CLIENT_DATASET=DIR the same checks run on DIR/export/forest.glb (a dataset the
 // driver made, e.g. from recipes/default.yaml) instead of the synthetic demo scenes.
 // Exits 77 (ctest: skipped) when the npm packages are not installed.
@@ -34,6 +36,7 @@ if (!fs.existsSync(process.env.SYLVA_CHROMIUM || '/usr/bin/chromium')) {
 
 const exe = process.argv[2];
 const work = process.argv[3] || fs.mkdtempSync(path.join(os.tmpdir(), 'sylva-export-clients-'));
+const sceneTool = process.argv[4] || path.join(path.dirname(exe), 'sylva_test_scene');
 let failures = 0, passes = 0;
 function check(cond, what) {
   if (cond) { passes++; console.log(`ok   ${what}`); } else { failures++; console.log(`FAIL ${what}`); }
@@ -81,7 +84,9 @@ const files = dataset ? [path.join(dirOf('dataset'), 'export/forest.glb')] : [];
 for (const [mode, args] of Object.entries(modes)) {
   const dir = path.join(work, mode);
   fs.rmSync(dir, { recursive: true, force: true });
-  execFileSync(exe, ['demo', dir, '--scale', 'tiny', '-q', ...args], { stdio: 'inherit' });
+  execFileSync(sceneTool, ['demo-tiny', dir], { stdio: 'ignore' });
+  execFileSync(exe, ['--scene', path.join(dir, 'quadtree/scene.sylvascene'), '-o',
+                     path.join(dir, 'export/forest.glb'), '-q', ...args], { stdio: 'inherit' });
   files.push(path.join(dir, 'export/forest.glb'));
   if (mode === 'tiles')
     for (const x of fs.readdirSync(path.join(dir, 'export/tiles/1')))

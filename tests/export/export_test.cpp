@@ -15,17 +15,20 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
-#include "stages/export/demo_scene.h"
+#include "pipeline/scene/scene.h"
 #include "stages/export/export.h"
-#include "stages/export/scene_file.h"
 #include "stages/export/stage.h"
 #include "sylva/version.h"
+#include "tests/support/demo_forest.h"
 
 namespace sylva::exporter {
 namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
+using test::DemoSpec;
+using test::make_demo_scene;
+using test::tiny_demo;
 
 // ---- helpers -----------------------------------------------------------------------------
 
@@ -574,33 +577,74 @@ TEST(export_tiles, EveryInstanceInExactlyOneTile) {
 
 // ---- scene file and errors ---------------------------------------------------------------
 
-TEST(export_scene_file, RoundTripGivesTheSameExport) {
+// The demo forest written as a real dataset (scene file, .glb meshes, materials.json) and
+// read back through the scene adapter: the same forest, every mesh lossless.
+TEST(export_scene_file, TheDemoThroughTheRealSceneFileIsTheSameForest) {
   const fs::path dir = temp_dir("scenefile");
-  write_scene_file(tiny_scene(), dir / "scene.yaml");
-  const ExportScene back = read_scene_file(dir / "scene.yaml");
-  EXPECT_EQ(back.instance_count(), tiny_scene().instance_count());
-  ExportScene a = tiny_scene();
-  // Texture paths differ in spelling only; compare the exports.
-  EXPECT_EQ(export_glb(back, params_with("draco")).size(), export_glb(a, params_with("draco")).size());
-  EXPECT_EQ(export_glb(back, params_with("none")), export_glb(a, params_with("none")));
+  RunOptions o;
+  o.scene = test::write_demo_dataset(tiny_demo(), dir);
+  const ExportScene back = load_scene(o);  // materials found at ../materials/materials.json
+  const ExportScene& a = tiny_scene();
+  EXPECT_EQ(back.instance_count(), a.instance_count());
+  EXPECT_EQ(back.plant_count(), a.plant_count());
+  EXPECT_EQ(back.terrain.size(), a.terrain.size());
+  ASSERT_EQ(back.models.size(), a.models.size());
+  for (size_t m = 0; m < a.models.size(); ++m) {
+    ASSERT_EQ(back.models[m].lods.size(), a.models[m].lods.size());
+    for (size_t l = 0; l < a.models[m].lods.size(); ++l)
+      for (size_t p = 0; p < a.models[m].lods[l].primitives.size(); ++p) {
+        const MeshPrimitive& x = a.models[m].lods[l].primitives[p];
+        const MeshPrimitive& y = back.models[m].lods[l].primitives.at(p);
+        EXPECT_TRUE(x.positions == y.positions && x.normals == y.normals && x.uvs == y.uvs &&
+                    x.indices == y.indices)
+            << "model " << m << " LOD " << l << " primitive " << p << " is not lossless";
+      }
+  }
+  std::multiset<uint32_t> ids_a, ids_b;
+  for (const InstanceGroup& g : a.groups)
+    for (const PlantInfo& p : g.plants) ids_a.insert(p.plant_id);
+  for (const InstanceGroup& g : back.groups)
+    for (const PlantInfo& p : g.plants) ids_b.insert(p.plant_id);
+  EXPECT_EQ(ids_a, ids_b);
+  for (const char* slot : {"bark", "leaf", "grass", "terrain"}) {
+    ASSERT_TRUE(back.materials.count(slot)) << slot;
+    EXPECT_EQ(back.materials.at(slot).alpha_mask, a.materials.at(slot).alpha_mask) << slot;
+    EXPECT_EQ(read_file(back.materials.at(slot).base_color_texture),
+              read_file(a.materials.at(slot).base_color_texture)) << slot;
+  }
+  // and it exports: every plant once, the textures embedded
+  const Glb g = parse_glb(export_glb(back, params_with("draco")));
+  EXPECT_EQ(g.doc["asset"]["extras"]["plants"], a.plant_count());
+  EXPECT_EQ(g.doc["images"].size(), 4u);
   fs::remove_all(dir);
 }
 
-TEST(export_scene_file, BadCsvNamesFileLineAndColumn) {
-  const fs::path dir = temp_dir("badcsv");
-  write_scene_file(tiny_scene(), dir / "scene.yaml");
-  std::string csv = read_file(dir / "groups/0.csv");
-  csv += "1,2,x,0,0,0,1,1,1,1,99,oak,3,1,4,5\n";
-  write_file_atomic(dir / "groups/0.csv", csv);
+TEST(export_scene_file, DamagedSceneOrMissingMeshNamesTheFile) {
+  const fs::path dir = temp_dir("badscene");
+  RunOptions o;
+  o.scene = test::write_demo_dataset(tiny_demo(), dir);
+  const std::string bytes = read_file(o.scene);
+  write_file_atomic(o.scene, bytes.substr(0, bytes.size() / 2));
   try {
-    read_scene_file(dir / "scene.yaml");
+    load_scene(o);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    const std::string m = e.what();
-    const size_t lines = static_cast<size_t>(std::count(csv.begin(), csv.end(), '\n'));
-    EXPECT_NE(m.find("0.csv:" + std::to_string(lines) + ":5"), std::string::npos) << m;
-    EXPECT_NE(m.find("expected a number"), std::string::npos) << m;
+    EXPECT_NE(std::string(e.what()).find("scene.sylvascene"), std::string::npos) << e.what();
   }
+  write_file_atomic(o.scene, bytes);
+  const scene::Scene s = scene::read_scene_file(o.scene);
+  const fs::path mesh = o.scene.parent_path() / s.models[0].lods[0];
+  fs::remove(mesh);
+  try {
+    load_scene(o);
+    FAIL() << "expected IoError";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(mesh.filename().string()), std::string::npos) << e.what();
+  }
+  // the scene.yaml stopgap is gone: a file that is not a quadtree scene is invalid input
+  write_file_atomic(dir / "scene.yaml", "sylva_export_scene: 1\n");
+  o.scene = dir / "scene.yaml";
+  EXPECT_THROW(load_scene(o), InputError);
   fs::remove_all(dir);
 }
 
@@ -646,31 +690,93 @@ TEST(export_errors, MissingTextureIsAnIoErrorAndNothingIsWritten) {
 
 // ---- the executable ----------------------------------------------------------------------
 
-int run_exe(const std::string& args) {
+std::string exe_path() {
   const char* bin = std::getenv("SYLVA_BIN_DIR");
-  const std::string exe = std::string(bin ? bin : SYLVA_BINARY_DIR "/bin") + "/sylva-export";
-  const int rc = std::system((exe + " " + args + " -q 2>/dev/null >/dev/null").c_str());
+  return std::string(bin ? bin : SYLVA_BINARY_DIR "/bin") + "/sylva-export";
+}
+
+int run_exe(const std::string& args) {
+  const int rc = std::system((exe_path() + " " + args + " -q 2>/dev/null >/dev/null").c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
 TEST(export_cli, ExportsASceneFileAndMapsErrorsToExitCodes) {
   const fs::path dir = temp_dir("cli");
-  write_scene_file(tiny_scene(), dir / "scene/scene.yaml");
-  const std::string scene = (dir / "scene/scene.yaml").string();
+  const std::string scene = test::write_demo_dataset(tiny_demo(), dir / "dataset").string();
   EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "a/forest.glb").string() + " --threads 1"), 0);
   EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "b/forest.glb").string() + " --threads 2"), 0);
   EXPECT_EQ(read_file(dir / "a/forest.glb"), read_file(dir / "b/forest.glb"));
   EXPECT_EQ(parse_glb(read_file(dir / "a/forest.glb")).doc["asset"]["extras"]["plants"],
             tiny_scene().plant_count());
-  // Bad codec → 2, nothing written; unreadable scene → 3.
+  // Bad codec → 2, nothing written; unreadable scene → 3; not a scene → 2.
   EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "c/forest.glb").string() + " --compression zip"), 2);
   EXPECT_FALSE(fs::exists(dir / "c/forest.glb"));
-  EXPECT_EQ(run_exe("--scene " + (dir / "missing.yaml").string() + " -o " + (dir / "d.glb").string()), 3);
+  EXPECT_EQ(run_exe("--scene " + (dir / "missing.sylvascene").string() + " -o " + (dir / "d.glb").string()), 3);
+  write_file_atomic(dir / "scene.yaml", "sylva_export_scene: 1\n");
+  EXPECT_EQ(run_exe("--scene " + (dir / "scene.yaml").string() + " -o " + (dir / "e.glb").string()), 2);
+  EXPECT_FALSE(fs::exists(dir / "e.glb"));
+  // the demo subcommand left the production exporter
+  EXPECT_EQ(run_exe("demo " + (dir / "demo").string()), 2);
   // --tiles writes tileset.json and tiles beside forest.glb.
   EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "t/forest.glb").string() + " --tiles 1"), 0);
   EXPECT_TRUE(fs::exists(dir / "t/tileset.json"));
   EXPECT_TRUE(fs::exists(dir / "t/tiles/1"));
   fs::remove_all(dir);
+}
+
+// A materials.json naming a map outside its folder (../../../etc/passwd, an absolute path)
+// is invalid input (issue 15, defect 6): exit 2 naming the file and the entry, no output.
+TEST(export_cli, MaterialMapsOutsideTheDatasetAreRefused) {
+  const fs::path dir = temp_dir("escape");
+  const std::string scene = test::write_demo_dataset(tiny_demo(), dir / "dataset").string();
+  const fs::path set = dir / "dataset/materials/materials.json";
+  const std::string good = read_file(set);
+  for (const std::string& evil : {"../../../etc/passwd", "/etc/passwd", "../../escape.png"}) {
+    std::string bad = good;
+    const std::string from = "\"bark_albedo.png\"";
+    bad.replace(bad.find(from), from.size(), "\"" + evil + "\"");
+    write_file_atomic(set, bad);
+    std::string log;
+    const std::string cmd = exe_path() + " --scene " + scene + " -o " + (dir / "out/forest.glb").string() + " 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) log.append(buf, n);
+    const int st = ::pclose(p);
+    EXPECT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 2) << evil << "\n" << log;
+    EXPECT_NE(log.find("materials.json"), std::string::npos) << log;
+    EXPECT_NE(log.find("'bark'"), std::string::npos) << "the entry is named: " << log;
+    EXPECT_FALSE(fs::exists(dir / "out/forest.glb")) << evil;
+  }
+  fs::remove_all(dir);
+}
+
+// The same recipe and scene in two datasets at different depths (the recipe naming its sky
+// by a relative path that differs, as lock files the driver rebased do) give the same
+// forest.glb, which names no folder of this machine (issue 15, defect 9).
+TEST(export_cli, TheSameInputsAnywhereGiveTheSameBytes) {
+  const fs::path root = temp_dir("relocation");
+  fs::create_directories(root / "skies");
+  fs::copy_file(fs::path(SYLVA_SOURCE_DIR) / "recipes/hdri/forest.exr", root / "skies/forest.exr");
+  std::vector<std::string> glbs;
+  for (const auto& [sub, sky] : {std::pair<std::string, std::string>{"ref", "../skies/forest.exr"},
+                                 {"b/c/X", "../../../skies/forest.exr"}}) {
+    const fs::path d = root / sub;
+    test::write_demo_dataset(tiny_demo(), d);
+    write_file_atomic(d / "recipe.lock.yaml", "sylva_recipe: 1\nname: " + fs::path(sub).filename().string() +
+                                                  "\nseed: 4\nrender:\n  hdri: " + sky + "\n");
+    const std::string cmd = "cd " + d.string() + " && " + exe_path() +
+                            " --recipe recipe.lock.yaml --scene quadtree/scene.sylvascene -o export/forest.glb -q";
+    const int st = std::system(cmd.c_str());
+    ASSERT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 0) << cmd;
+    glbs.push_back(read_file(d / "export/forest.glb"));
+  }
+  EXPECT_TRUE(glbs[0] == glbs[1]) << "forest.glb depends on where the dataset is";
+  const json doc = parse_glb(glbs[0]).doc;
+  EXPECT_EQ(doc["asset"]["extras"]["recipe_hash"].get<std::string>().size(), 32u);
+  for (const std::string& abs : {root.string(), std::string(SYLVA_SOURCE_DIR), fs::temp_directory_path().string() + "/"})
+    EXPECT_EQ(glbs[0].find(abs), std::string::npos) << "forest.glb holds " << abs;
+  fs::remove_all(root);
 }
 
 }  // namespace

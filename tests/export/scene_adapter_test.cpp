@@ -8,15 +8,17 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/scene/scene.h"
-#include "stages/export/demo_scene.h"
 #include "stages/export/export.h"
 #include "stages/export/scene_adapter.h"
 #include "stages/export/stage.h"
+#include "tests/support/demo_forest.h"
 
 namespace sylva::exporter {
 namespace {
 
 namespace fs = std::filesystem;
+using test::make_demo_scene;
+using test::tiny_demo;
 
 // A depth-1 scene (5 nodes, 4 leaves) with 2 tree LODs, 1 cover model, 6 trees and 10
 // cover instances, its files under dir/quadtree (meshes) and dir/materials.
@@ -77,10 +79,11 @@ fs::path write_quadtree_dataset(const fs::path& dir) {
                     {"alpha_mode", mask ? "MASK" : "OPAQUE"}, {"alpha_cutoff", 0.5}, {"double_sided", mask},
                     {"specular", 0.04}, {"translucency_factor", 0.1}});
   };
-  entry("bark_oak", "bark", "bark.png", false);
-  entry("grass", "grass", "grass.png", true);
-  entry("leaf_oak", "leaf", "leaf.png", true);
-  entry("terrain", "terrain", "terrain.png", false);
+  // the demo's textures (tests/support/demo_forest.h)
+  entry("bark_oak", "bark", "bark_albedo.png", false);
+  entry("grass", "grass", "grass_albedo.png", true);
+  entry("leaf_oak", "leaf", "leaf_albedo.png", true);
+  entry("terrain", "terrain", "terrain_albedo.png", false);
   write_file_atomic(dir / "materials/materials.json",
                     nlohmann::json({{"sylva_materials", 1}, {"materials", mats}}).dump(1));
   return dir / "quadtree/scene.sylvascene";
