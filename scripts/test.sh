@@ -49,16 +49,18 @@ export NO_COLOR=1 FORCE_COLOR=0
 # ---- unit, stage, end-to-end and validator tests
 ctest --test-dir build --output-on-failure -j "$(nproc)" "$@"
 
-# ---- fuzzing: every libFuzzer target for a few seconds (a crash fails the run)
+# ---- fuzzing: every libFuzzer target for a few seconds (a crash, hang or OOM fails the run)
+# One target per parser and reader (tests/fuzz/README.md); the reproducers of past findings
+# (tests/fuzz/regressions/) replay first. The build holds only what the targets need.
 FUZZ_SECONDS=${SYLVA_FUZZ_SECONDS:-10}
 if [ "$#" -eq 0 ] && [ "$FUZZ_SECONDS" != 0 ]; then
   if command -v clang++ >/dev/null 2>&1; then
     if [ ! -f build-fuzz/build.ninja ]; then
       CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-        -DSYLVA_BUILD_FUZZ=ON -DSYLVA_ONLY="lsystem;fuzz" -DSYLVA_BUILD_BENCH=OFF >/dev/null
+        -DSYLVA_BUILD_FUZZ=ON -DSYLVA_ONLY="lsystem;materials;fuzz" -DSYLVA_BUILD_BENCH=OFF >/dev/null
     fi
-    cmake --build build-fuzz --target fuzz_lsystem_grammar fuzz_lsystem_rule fuzz_module_string \
-      -j "$(nproc)"
+    # shellcheck disable=SC2046
+    cmake --build build-fuzz --target $(tests/fuzz/run_fuzzers.sh --list) -j "$(nproc)"
     tests/fuzz/run_fuzzers.sh build-fuzz "$FUZZ_SECONDS"
   else
     echo "fuzz: SKIPPED (clang++ not available)"

@@ -1,0 +1,3 @@
+sylva_recipe: 1
+name: fuzz
+include: base.yaml
