@@ -2,10 +2,19 @@
 // a valid-looking one (found by fuzz_sizes_table; tests/fuzz/regressions/).
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
 #include "pipeline/core/error.h"
+#include "pipeline/formats/mesh_glb.h"
 #include "pipeline/formats/sizes_table.h"
+#include "tests/formats/golden_values.h"
 
 using namespace sylva;
 
@@ -24,4 +33,33 @@ TEST(formats_limits, sizes_table_stage_beyond_int_is_refused) {
   EXPECT_THROW(decode_sizes_csv(kSizesHeader + "2147483647,5,0.05,0.75,0.6,0.75,2.5,2.6\n"
                                                "0,5,0.05,0.75,0.6,0.75,2.5,2.6\n", "s.csv", "oak"),
                InputError);
+}
+
+// A Sylva mesh is self-contained (FORMATS.md: lossless .glb, buffer in the GLB's BIN chunk).
+// A buffer (or image) URI naming a file outside it must be refused, not read: a dataset's
+// mesh would otherwise make a stage read any file of the machine, or block forever on a FIFO.
+TEST(formats_limits, mesh_glb_external_buffer_uri_is_refused) {
+  const std::string glb = encode_mesh_glb(golden::mesh_v1());
+  uint32_t json_len = 0, bin_len = 0;
+  std::memcpy(&json_len, glb.data() + 12, 4);
+  std::memcpy(&bin_len, glb.data() + 20 + json_len, 4);
+  const std::string bin = glb.substr(28 + json_len, bin_len);
+  const auto dir = std::filesystem::temp_directory_path() / ("sylva-limits-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto external = dir / "outside.bin";
+  std::ofstream(external, std::ios::binary).write(bin.data(), static_cast<std::streamsize>(bin.size()));
+  // The same mesh with its buffer moved out of the file, into `external`.
+  nlohmann::json j = nlohmann::json::parse(glb.substr(20, json_len));
+  j["buffers"] = nlohmann::json::array({{{"byteLength", bin.size()}, {"uri", external.string()}}});
+  std::string js = j.dump();
+  while (js.size() % 4) js += ' ';
+  std::string out(12, '\0');
+  auto put32 = [&](uint32_t v, size_t at) { std::memcpy(out.data() + at, &v, 4); };
+  put32(0x46546C67, 0), put32(2, 4);
+  out += std::string(8, '\0');
+  put32(static_cast<uint32_t>(js.size()), 12), put32(0x4E4F534A, 16);
+  out += js;
+  put32(static_cast<uint32_t>(out.size()), 8);
+  EXPECT_THROW(decode_mesh_glb(out, "external.glb"), InputError);
+  std::filesystem::remove_all(dir);
 }
