@@ -9,6 +9,7 @@
 #define XXH_INLINE_ALL
 #include <xxhash.h>
 
+#include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/rng.h"
 
@@ -34,6 +35,7 @@ Hash128 hash_text(std::string_view text) {
 uint64_t hash64(std::string_view text) { return XXH3_64bits(text.data(), text.size()); }
 
 Hash128 hash_file(const std::filesystem::path& path) {
+  require_regular_file(path);  // a FIFO would block the read forever
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot read '" + path.string() + "' to hash it");
   XXH3_state_t* st = XXH3_createState();

@@ -86,6 +86,7 @@ void write_exr(const Image& image, const std::filesystem::path& file) {
 }
 
 Image read_image(const std::filesystem::path& file, bool decode_srgb) {
+  require_regular_file(file);  // OIIO would block on a FIFO
   auto in = OIIO::ImageInput::open(file.string());
   if (!in) throw IoError("cannot read the image " + file.string() + ": " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();

@@ -8,7 +8,7 @@ add_library(sylva_ecosystem STATIC
 add_library(sylva::ecosystem ALIAS sylva_ecosystem)
 target_link_libraries(sylva_ecosystem
   PUBLIC sylva::core sylva::formats sylva::recipe
-  PRIVATE sylva::terrain_query OpenImageIO::OpenImageIO TBB::tbb sylva::warnings)
+  PRIVATE sylva::dataset sylva::terrain_query OpenImageIO::OpenImageIO TBB::tbb sylva::warnings)
 
 add_executable(sylva-ecosystem main.cpp)
 target_link_libraries(sylva-ecosystem PRIVATE sylva::ecosystem CLI11::CLI11 sylva::warnings)

@@ -15,6 +15,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/text.h"
+#include "pipeline/dataset/layout.h"
 #include "pipeline/recipe/recipe.h"
 #include "pipeline/terrain/heightfield.h"
 #include "sylva/version.h"
@@ -88,7 +89,7 @@ SimulationInput load_input(const Options& o) {
                                              "': min_elevation is above max_elevation");
     fs::path file;
     if (auto it = o.sizes.find(sp.name); it != o.sizes.end()) file = it->second;
-    else if (!o.mesh_dir.empty()) file = o.mesh_dir / sp.name / "sizes.csv";
+    else if (!o.mesh_dir.empty()) file = o.mesh_dir / sp.name / dataset::kSizesName;
     else {
       sink.error(SourceLoc{recipe_name},
                  "no sizes table for species '" + sp.name + "': pass --sizes " + sp.name +
@@ -133,24 +134,33 @@ Outputs summarise(const SimulationInput& in, const SimulationResult& res) {
   return o;
 }
 
-std::string plants_csv(const SimulationInput& in, const std::vector<PlantRecord>& plants) {
-  std::string s =
-      "id,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,"
-      "crown_radius,crown_bottom,crown_top,trunk_radius\n";
-  s.reserve(plants.size() * 160 + s.size());
+std::vector<PlantRow> plant_rows(const SimulationInput& in, const std::vector<PlantRecord>& plants) {
+  std::vector<PlantRow> rows;
+  rows.reserve(plants.size());
   for (const PlantRecord& p : plants) {
-    s += std::to_string(p.state.id);
-    s += ',';
-    s += in.species[static_cast<size_t>(p.state.species)].name;
-    for (double v : {p.state.x, p.y, p.state.z}) s += ',', append_double(s, v);
-    s += ',' + std::to_string(p.state.age) + ',' + std::to_string(p.instance.growth_stage) + ',' +
-         std::to_string(p.instance.iterations) + ',' + std::to_string(p.variant);
-    for (double v : {p.instance.scale, p.yaw, p.viability, p.mask.height, p.mask.canopy_radius,
-                     p.mask.canopy_bottom, p.mask.canopy_top, p.mask.trunk_radius})
-      s += ',', append_double(s, v);
-    s += '\n';
+    PlantRow r;
+    r.id = static_cast<uint32_t>(p.state.id);
+    r.species = in.species[static_cast<size_t>(p.state.species)].name;
+    r.x = p.state.x, r.y = p.y, r.z = p.state.z;
+    r.age = p.state.age;
+    r.growth_stage = p.instance.growth_stage;
+    r.iterations = p.instance.iterations;
+    r.variant = p.variant;
+    r.scale = p.instance.scale;
+    r.yaw = p.yaw;
+    r.viability = p.viability;
+    r.height = p.mask.height;
+    r.crown_radius = p.mask.canopy_radius;
+    r.crown_bottom = p.mask.canopy_bottom;
+    r.crown_top = p.mask.canopy_top;
+    r.trunk_radius = p.mask.trunk_radius;
+    rows.push_back(std::move(r));
   }
-  return s;
+  return rows;
+}
+
+std::string plants_csv(const SimulationInput& in, const std::vector<PlantRecord>& plants) {
+  return format_plants_csv(plant_rows(in, plants));
 }
 
 std::array<uint8_t, 3> species_colour(size_t s) {
@@ -350,10 +360,10 @@ void write_outputs(const fs::path& dir, const SimulationInput& in, const Simulat
   const int size = in.params.map_size;
   std::vector<uint8_t> map0 = render_map(in, o.initial, size);
   std::vector<uint8_t> map1 = render_map(in, o.final, size);
-  write_png(dir / "map_initial.png", map0, size);
-  write_png(dir / "map.png", map1, size);
-  write_file_atomic(dir / "stats.json", json);
-  write_file_atomic(dir / "plants.csv", csv);
+  write_png(dir / dataset::kInitialMapName, map0, size);
+  write_png(dir / dataset::kMapName, map1, size);
+  write_file_atomic(dir / dataset::kStatsName, json);
+  write_file_atomic(dir / dataset::kPlantsName, csv);
 }
 
 void run(const Options& options) {

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/formats/plants_csv.h"
 #include "stages/ecosystem/simulation.h"
 #include "stages/ecosystem/statistics.h"
 
@@ -43,6 +44,8 @@ struct Outputs {
 };
 Outputs summarise(const SimulationInput& in, const SimulationResult& result);
 
+// The rows of plants.csv (pipeline/formats/plants_csv.h) and the file text.
+std::vector<PlantRow> plant_rows(const SimulationInput& in, const std::vector<PlantRecord>& plants);
 std::string plants_csv(const SimulationInput& in, const std::vector<PlantRecord>& plants);
 std::string stats_json(const SimulationInput& in, const SimulationResult& result,
                        const Outputs& outputs);

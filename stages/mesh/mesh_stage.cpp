@@ -6,6 +6,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/rng.h"
+#include "pipeline/dataset/layout.h"
 #include "stages/mesh/tree_sizes.h"
 
 namespace sylva::mesh {
@@ -108,13 +109,6 @@ TreeModel make_tree(const Species& species, const ModuleString& modules, uint64_
   return t;
 }
 
-std::string lod_file_name(int s, int v, int lod) {
-  return "s" + std::to_string(s) + "_v" + std::to_string(v) + "_lod" + std::to_string(lod) + ".glb";
-}
-std::string counts_file_name(int s, int v) {
-  return "s" + std::to_string(s) + "_v" + std::to_string(v) + ".json";
-}
-
 void run_mesh(const MeshCommand& c) {
   Species species = load_species(c.species_file);
   check_stage(species, c.growth_stage);
@@ -142,16 +136,16 @@ void run_mesh(const MeshCommand& c) {
   j["lods"] = nlohmann::json::array();
   for (int l = 0; l < kLodCount; ++l) {
     nlohmann::json e = counts_json(t.counts[static_cast<size_t>(l)]);
-    e["file"] = lod_file_name(c.growth_stage, c.variant, l);
+    e["file"] = dataset::lod_mesh_name(c.growth_stage, c.variant, l);
     j["lods"].push_back(e);
   }
   std::error_code ec;
   std::filesystem::create_directories(c.out_dir, ec);
   if (ec) throw IoError("cannot create output folder '" + c.out_dir.string() + "': " + ec.message());
   for (int l = 0; l < kLodCount; ++l)
-    write_file_atomic(c.out_dir / lod_file_name(c.growth_stage, c.variant, l),
+    write_file_atomic(c.out_dir / dataset::lod_mesh_name(c.growth_stage, c.variant, l),
                       bytes[static_cast<size_t>(l)]);
-  write_file_atomic(c.out_dir / counts_file_name(c.growth_stage, c.variant), j.dump(2) + "\n");
+  write_file_atomic(c.out_dir / dataset::model_counts_name(c.growth_stage, c.variant), j.dump(2) + "\n");
   log::info(species.name, " stage ", c.growth_stage, " variant ", c.variant, ": ",
             t.counts[0].branch_vertices + t.counts[0].canopy_vertices, " / ",
             t.counts[1].branch_vertices + t.counts[1].canopy_vertices, " / ",

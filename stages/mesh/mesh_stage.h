@@ -56,9 +56,7 @@ struct SizesCommand {
   std::filesystem::path out;  // sizes.csv
 };
 
-// Output file names of a node.
-std::string lod_file_name(int growth_stage, int variant, int lod);
-std::string counts_file_name(int growth_stage, int variant);
+// Output file names of a node: dataset::lod_mesh_name, dataset::model_counts_name.
 
 void run_mesh(const MeshCommand& c);
 void run_sizes(const SizesCommand& c);

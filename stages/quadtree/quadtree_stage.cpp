@@ -11,8 +11,10 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/text.h"
+#include "pipeline/dataset/layout.h"
 #include "pipeline/formats/instance_list.h"
 #include "pipeline/formats/mesh_glb.h"
+#include "pipeline/formats/plants_csv.h"
 #include "pipeline/recipe/recipe.h"
 #include "pipeline/terrain/heightfield.h"
 #include "pipeline/terrain/quadtree_grid.h"
@@ -21,69 +23,6 @@ namespace sylva::quadtree {
 
 namespace fs = std::filesystem;
 using scene::Aabb;
-
-std::vector<PlantRow> parse_plants_csv(const std::string& text, const std::string& name) {
-  std::vector<std::string> lines = split(text, '\n');
-  if (lines.empty() || trim(lines[0]).empty())
-    throw InputError(SourceLoc{name, 1, 1}, "empty plant list (expected a header line)");
-  std::vector<std::string> head = split(trim(lines[0]), ',');
-  DiagnosticSink sink;
-  auto col = [&](const char* c) -> size_t {
-    auto it = std::find(head.begin(), head.end(), c);
-    if (it == head.end()) {
-      sink.error(SourceLoc{name, 1, 1}, std::string("missing column '") + c + "'");
-      return 0;
-    }
-    return static_cast<size_t>(it - head.begin());
-  };
-  size_t c_id = col("id"), c_sp = col("species"), c_x = col("x"), c_y = col("y"), c_z = col("z"),
-         c_age = col("age"), c_g = col("growth_stage"), c_v = col("variant"),
-         c_s = col("scale"), c_yaw = col("yaw"), c_h = col("height"),
-         c_r = col("crown_radius");
-  sink.throw_if_any();
-  std::vector<PlantRow> out;
-  for (size_t l = 1; l < lines.size(); ++l) {
-    std::string line = trim(lines[l]);
-    if (line.empty()) continue;
-    std::vector<std::string> f = split(line, ',');
-    SourceLoc loc{name, static_cast<int>(l + 1), 1};
-    if (f.size() != head.size()) {
-      sink.error(loc, std::to_string(f.size()) + " fields, the header has " + std::to_string(head.size()));
-      continue;
-    }
-    auto num = [&](size_t c) {
-      auto v = parse_double(f[c]);
-      if (!v || !std::isfinite(*v)) {
-        sink.error(loc, "column '" + head[c] + "': '" + f[c] + "' is not a finite number");
-        return 0.0;
-      }
-      return *v;
-    };
-    auto integer = [&](size_t c) {
-      auto v = parse_int(f[c]);
-      if (!v || *v < 0 || *v > INT32_MAX) {
-        sink.error(loc, "column '" + head[c] + "': '" + f[c] + "' is not a non-negative integer");
-        return int64_t{0};
-      }
-      return static_cast<int64_t>(*v);
-    };
-    PlantRow p;
-    p.id = static_cast<uint32_t>(integer(c_id));
-    p.species = f[c_sp];
-    p.x = num(c_x), p.y = num(c_y), p.z = num(c_z);
-    p.age = num(c_age);
-    p.growth_stage = static_cast<int>(integer(c_g));
-    p.variant = static_cast<int>(integer(c_v));
-    p.scale = num(c_s);
-    p.yaw = num(c_yaw);
-    p.height = num(c_h);
-    p.crown_radius = num(c_r);
-    if (!(p.scale > 0)) sink.error(loc, "column 'scale' must be positive");
-    out.push_back(std::move(p));
-  }
-  sink.throw_if_any();
-  return out;
-}
 
 namespace {
 
@@ -135,16 +74,16 @@ scene::Scene build(const Options& o) {
   s.nodes.resize(static_cast<size_t>(grid.node_count()));
 
   // ---- terrain: tiles and their height bounds
-  terrain::Heightfield hf = terrain::read_heightmap_exr(o.terrain / "heightmap.exr");
+  terrain::Heightfield hf = terrain::read_heightmap_exr(o.terrain / dataset::kHeightmapName);
   if (std::abs(hf.width() - s.width) > 1e-9 * s.width)
-    throw InputError(SourceLoc{(o.terrain / "heightmap.exr").string()},
+    throw InputError(SourceLoc{(o.terrain / dataset::kHeightmapName).string()},
                      "heightmap width " + format_double(hf.width()) + " m differs from terrain.width " +
                          format_double(s.width) + " m (rerun sylva-terrain with this recipe)");
   double skirt = 0;
   {
     std::error_code ec;
-    if (fs::exists(o.terrain / "terrain.json", ec)) {
-      auto j = nlohmann::json::parse(read_file(o.terrain / "terrain.json"), nullptr, false);
+    if (fs::exists(o.terrain / dataset::kTerrainInfoName, ec)) {
+      auto j = nlohmann::json::parse(read_file(o.terrain / dataset::kTerrainInfoName), nullptr, false);
       // {"tiles": {"skirt_depth": metres, ...}, ...}
       if (j.is_object() && j.contains("tiles") && j["tiles"].is_object() &&
           j["tiles"].contains("skirt_depth") && j["tiles"]["skirt_depth"].is_number())
@@ -172,7 +111,7 @@ scene::Scene build(const Options& o) {
     }
   for (int64_t k = 0; k < grid.node_count(); ++k) {
     terrain::TileKey key = grid.key(k);
-    fs::path tile = o.terrain / "tiles" / (key.name() + ".glb");
+    fs::path tile = o.terrain / dataset::tile_mesh_name(key.name());
     std::error_code ec;
     if (!fs::exists(tile, ec))
       throw InputError(SourceLoc{tile.string()}, "missing terrain tile of node " + key.name() +
@@ -187,7 +126,7 @@ scene::Scene build(const Options& o) {
   for (int j = 0; j < leaves_side; ++j)
     for (int i = 0; i < leaves_side; ++i) {
       terrain::TileKey key{s.depth, i, j};
-      fs::path file = o.terrain / "instances" / (key.name() + ".inst");
+      fs::path file = o.terrain / dataset::tile_instances_name(key.name());
       std::error_code ec;
       if (!fs::exists(file, ec)) continue;
       InstanceList list = read_instance_file(file);
@@ -228,28 +167,25 @@ scene::Scene build(const Options& o) {
   // ---- trees
   std::vector<Aabb> tree_bounds;
   if (!o.plants.empty()) {
-    std::vector<PlantRow> plants = parse_plants_csv(read_file(o.plants), o.plants.string());
-    std::map<std::string, int> variants;
-    for (const auto& sp : r.species) variants[sp.name] = sp.params.growth.variants;
+    PlantsCheck check;
+    check.terrain_width = r.terrain.width;
+    check.species.emplace();
+    for (const auto& sp : r.species) check.species->push_back(sp.name);
+    std::vector<PlantRow> plants = read_plants_csv(o.plants, check);
     std::map<std::tuple<std::string, int, int>, uint32_t> tree_model;
     for (const auto& p : plants) {
       auto key = std::make_tuple(p.species, p.growth_stage, p.variant);
       auto it = tree_model.find(key);
       if (it == tree_model.end()) {
-        if (!variants.count(p.species))
-          throw InputError(SourceLoc{o.plants.string()},
-                           "plant " + std::to_string(p.id) + ": species '" + p.species +
-                               "' is not in the recipe");
         scene::PooledModel pm;
         pm.kind = scene::ModelKind::kTree;
-        std::string stem = "s" + std::to_string(p.growth_stage) + "_v" + std::to_string(p.variant);
-        pm.name = p.species + "/" + stem;
+        pm.name = p.species + "/" + dataset::model_stem(p.growth_stage, p.variant);
         pm.species = p.species;
         pm.growth_stage = p.growth_stage;
         pm.variant = p.variant;
         fs::path last;
-        for (int lod = 0; lod < 3; ++lod) {
-          fs::path f = o.mesh / p.species / (stem + "_lod" + std::to_string(lod) + ".glb");
+        for (int lod = 0; lod < dataset::kTreeLods; ++lod) {
+          fs::path f = o.mesh / p.species / dataset::lod_mesh_name(p.growth_stage, p.variant, lod);
           std::error_code ec;
           if (!fs::exists(f, ec)) {
             if (lod == 0)

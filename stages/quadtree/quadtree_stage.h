@@ -39,19 +39,4 @@ scene::Scene build(const Options& options);
 // build() + atomic write; logs the summary.
 void run(const Options& options);
 
-// One row of plants.csv as the scene needs it.
-struct PlantRow {
-  uint32_t id = 0;
-  std::string species;
-  double x = 0, y = 0, z = 0;
-  double age = 0;
-  int growth_stage = 0;
-  int variant = 0;
-  double scale = 1;
-  double yaw = 0;  // radians about +y
-  double height = 0, crown_radius = 0;
-};
-// Parses plants.csv by its header (extra columns are ignored); InputError with line numbers.
-std::vector<PlantRow> parse_plants_csv(const std::string& text, const std::string& name);
-
 }  // namespace sylva::quadtree

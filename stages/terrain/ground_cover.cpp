@@ -11,11 +11,6 @@
 
 namespace sylva::terrain {
 
-double instance_count(double base_density, double density, double width, int n_types) {
-  if (n_types <= 0) return 0;
-  return base_density * density * width * width / n_types;
-}
-
 std::vector<int64_t> distribute_counts(int64_t total, int64_t tiles, uint64_t key) {
   SYLVA_CHECK(tiles > 0 && total >= 0);
   std::vector<int64_t> counts(static_cast<size_t>(tiles), total / tiles);

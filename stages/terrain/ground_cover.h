@@ -62,8 +62,8 @@ struct CoverType {
   int types_per_tile = 1;
 };
 
-// n_I = d₀·ρ·w²/n_T.
-double instance_count(double base_density, double density, double width, int n_types);
+// n_I = d₀·ρ·w²/n_T is sylva::cover_instance_count (pipeline/recipe/estimates.h): the
+// recipe validation estimates the counts with the same function.
 
 // ⌊total / tiles⌋ each plus one for `total mod tiles` tiles picked by a permutation keyed by
 // `key`. Sums exactly to `total`.

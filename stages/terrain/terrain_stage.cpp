@@ -12,10 +12,15 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
+#include "pipeline/core/path_names.h"
 #include "pipeline/core/progress.h"
 #include "pipeline/core/rng.h"
 #include "pipeline/core/text.h"
+#include "pipeline/dataset/layout.h"
+#include "pipeline/dataset/resolve.h"
 #include "pipeline/formats/mesh_glb.h"
+#include "pipeline/formats/plants_csv.h"
+#include "pipeline/recipe/estimates.h"
 #include "pipeline/recipe/recipe.h"
 #include "stages/terrain/ground_cover.h"
 #include "stages/terrain/model_import.h"
@@ -42,13 +47,6 @@ SourceLoc loc_of(const TerrainInputs& in, const std::string& path) {
   return SourceLoc{in.recipe_name};
 }
 
-bool valid_model_name(const std::string& n) {
-  if (n.empty() || n.size() > 64) return false;
-  for (char c : n)
-    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '_'))
-      return false;
-  return true;
-}
 
 Placement placement_of(double scale, const std::array<double, 2>& sf, double y_offset, double pitch) {
   return {scale, sf[0], sf[1], y_offset, pitch};
@@ -72,10 +70,10 @@ CoverPlan plan_cover(const TerrainParams& p, size_t twig_models) {
     CoverType t;
     t.name = n;
     t.kind = CoverKind::kBillboard;
-    t.requested = instance_count(kBillboardBaseDensity, b->density, w, static_cast<int>(boards.size()));
+    t.requested = cover_instance_count(kBillboardBaseDensity, b->density, w, static_cast<int>(boards.size()));
     t.placement = placement_of(b->scale, b->scale_factor, b->y_offset, b->pitch_variability);
     t.models = {static_cast<uint32_t>(plan.models.size())};
-    plan.models.push_back({0, n, {"ground_cover/" + n + "_lod0.glb", "ground_cover/" + n + "_lod1.glb"}});
+    plan.models.push_back({0, n, {dataset::cover_mesh_name(n, 0), dataset::cover_mesh_name(n, 1)}});
     plan.types.push_back(t);
   }
   if (gc.fallen_leaves.density > 0) {
@@ -83,10 +81,10 @@ CoverPlan plan_cover(const TerrainParams& p, size_t twig_models) {
     CoverType t;
     t.name = "fallen_leaf";
     t.kind = CoverKind::kFallenLeaf;
-    t.requested = instance_count(kFallenLeafBaseDensity, f.density, w, 1);
+    t.requested = cover_instance_count(kFallenLeafBaseDensity, f.density, w, 1);
     t.placement = placement_of(f.scale, f.scale_factor, f.y_offset, f.pitch_variability);
     t.models = {static_cast<uint32_t>(plan.models.size())};
-    plan.models.push_back({1, "fallen_leaf", {"ground_cover/fallen_leaf_lod0.glb"}});
+    plan.models.push_back({1, "fallen_leaf", {dataset::cover_mesh_name("fallen_leaf", 0)}});
     plan.types.push_back(t);
   }
   if (gc.twigs.density > 0 && twig_models > 0) {
@@ -94,14 +92,14 @@ CoverPlan plan_cover(const TerrainParams& p, size_t twig_models) {
     CoverType t;
     t.name = "twig";
     t.kind = CoverKind::kTwig;
-    t.requested = instance_count(kTwigBaseDensity, tw.density, w, 1);
+    t.requested = cover_instance_count(kTwigBaseDensity, tw.density, w, 1);
     // Twig meshes are in metres after prepare_twig(): the instance scale is the factor.
     t.placement = placement_of(1.0, tw.scale_factor, tw.y_offset, tw.pitch_variability);
     t.types_per_tile = tw.types_per_tile;
     for (size_t k = 0; k < twig_models; ++k) {
       t.models.push_back(static_cast<uint32_t>(plan.models.size()));
       const std::string n = "twig" + std::to_string(k);
-      plan.models.push_back({2, n, {"ground_cover/" + n + "_lod0.glb"}});
+      plan.models.push_back({2, n, {dataset::cover_mesh_name(n, 0)}});
     }
     plan.types.push_back(t);
   }
@@ -112,57 +110,22 @@ CoverPlan plan_cover(const TerrainParams& p, size_t twig_models) {
     CoverType t;
     t.name = "model:" + m.name;
     t.kind = CoverKind::kModel;
-    t.requested = instance_count(kModelBaseDensity, m.density, w, n_models);
+    t.requested = cover_instance_count(kModelBaseDensity, m.density, w, n_models);
     t.placement = placement_of(m.scale, m.scale_factor, m.y_offset, m.pitch_variability);
     t.models = {static_cast<uint32_t>(plan.models.size())};
-    plan.models.push_back({3, m.name, {"ground_cover/" + m.name + "_lod0.glb"}});
+    plan.models.push_back({3, m.name, {dataset::cover_mesh_name(m.name, 0)}});
     plan.types.push_back(t);
   }
   for (auto& t : plan.types) t.total = static_cast<int64_t>(std::floor(t.requested));
   return plan;
 }
 
-std::vector<PlantDisc> read_plants(const fs::path& file, double exclusion) {
-  const std::string name = file.generic_string();
-  std::string text = read_file(file);
-  std::vector<std::string> lines = split(text, '\n');
-  if (lines.empty() || trim(lines[0]).empty())
-    throw InputError(SourceLoc{name, 1, 1}, "empty plant list (expected a CSV header with x and z columns)");
-  std::vector<std::string> header = split(trim(lines[0]), ',');
-  int cx = -1, cz = -1, cr = -1;
-  for (size_t k = 0; k < header.size(); ++k) {
-    std::string h = trim(header[k]);
-    if (h == "x") cx = static_cast<int>(k);
-    if (h == "z") cz = static_cast<int>(k);
-    if (h == "trunk_radius") cr = static_cast<int>(k);
-  }
-  if (cx < 0 || cz < 0)
-    throw InputError(SourceLoc{name, 1, 1}, "the header must name columns 'x' and 'z' (found '" + trim(lines[0]) + "')");
+std::vector<PlantDisc> read_plants(const fs::path& file, double exclusion, double terrain_width) {
+  PlantsCheck check;
+  check.terrain_width = terrain_width;
   std::vector<PlantDisc> discs;
-  DiagnosticSink sink;
-  for (size_t ln = 1; ln < lines.size(); ++ln) {
-    std::string line = trim(lines[ln]);
-    if (line.empty() || line[0] == '#') continue;
-    auto f = split(line, ',');
-    auto num = [&](int col, const char* what) -> std::optional<double> {
-      if (col >= static_cast<int>(f.size())) {
-        sink.error(SourceLoc{name, static_cast<int>(ln) + 1, 1}, std::string("missing column '") + what + "'");
-        return std::nullopt;
-      }
-      auto v = parse_double(trim(f[static_cast<size_t>(col)]));
-      if (!v || !std::isfinite(*v)) {
-        sink.error(SourceLoc{name, static_cast<int>(ln) + 1, 1},
-                   std::string("'") + what + "': expected a number, found '" + trim(f[static_cast<size_t>(col)]) + "'");
-        return std::nullopt;
-      }
-      return v;
-    };
-    auto x = num(cx, "x"), z = num(cz, "z");
-    std::optional<double> r = 0.0;
-    if (cr >= 0) r = num(cr, "trunk_radius");
-    if (x && z && r) discs.push_back({{*x, *z}, exclusion + std::max(0.0, *r)});
-  }
-  sink.throw_if_any();
+  for (const PlantRow& p : read_plants_csv(file, check))
+    discs.push_back({{p.x, p.z}, exclusion + p.trunk_radius});
   return discs;
 }
 
@@ -263,9 +226,9 @@ void validate(const TerrainParams& p, const TerrainInputs& in) {
     const auto& m = gc.models[k];
     const std::string key = "terrain.ground_cover.models[" + std::to_string(k) + "]";
     check_sf(key + ".scale_factor", m.scale_factor);
-    if (!valid_model_name(m.name))
-      sink.error(loc_of(in, key + ".name"), "'" + key + ".name': expected a name of letters, digits, '-' or '_' "
-                                                        "(it names ground_cover/<name>_lod0.glb), found '" + m.name + "'");
+    if (std::string why = component_problem(m.name); !why.empty())
+      sink.error(loc_of(in, key + ".name"), "'" + key + ".name': '" + m.name + "' " + why + " (it names " +
+                                                dataset::cover_mesh_name(m.name, 0) + ")");
     else if (m.name.rfind("twig", 0) == 0 || !names.insert(m.name).second)
       sink.error(loc_of(in, key + ".name"), "'" + key + ".name': '" + m.name +
                                                 "' is already used by another ground-cover type");
@@ -317,7 +280,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
     const auto& m = gc.models[k];
     if (m.density <= 0) continue;
     const std::string key = "terrain.ground_cover.models[" + std::to_string(k) + "].path";
-    const fs::path file = in.recipe_dir / m.path;
+    const fs::path file = dataset::resolve_input(in.recipe_dir, m.path, dataset::InputKind::kModel);
     try {
       models.emplace_back(m.name, import_model(file, m.name, m.material));
     } catch (const InputError& e) {
@@ -326,7 +289,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
     }
   }
   ExclusionMap exclusion;
-  if (!in.plants.empty() && gc.trunk_exclusion > 0) exclusion = ExclusionMap(read_plants(in.plants, gc.trunk_exclusion));
+  if (!in.plants.empty() && gc.trunk_exclusion > 0) exclusion = ExclusionMap(read_plants(in.plants, gc.trunk_exclusion, p.width));
   else if (!in.plants.empty()) log::info("--plants given but terrain.ground_cover.trunk_exclusion is 0: no exclusion");
 
   // ---- terrain
@@ -341,10 +304,10 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
   const TileBuilder tiles(layout, hf, noise);
   const QuadtreeGrid& grid = tiles.grid();
 
-  make_dir(out / "tiles");
-  make_dir(out / "ground_cover");
-  make_dir(out / "instances");
-  write_heightmap_exr(out / "heightmap.exr", hf);
+  make_dir(out / dataset::kTilesDir);
+  make_dir(out / dataset::kGroundCoverDir);
+  make_dir(out / dataset::kInstancesDir);
+  write_heightmap_exr(out / dataset::kHeightmapName, hf);
 
   const int64_t node_count = grid.node_count();
   std::vector<int64_t> tile_tris(static_cast<size_t>(node_count));
@@ -355,7 +318,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
         const TileKey key = grid.key(k);
         Mesh m = tiles.build(key);
         tile_tris[static_cast<size_t>(k)] = static_cast<int64_t>(m.triangle_count());
-        write_mesh_glb(out / "tiles" / (key.name() + ".glb"), m);
+        write_mesh_glb(out / dataset::tile_mesh_name(key.name()), m);
         progress.advance();
       }
     });
@@ -366,20 +329,20 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
   const uint64_t mesh_key = derive_key(in.seed, "terrain.ground_cover.mesh");
   std::set<std::string> cover_files;
   auto write_cover = [&](const Mesh& m, const std::string& file) {
-    write_mesh_glb(out / "ground_cover" / file, m);
-    cover_files.insert(file);
+    write_mesh_glb(out / file, m);
+    cover_files.insert(fs::path(file).filename().string());
   };
   for (auto& [n, b] : {std::pair<std::string, const BillboardParams*>{"grass", &gc.grass},
                        {"fern1", &gc.fern1}, {"fern2", &gc.fern2}}) {
     if (b->density <= 0) continue;
     for (int lod = 0; lod < 2; ++lod)
-      write_cover(build_billboard_mesh(n, *b, lod, derive_key(mesh_key, n)), n + "_lod" + std::to_string(lod) + ".glb");
+      write_cover(build_billboard_mesh(n, *b, lod, derive_key(mesh_key, n)), dataset::cover_mesh_name(n, lod));
   }
-  if (gc.fallen_leaves.density > 0) write_cover(build_fallen_leaf_mesh(gc.fallen_leaves), "fallen_leaf_lod0.glb");
-  for (size_t k = 0; k < twigs.size(); ++k) write_cover(twigs[k], "twig" + std::to_string(k) + "_lod0.glb");
+  if (gc.fallen_leaves.density > 0) write_cover(build_fallen_leaf_mesh(gc.fallen_leaves), dataset::cover_mesh_name("fallen_leaf", 0));
+  for (size_t k = 0; k < twigs.size(); ++k) write_cover(twigs[k], dataset::cover_mesh_name("twig" + std::to_string(k), 0));
   for (const auto& [n, im] : models) {
-    write_cover(im.mesh, n + "_lod0.glb");
-    copy_textures(im, out / "ground_cover");
+    write_cover(im.mesh, dataset::cover_mesh_name(n, 0));
+    copy_textures(im, out / dataset::kGroundCoverDir);
   }
 
   // ---- instances per leaf tile
@@ -418,7 +381,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
           dropped[slot] = tp.excluded;
           list.instances.insert(list.instances.end(), tp.instances.begin(), tp.instances.end());
         }
-        write_instance_file(out / "instances" / (key.name() + ".inst"), list, in.format);
+        write_instance_file(out / dataset::tile_instances_name(key.name()), list, in.format);
         progress.advance();
       }
     });
@@ -444,7 +407,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
                       {"vertices_per_side", layout.vertices[static_cast<size_t>(d)]},
                       {"vertices_per_tile", layout.tile_vertex_count(d)},
                       {"vertices", grid.level_count(d) * layout.tile_vertex_count(d)}});
-  summary["tiles"] = {{"folder", "tiles"}, {"levels", levels}, {"total_vertices", layout.total_vertices()},
+  summary["tiles"] = {{"folder", dataset::kTilesDir}, {"levels", levels}, {"total_vertices", layout.total_vertices()},
                       {"total_triangles", total_tris}, {"skirt_depth", tiles.skirt_depth()}};
   nlohmann::json types = nlohmann::json::object();
   int64_t all = 0;
@@ -462,21 +425,23 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
                                  {"requested", plan.types[t].requested}, {"planned", plan.types[t].total},
                                  {"placed", n}, {"excluded", x}, {"meshes", meshes}};
   }
-  summary["ground_cover"] = {{"types", types}, {"instances", all}, {"folder", "instances"},
+  summary["ground_cover"] = {{"types", types}, {"instances", all}, {"folder", dataset::kInstancesDir},
                              {"twigs_skipped", gc.twigs.density > 0 && twigs.empty()}};
   summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
   // ---- remove what an earlier run left and this one did not write
   std::set<std::string> tile_files, inst_files;
-  for (int64_t k = 0; k < node_count; ++k) tile_files.insert(grid.key(k).name() + ".glb");
-  for (int64_t l = 0; l < leaves; ++l) inst_files.insert(grid.key(first_leaf + l).name() + ".inst");
-  remove_stale(out / "tiles", tile_files, ".glb");
-  remove_stale(out / "instances", inst_files, ".inst");
-  remove_stale(out / "ground_cover", cover_files, ".glb");
+  for (int64_t k = 0; k < node_count; ++k)
+    tile_files.insert(fs::path(dataset::tile_mesh_name(grid.key(k).name())).filename().string());
+  for (int64_t l = 0; l < leaves; ++l)
+    inst_files.insert(fs::path(dataset::tile_instances_name(grid.key(first_leaf + l).name())).filename().string());
+  remove_stale(out / dataset::kTilesDir, tile_files, ".glb");
+  remove_stale(out / dataset::kInstancesDir, inst_files, ".inst");
+  remove_stale(out / dataset::kGroundCoverDir, cover_files, ".glb");
 
   nlohmann::json on_disk = summary;
   on_disk.erase("seconds");  // keep terrain.json byte-identical between runs
-  write_file_atomic(out / "terrain.json", on_disk.dump(2) + "\n");
+  write_file_atomic(out / dataset::kTerrainInfoName, on_disk.dump(2) + "\n");
   log::info("terrain: ", layout.total_vertices(), " tile vertices in ", node_count, " tiles, ", all,
             " ground-cover instances, skirt depth ", format_double(tiles.skirt_depth()), " m");
   return summary;

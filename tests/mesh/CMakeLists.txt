@@ -4,5 +4,5 @@
 # checks the .glb files.
 sylva_add_test(mesh_tests
   SOURCES turtle_test.cpp tree_mesh_test.cpp species_test.cpp cli_test.cpp
-  LIBS sylva::mesh TBB::tbb)
+  LIBS sylva::mesh sylva::dataset TBB::tbb)
 add_dependencies(mesh_tests sylva-lsystem sylva-mesh)

@@ -15,6 +15,7 @@
 #include <stb/stb_image_write.h>
 
 #include "mesh_test_util.h"
+#include "pipeline/dataset/layout.h"
 #include "raster.h"
 #include "stages/mesh/mesh_stage.h"
 #include "stages/mesh/tree_sizes.h"
@@ -331,7 +332,7 @@ TEST_P(mesh_species_gltf, validator_reports_no_errors) {
     ModuleString mods = expand_species(name, sp.params.growth.min_iterations + s, 0, dir);
     TreeModel t = make_tree(sp, mods, 1, s, 0, name);
     for (int l = 0; l < kLodCount; ++l) {
-      auto f = dir / (name + "_" + lod_file_name(s, 0, l));
+      auto f = dir / (name + "_" + dataset::lod_mesh_name(s, 0, l));
       write_mesh_glb(f, t.lods[static_cast<size_t>(l)]);
       files.push_back(f);
     }

@@ -90,6 +90,7 @@ struct Fixture {
 };
 
 const char* kHeader =
+    "# sylva plants.csv 1\n"
     "id,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,"
     "crown_radius,crown_bottom,crown_top,trunk_radius\n";
 
@@ -153,7 +154,7 @@ TEST(quadtree_stage, missing_mesh_and_bad_rows_are_input_errors) {
       quadtree::build(f.options());
       FAIL();
     } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("plants.csv:3:1"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("plants.csv:4:"), std::string::npos) << e.what();
     }
   }
 }

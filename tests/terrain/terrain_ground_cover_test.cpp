@@ -12,6 +12,8 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/rng.h"
 #include "pipeline/formats/instance_list.h"
+#include "pipeline/formats/plants_csv.h"
+#include "pipeline/recipe/estimates.h"
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/terrain/heightfield.h"
 #include "stages/terrain/ground_cover.h"
@@ -66,11 +68,11 @@ void write_rock_obj(const fs::path& dir) {
 
 TEST(terrain_cover, density_formula_and_exact_distribution) {
   // n_I = d0·ρ·w²/n_T: the reference's default scene (w 100): grass 153 333, ferns 1 533.
-  EXPECT_EQ(std::floor(instance_count(kBillboardBaseDensity, 20.0, 100, 3)), 153333);
-  EXPECT_EQ(std::floor(instance_count(kBillboardBaseDensity, 0.2, 100, 3)), 1533);
-  EXPECT_EQ(std::floor(instance_count(kFallenLeafBaseDensity, 1.0, 100, 1)), 13000);
-  EXPECT_EQ(std::floor(instance_count(kTwigBaseDensity, 1.0, 100, 1)), 400);
-  EXPECT_EQ(std::floor(instance_count(kModelBaseDensity, 1.0, 100, 1)), 200);
+  EXPECT_EQ(std::floor(cover_instance_count(kBillboardBaseDensity, 20.0, 100, 3)), 153333);
+  EXPECT_EQ(std::floor(cover_instance_count(kBillboardBaseDensity, 0.2, 100, 3)), 1533);
+  EXPECT_EQ(std::floor(cover_instance_count(kFallenLeafBaseDensity, 1.0, 100, 1)), 13000);
+  EXPECT_EQ(std::floor(cover_instance_count(kTwigBaseDensity, 1.0, 100, 1)), 400);
+  EXPECT_EQ(std::floor(cover_instance_count(kModelBaseDensity, 1.0, 100, 1)), 200);
   for (int64_t total : {0, 1, 255, 256, 257, 1533, 153333}) {
     auto c = distribute_counts(total, 256, 99);
     EXPECT_EQ(std::accumulate(c.begin(), c.end(), int64_t{0}), total);
@@ -352,8 +354,10 @@ TEST(terrain_stage, executable_writes_text_twin_and_cat_prints_it) {
 TEST(terrain_stage, plants_csv_excludes_ground_cover_around_trunks) {
   fs::path d = scratch("plants");
   write_text(d / "r.yaml", small_recipe("  ground_cover:\n    trunk_exclusion: 0.5\n    twigs: {density: 0}\n"));
-  write_text(d / "plants.csv",
-             "id,species,x,y,z,trunk_radius\n0,oak,0.5,0,0.5,0.3\n1,pine,-2.5,0,1.5,0.2\n");
+  std::vector<PlantRow> plants(2);
+  plants[0].id = 0, plants[0].species = "oak", plants[0].x = 0.5, plants[0].z = 0.5, plants[0].trunk_radius = 0.3;
+  plants[1].id = 1, plants[1].species = "pine", plants[1].x = -2.5, plants[1].z = 1.5, plants[1].trunk_radius = 0.2;
+  write_plants_csv(d / "plants.csv", plants);
   TerrainOptions o;
   o.recipe = d / "r.yaml";
   o.plants = d / "plants.csv";
@@ -368,14 +372,27 @@ TEST(terrain_stage, plants_csv_excludes_ground_cover_around_trunks) {
     }
   EXPECT_EQ(checked, s["ground_cover"]["instances"].get<int64_t>());
   EXPECT_GT(checked, 900);
-  // A bad row names the file and line.
-  write_text(d / "plants.csv", "id,x,z\n0,1,2\n1,abc,2\n");
+  // A bad row names the file, line and column; a stem outside the terrain is bad input.
+  std::string text = format_plants_csv(plants);
+  write_text(d / "plants.csv", text.substr(0, text.rfind("1,pine,-2.5")) + "1,pine,abc" +
+                                   text.substr(text.rfind("1,pine,-2.5") + 11));
   o.out = d / "out2";
   try {
     run(o);
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("plants.csv:3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("plants.csv:4:8: column 'x': 'abc' is not a finite number"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(d / "out2"));
+  plants[1].x = 1e3;
+  write_plants_csv(d / "plants.csv", plants);
+  try {
+    run(o);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("column 'x': 1000 is outside the terrain"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(fs::exists(d / "out2"));
 }
