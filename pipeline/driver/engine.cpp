@@ -20,6 +20,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/dataset/layout.h"
 #include "pipeline/driver/process.h"
 
 namespace sylva::driver {
@@ -95,7 +96,7 @@ void remove_output(const fs::path& dataset, const std::string& rel) {
   if (fs::is_directory(p, ec)) {
     // Keep the stage manifest when the output is the stage directory itself.
     for (auto& e : fs::directory_iterator(p, ec)) {
-      if (e.path().filename() == "_stage.json" || e.path().filename() == ".manifest.lock") continue;
+      if (e.path().filename() == dataset::kManifestName || e.path().filename() == dataset::kManifestLockName) continue;
       fs::remove_all(e.path(), ec);
     }
   } else {
@@ -124,7 +125,7 @@ int RunSummary::failed() const { return count(Outcome::kFailed); }
 
 bool is_bookkeeping_file(const fs::path& name) {
   std::string n = name.filename().string();
-  return n == "_stage.json" || n == ".manifest.lock" || n.find(".tmp-") != std::string::npos;
+  return n == dataset::kManifestName || n == dataset::kManifestLockName || n.find(".tmp-") != std::string::npos;
 }
 
 Hash128 hash_path(const fs::path& path) {
@@ -142,7 +143,7 @@ Hash128 hash_path(const fs::path& path) {
 }
 
 nlohmann::json read_manifest(const fs::path& dataset, const std::string& stage) {
-  fs::path p = dataset / stage / "_stage.json";
+  fs::path p = dataset / dataset::manifest_path(stage);
   std::error_code ec;
   if (!fs::exists(p, ec)) return nlohmann::json::object();
   try {
@@ -219,7 +220,7 @@ struct Engine::Impl {
     if (opt.dry_run) return apply();
     std::error_code ec;
     fs::create_directories(opt.dataset / stage, ec);
-    int fd = ::open((opt.dataset / stage / ".manifest.lock").c_str(),
+    int fd = ::open((opt.dataset / dataset::manifest_lock_path(stage)).c_str(),
                     O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd >= 0) ::flock(fd, LOCK_EX);
     // The disk holds every record this driver wrote (each write is immediate) and the
@@ -241,7 +242,7 @@ struct Engine::Impl {
     // can never leave a torn manifest, and after a power loss a lost or unreadable manifest
     // only means its nodes rerun. fsync here cost ~10 ms per node on the CI VM.
     if (opt.dry_run) return;
-    fs::path target = opt.dataset / stage / "_stage.json";
+    fs::path target = opt.dataset / dataset::manifest_path(stage);
     fs::path temp = target;
     temp += ".tmp-" + std::to_string(::getpid());
     std::error_code ec;
@@ -337,6 +338,19 @@ struct Engine::Impl {
         if (missing.empty()) missing = in;
       }
     }
+    std::vector<ExternalInput> external = n.external_inputs;
+    std::sort(external.begin(), external.end(),
+              [](const ExternalInput& x, const ExternalInput& y) { return x.key < y.key; });
+    for (const auto& in : external) {
+      try {
+        SYLVA_CHECK(in.file.is_absolute() || in.file.empty());
+        Hash128 h = file_hash(in.file.string());
+        d.inputs[in.key] = h.hex();
+        fp.add(in.key).add(h);
+      } catch (const IoError&) {
+        if (missing.empty()) missing = in.key + " (" + in.file.filename().string() + ")";
+      }
+    }
     d.fingerprint = fp.finish();
     nlohmann::json rec;
     {
@@ -398,12 +412,7 @@ struct Engine::Impl {
     }
   }
 
-  static std::string log_name(const std::string& id) {
-    std::string s = id;
-    for (char& c : s)
-      if (c == '/') c = '.';
-    return "logs/" + s + ".log";
-  }
+  static std::string log_name(const std::string& id) { return dataset::log_path(id); }
 
   void process_node(size_t i) {
     State& st = states[i];

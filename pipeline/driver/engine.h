@@ -37,6 +37,15 @@ inline constexpr int kManifestVersion1 = 1;
 inline constexpr int kManifestVersion = kManifestVersion1;
 
 struct Node;
+
+// A file outside the dataset that a node reads (a sky map, a user texture), named in the
+// manifest by `key` (where the recipe names it, e.g. "recipe:render.hdri") and its content
+// hash, so that no path of the machine is written into the dataset.
+struct ExternalInput {
+  std::string key;
+  fs::path file;
+};
+
 // Called once a node is up to date (ran or skipped); returns nodes to add to the graph.
 using Expander = std::function<std::vector<Node>(const fs::path& dataset)>;
 
@@ -48,6 +57,7 @@ struct Node {
   std::string tool;                  // tool version text
   std::string params;                // canonical text of every parameter the node reads
   std::vector<std::string> inputs;   // dataset-relative files or directories it reads
+  std::vector<ExternalInput> external_inputs;  // files outside the dataset it reads
   std::vector<std::string> outputs;  // dataset-relative files or directories it writes
   std::vector<std::string> deps;     // ids of nodes that must be up to date first
   std::vector<std::string> feeds;    // (expanded nodes only) existing nodes that wait for this one

@@ -8,6 +8,8 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/frames.h"
 #include "pipeline/core/log.h"
+#include "pipeline/dataset/layout.h"
+#include "pipeline/dataset/validate.h"
 #include "pipeline/driver/pipeline.h"
 #include "pipeline/farm/farm.h"
 
@@ -42,8 +44,10 @@ FarmDataset open_dataset(const DriverOptions& o, bool write) {
   FarmDataset d{load_recipe(o.recipe, o.sets), {}, {}, {}};
   d.dataset = dataset_dir(d.recipe, o.out);
   d.frames = parse_frames(d.recipe.recipe.render.frames, "render.frames");
-  d.shot_dir = d.dataset / "render" / d.recipe.recipe.render.shot;
+  d.shot_dir = d.dataset / dataset::shot_dir(d.recipe.recipe.render.shot);
   if (write) {
+    // A submission runs every stage: everything checkable is checked before a job is queued.
+    dataset::validate_recipe(d.recipe);
     fs::create_directories(d.dataset);
     write_dataset_inputs(d.recipe, d.dataset);
   }
@@ -55,7 +59,7 @@ FarmDataset open_dataset(const DriverOptions& o, bool write) {
 std::function<bool(int)> done_in(const fs::path& shot_dir) {
   return [shot_dir](int f) {
     std::error_code ec;
-    return fs::is_regular_file(shot_dir / frame_name(f), ec);
+    return fs::is_regular_file(shot_dir / dataset::frame_exr_name(f), ec);
   };
 }
 

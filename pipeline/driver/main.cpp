@@ -25,9 +25,9 @@ static fs::path executable_dir(const char* argv0) {
   return fs::absolute(argv0).parent_path();
 }
 
-int main(int argc, char** argv) {
-  install_interrupt_handling();
-  driver::install_driver_interrupt_handler();
+namespace {
+
+int main_body(int argc, char** argv) {
   log::set_program("sylva");
   driver::DriverOptions o;
   o.bin_dir = executable_dir(argv[0]);
@@ -127,8 +127,25 @@ int main(int argc, char** argv) {
   } catch (const Error& e) {
     log::error(e.what());
     return static_cast<int>(e.code());
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A file or folder the library did not wrap: still an I/O failure, with its path.
+    log::error(e.what());
+    return static_cast<int>(ExitCode::kIo);
+  } catch (const std::bad_alloc&) {
+    log::error("out of memory; lower the input size or raise the limits (see --help)");
+    return static_cast<int>(ExitCode::kLimit);
   } catch (const std::exception& e) {
     log::error("internal error: ", e.what(), " (this is a bug: please report it)");
     return static_cast<int>(ExitCode::kInternal);
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  install_interrupt_handling();
+  driver::install_driver_interrupt_handler();
+  // exit_process: an interrupt being handled decides the exit code (130/143), never a
+  // summary the main thread reached while the children were being stopped.
+  exit_process(main_body(argc, argv));
 }

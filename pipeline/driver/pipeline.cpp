@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <ctime>
 #include <map>
@@ -22,8 +23,12 @@
 #include "pipeline/core/text.h"
 #include "pipeline/core/threads.h"
 #include "pipeline/core/yaml.h"
+#include "pipeline/dataset/layout.h"
+#include "pipeline/dataset/resolve.h"
+#include "pipeline/dataset/validate.h"
 #include "pipeline/driver/board.h"
 #include "pipeline/driver/process.h"
+#include "pipeline/formats/plants_csv.h"
 #include "sylva/version.h"
 
 namespace sylva::driver {
@@ -100,10 +105,8 @@ std::string tool_version(const fs::path& program) {
   return cache[program.string()] = v;
 }
 
-std::string mods_file(const std::string& sp, int g, int v) {
-  return "lsystem/" + sp + "/s" + std::to_string(g) + "_v" + std::to_string(v) + ".mods";
-}
-std::string species_file(const std::string& sp) { return "lsystem/" + sp + "/species.yaml"; }
+std::string mods_file(const std::string& sp, int g, int v) { return dataset::module_string_path(sp, g, v); }
+std::string species_file(const std::string& sp) { return dataset::species_copy_path(sp); }
 
 int growth_stages(const Species& s) {
   return s.params.growth.max_iterations - s.params.growth.min_iterations + 1;
@@ -134,91 +137,53 @@ Node lsystem_node(const GraphContext& c, const Species& s, int g, int v) {
 Node mesh_node(const GraphContext& c, const Species& s, int g, int v) {
   const Recipe& r = c.recipe->recipe;
   fs::path exe = c.bin / stage("mesh").program;
-  std::string stem = "mesh/" + s.name + "/s" + std::to_string(g) + "_v" + std::to_string(v);
   Node n;
   n.id = "mesh/" + s.name + "/s" + std::to_string(g) + "/v" + std::to_string(v);
   n.stage = "mesh";
   n.argv = {exe.string(), species_file(s.name), "--modules", mods_file(s.name, g, v),
             "--growth-stage", std::to_string(g), "--variant", std::to_string(v),
-            "--seed", std::to_string(r.seed), "-o", "mesh/" + s.name};
+            "--seed", std::to_string(r.seed), "-o", dataset::mesh_species_dir(s.name)};
   n.tool = tool_version(exe);
   n.params = seed_text(r) + species_geometry_text(s);
   n.inputs = {mods_file(s.name, g, v)};
-  n.outputs = {stem + "_lod0.glb", stem + "_lod1.glb", stem + "_lod2.glb", stem + ".json"};
+  for (int lod = 0; lod < dataset::kTreeLods; ++lod) n.outputs.push_back(dataset::lod_mesh_path(s.name, g, v, lod));
+  n.outputs.push_back(dataset::model_counts_path(s.name, g, v));
   n.deps = {"lsystem/" + s.name + "/s" + std::to_string(g) + "/v" + std::to_string(v)};
   return n;
 }
 
-// (species, growth stage, variant) triples placed by plants.csv, in file order of first use.
-std::vector<std::tuple<std::string, int, int>> placed_models(const fs::path& plants_csv) {
-  std::string text = read_file(plants_csv);
-  std::vector<std::string> lines = split(text, '\n');
-  std::vector<std::tuple<std::string, int, int>> out;
-  if (lines.empty()) return out;
-  std::vector<std::string> head = split(trim(lines[0]), ',');
-  auto col = [&](const char* name) -> size_t {
-    auto it = std::find(head.begin(), head.end(), name);
-    if (it == head.end())
-      throw InputError(SourceLoc{plants_csv.string(), 1, 1},
-                       std::string("plants.csv has no '") + name + "' column");
-    return static_cast<size_t>(it - head.begin());
-  };
-  size_t cs = col("species"), cg = col("growth_stage"), cv = col("variant");
+// (species, growth stage, variant) triples placed by plants.csv, sorted. The list is read
+// and checked by its one reader (pipeline/formats/plants_csv.h) against the recipe.
+std::vector<std::tuple<std::string, int, int>> placed_models(const LoadedRecipe& lr,
+                                                             const fs::path& plants_csv) {
+  PlantsCheck check;
+  check.terrain_width = lr.recipe.terrain.width;
+  check.species.emplace();
+  for (const auto& s : lr.recipe.species) check.species->push_back(s.name);
   std::set<std::tuple<std::string, int, int>> seen;
-  for (size_t l = 1; l < lines.size(); ++l) {
-    std::string line = trim(lines[l]);
-    if (line.empty()) continue;
-    std::vector<std::string> f = split(line, ',');
-    size_t need = std::max({cs, cg, cv});
-    auto g = f.size() > need ? parse_int(f[cg]) : std::nullopt;
-    auto v = f.size() > need ? parse_int(f[cv]) : std::nullopt;
-    if (!g || !v)
-      throw InputError(SourceLoc{plants_csv.string(), static_cast<int>(l + 1), 1},
-                       "malformed plant row");
-    auto key = std::make_tuple(f[cs], static_cast<int>(*g), static_cast<int>(*v));
-    if (seen.insert(key).second) out.push_back(key);
-  }
-  std::sort(out.begin(), out.end());
-  return out;
+  for (const PlantRow& p : read_plants_csv(plants_csv, check))
+    seen.emplace(p.species, p.growth_stage, p.variant);
+  return {seen.begin(), seen.end()};
 }
 
-#ifndef SYLVA_RECIPES_DIR
-#define SYLVA_RECIPES_DIR ""
-#endif
-
-// The HDRI the renderer reads, resolved as the renderer does (beside the recipe, else the
-// shipped recipes/), canonical so that a recipe and its recipe.lock.yaml (which rebases the
-// path) name the same file; "" when it cannot be found (the renderer then reports it).
-std::string render_hdri_input(const LoadedRecipe& lr) {
-  const std::string& h = lr.recipe.render.hdri;
-  if (h.empty()) return "";
-  fs::path p(h);
-  std::error_code ec;
-  std::vector<fs::path> candidates;
-  if (p.is_absolute()) candidates = {p};
-  else candidates = {lr.dir / p, fs::path(SYLVA_RECIPES_DIR) / p};
-  for (const auto& c : candidates)
-    if (!c.empty() && fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
-  return "";
-}
-
-// The user texture files of the materials section, resolved against the recipe as
-// sylva-materials resolves them, and those of the species files (`textures:`, already
-// absolute), canonical (a recipe and its lock name the same file).
-std::vector<std::string> material_user_files(const LoadedRecipe& lr) {
-  std::set<std::string> out;
-  auto add = [&](const fs::path& file) {
-    std::error_code ec;
-    out.insert(fs::weakly_canonical(file, ec).string());
-  };
-  for (const auto& f : lr.recipe.materials.files)
-    for (const auto& [kind, p] : f.kinds())
-      if (!p->empty()) add(fs::path(*p).is_absolute() ? fs::path(*p) : lr.dir / *p);
+// The user texture files of the materials section and of the species files, as
+// sylva-materials reads them (dataset::resolve_input), keyed by where the recipe names
+// them: the manifest records the key and the content hash, never the file's path.
+std::vector<ExternalInput> material_user_files(const LoadedRecipe& lr) {
+  std::vector<ExternalInput> out;
+  for (size_t i = 0; i < lr.recipe.materials.files.size(); ++i)
+    for (const auto& [kind, p] : lr.recipe.materials.files[i].kinds())
+      if (!p->empty())
+        out.push_back({"recipe:materials.files[" + std::to_string(i) + "]." + kind,
+                       fs::absolute(dataset::resolve_input(lr.dir, *p, dataset::InputKind::kTexture))});
   for (const auto& s : lr.recipe.species)
-    for (const UserMaps* maps : {&s.params.textures.bark, &s.params.textures.leaf})
+    for (auto [material, maps] : {std::pair{"bark", &s.params.textures.bark},
+                                  std::pair{"leaf", &s.params.textures.leaf}})
       for (const auto& [kind, p] : maps->kinds())
-        if (!p->empty()) add(*p);
-  return {out.begin(), out.end()};
+        if (!p->empty())
+          out.push_back({"recipe:species." + s.name + ".textures." + material + "." + kind,
+                         fs::absolute(dataset::resolve_input(lr.dir, *p, dataset::InputKind::kTexture))});
+  return out;
 }
 
 // The materials section as read, but user files by content (inputs) and only their
@@ -258,7 +223,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     else if (missing) missing->push_back(s.name);
   auto has = [&](const char* s) { return ctx->available.count(s) > 0; };
   std::vector<Node> nodes;
-  const std::string lock = "recipe.lock.yaml";
+  const std::string lock = dataset::kLockFile;
 
   // L-system skeleton (variant 0 of every growth stage) and the sizes tables.
   bool trees = has("lsystem") && has("mesh");
@@ -277,10 +242,10 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
         n.inputs.push_back(mods_file(s.name, g, 0));
         n.deps.push_back("lsystem/" + s.name + "/s" + std::to_string(g) + "/v0");
       }
-      n.argv.insert(n.argv.end(), {"-o", "mesh/" + s.name + "/sizes.csv"});
+      n.argv.insert(n.argv.end(), {"-o", dataset::sizes_path(s.name)});
       n.tool = tool_version(exe);
       n.params = species_geometry_text(s);
-      n.outputs = {"mesh/" + s.name + "/sizes.csv"};
+      n.outputs = {dataset::sizes_path(s.name)};
       nodes.push_back(std::move(n));
     }
   }
@@ -301,10 +266,10 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
           n.deps.push_back(m.id);
           nodes.push_back(std::move(m));
         }
-    n.argv.insert(n.argv.end(), {"-o", "terrain"});
+    n.argv.insert(n.argv.end(), {"-o", dataset::kTerrainDir});
     n.tool = tool_version(exe);
     n.params = seed_text(r) + text_of(r.terrain, "terrain");
-    n.outputs = {"terrain"};
+    n.outputs = {dataset::kTerrainDir};
     nodes.push_back(std::move(n));
   }
   bool eco = has("ecosystem") && has("terrain") && (trees || r.species.empty());
@@ -315,12 +280,12 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     n.stage = "ecosystem";
     n.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed)};
     for (const auto& s : r.species) {
-      n.argv.insert(n.argv.end(), {"--sizes", s.name + "=mesh/" + s.name + "/sizes.csv"});
-      n.inputs.push_back("mesh/" + s.name + "/sizes.csv");
+      n.argv.insert(n.argv.end(), {"--sizes", s.name + "=" + dataset::sizes_path(s.name)});
+      n.inputs.push_back(dataset::sizes_path(s.name));
       n.deps.push_back("mesh/" + s.name + "/sizes");
     }
-    n.argv.insert(n.argv.end(), {"--heightmap", "terrain/heightmap.exr", "-o", "ecosystem"});
-    n.inputs.push_back("terrain/heightmap.exr");
+    n.argv.insert(n.argv.end(), {"--heightmap", dataset::heightmap_path(), "-o", dataset::kEcosystemDir});
+    n.inputs.push_back(dataset::heightmap_path());
     n.deps.push_back("terrain");
     n.tool = tool_version(exe);
     n.params = seed_text(r) + text_of(r.ecosystem, "ecosystem") + "terrain.width = " +
@@ -328,7 +293,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     for (const auto& s : r.species)
       n.params += "species = " + s.name + "\n" + text_of(s.params.ecology, "species." + s.name) +
                   text_of(s.params.growth, "species." + s.name);
-    n.outputs = {"ecosystem"};
+    n.outputs = {dataset::kEcosystemDir};
     bool scene = has("quadtree");
     bool exporter = scene && has("export");
     // Full meshes for exactly the placed (species, stage, variant) triples.
@@ -336,11 +301,11 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
       std::vector<Node> more;
       std::map<std::string, const Species*> by_name;
       for (const auto& s : ctx->recipe->recipe.species) by_name[s.name] = &s;
-      for (const auto& [sp, g, v] : placed_models(dataset / "ecosystem/plants.csv")) {
+      for (const auto& [sp, g, v] : placed_models(*ctx->recipe, dataset / dataset::plants_path())) {
         auto it = by_name.find(sp);
         if (it == by_name.end() || g < 0 || g >= growth_stages(*it->second) || v < 0 ||
             v >= it->second->params.growth.variants)
-          throw InputError(SourceLoc{"ecosystem/plants.csv"},
+          throw InputError(SourceLoc{dataset::plants_path()},
                            "plants.csv places " + sp + " stage " + std::to_string(g) +
                                " variant " + std::to_string(v) + ", which the recipe does not define");
         if (v != 0) more.push_back(lsystem_node(*ctx, *it->second, g, v));
@@ -358,46 +323,46 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     Node n;
     n.id = "quadtree";
     n.stage = "quadtree";
-    n.argv = {exe.string(), "--recipe", lock, "--terrain", "terrain", "--plants",
-              "ecosystem/plants.csv", "--mesh", "mesh", "-o", "quadtree/scene.sylvascene"};
+    n.argv = {exe.string(), "--recipe", lock, "--terrain", dataset::kTerrainDir, "--plants",
+              dataset::plants_path(), "--mesh", dataset::kMeshDir, "-o", dataset::scene_path()};
     n.tool = tool_version(exe);
     n.params = text_of(r.quadtree, "quadtree") + "terrain.width = " + format_double(r.terrain.width) +
                "\nterrain.depth = " + std::to_string(r.terrain.depth) + "\n";
-    n.inputs = {"terrain", "ecosystem/plants.csv"};
+    n.inputs = {dataset::kTerrainDir, dataset::plants_path()};
     n.deps = {"terrain", "ecosystem"};
-    n.outputs = {"quadtree/scene.sylvascene"};
+    n.outputs = {dataset::scene_path()};
     nodes.push_back(std::move(n));
   }
   // Materials read only the recipe: they run beside the whole tree/terrain branch. The
   // export and render nodes use them when the stage is built and not skipped.
   const bool materials = has("materials");
-  const std::string material_set = "materials/materials.json";
+  const std::string material_set = dataset::material_set_path();
   if (materials) {
     fs::path exe = bin_dir / stage("materials").program;
     Node n;
     n.id = "materials";
     n.stage = "materials";
-    n.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed), "-o", "materials"};
+    n.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed), "-o", dataset::kMaterialsDir};
     n.tool = tool_version(exe);
     n.params = materials_params_text(r);
-    n.inputs = material_user_files(lr);
-    n.outputs = {"materials"};
+    n.external_inputs = material_user_files(lr);
+    n.outputs = {dataset::kMaterialsDir};
     nodes.push_back(std::move(n));
   }
   // The material set as an input of a consumer (the whole folder: the maps by content).
   auto use_materials = [&](Node& n) {
     if (!materials) return;
     n.argv.insert(n.argv.end(), {"--materials", material_set});
-    n.inputs.push_back("materials");
+    n.inputs.push_back(dataset::kMaterialsDir);
     n.deps.push_back("materials");
   };
-  const std::string scene = "quadtree/scene.sylvascene";
+  const std::string scene = dataset::scene_path();
   if (eco && has("quadtree") && has("export")) {
     fs::path exe = bin_dir / stage("export").program;
     Node n;
     n.id = "export";
     n.stage = "export";
-    n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "-o", "export/forest.glb"};
+    n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "-o", dataset::forest_path()};
     n.tool = tool_version(exe);
     n.params = text_of(r.exporter, "export");
     n.inputs = {scene};  // + the placed meshes, fed by the ecosystem's expansion
@@ -405,7 +370,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     use_materials(n);
     // without the node, never the implicit ../materials/ a former run may have left
     if (!materials) n.argv.insert(n.argv.end(), {"--materials", "none"});
-    n.outputs = {"export/forest.glb"};
+    n.outputs = {dataset::forest_path()};
     nodes.push_back(std::move(n));
   }
   if (eco && has("quadtree") && has("render")) {
@@ -423,28 +388,27 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
                              r.render.frames + ")");
       frames = wanted;
     }
-    std::string hdri = render_hdri_input(lr);
+    fs::path sky = r.render.hdri.empty() ? fs::path() : fs::absolute(dataset::sky_file(lr));
     for (const auto& chunk : chunk_frames(frames, std::max(1, opts.render_chunk))) {
       std::string spec = format_frames(chunk.frames);
       Node n;
       n.id = "render/" + r.render.shot + "/" + spec;
       n.stage = "render";
       n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "--frames", spec,
-                "-o", "render/" + r.render.shot};
+                "-o", dataset::shot_dir(r.render.shot)};
       n.tool = tool_version(exe);
-      // The section as read, but the HDRI by content (an input), not by its path text,
+      // The section as read, but the sky map by content (an input), not by its path text,
       // which the lock file rebases.
       RenderParams rp = r.render;
-      rp.hdri = hdri.empty() ? rp.hdri : "<input>";
+      if (!sky.empty()) rp.hdri = "<input>";
       n.params = text_of(rp, "render");
       n.inputs = {scene};
-      if (!hdri.empty()) n.inputs.push_back(hdri);
+      if (!sky.empty()) n.external_inputs.push_back({"recipe:render.hdri", sky});
       n.deps = {"quadtree"};
       use_materials(n);
       for (int f : chunk.frames) {
-        n.outputs.push_back("render/" + r.render.shot + "/" + frame_name(f));
-        if (r.render.preview)
-          n.outputs.push_back("render/" + r.render.shot + "/" + frame_name(f, "frame.", ".png"));
+        n.outputs.push_back(dataset::frame_exr_path(r.render.shot, f));
+        if (r.render.preview) n.outputs.push_back(dataset::frame_preview_path(r.render.shot, f));
       }
       n.incremental = true;
       nodes.push_back(std::move(n));
@@ -466,10 +430,20 @@ static void write_if_changed(const fs::path& p, const std::string& text) {
   write_file_atomic(p, text);
 }
 
-static std::string resolved_species_yaml(const Species& s) {
+// The species file as the recipe resolves it, to be written at `copy_path`: texture files
+// (held absolute) are written relative to the copy, so no absolute path enters the dataset
+// and the copy reads the same files as the recipe did.
+static std::string resolved_species_yaml(const Species& s, const fs::path& copy_path) {
   YamlFile yf = load_yaml_file(s.file);
   YAML::Node root = YAML::Clone(yf.root);
   Species copy = s;
+  for (auto* maps : {&copy.params.textures.bark, &copy.params.textures.leaf})
+    for (auto [kind, path] : maps->kinds()) {
+      if (path->empty() || !fs::path(*path).is_absolute()) continue;
+      std::error_code ec;
+      fs::path rel = fs::relative(*path, fs::absolute(copy_path.parent_path(), ec), ec);
+      if (!ec && !rel.empty()) *path = rel.generic_string();
+    }
   params::YamlWriter w;
   copy.params.visit(w);
   YAML::Node resolved = YAML::Load(w.str());
@@ -483,11 +457,12 @@ static std::string resolved_species_yaml(const Species& s) {
 }
 
 void write_dataset_inputs(LoadedRecipe& r, const fs::path& dataset) {
-  write_if_changed(dataset / "recipe.lock.yaml", lock_yaml(r.recipe, r.dir, dataset));
-  for (const auto& s : r.recipe.species)
-    write_if_changed(dataset / species_file(s.name), resolved_species_yaml(s));
-  for (const auto& s : r.recipe.twig_species)
-    write_if_changed(dataset / species_file(s.name), resolved_species_yaml(s));
+  write_if_changed(dataset / dataset::kLockFile, lock_yaml(r.recipe, r.dir, dataset));
+  for (const auto* list : {&r.recipe.species, &r.recipe.twig_species})
+    for (const auto& s : *list) {
+      const fs::path copy = dataset / species_file(s.name);
+      write_if_changed(copy, resolved_species_yaml(s, copy));
+    }
 }
 
 // ---- interrupts -----------------------------------------------------------------------
@@ -555,7 +530,7 @@ void sweep_temporaries(const fs::path& dataset, bool dead_only) {
     if (dead_only) {
       // Only the driver's own reports: a frame's temporary may be a live renderer's on
       // another farm node (pids are per machine); render nodes clear their own.
-      if (fs::relative(it->path(), dataset, ec).begin()->string() != "reports") continue;
+      if (fs::relative(it->path(), dataset, ec).begin()->string() != dataset::kReportsDir) continue;
       auto pid = parse_int(name.substr(at + 5, name.find_first_not_of("0123456789", at + 5) - at - 5));
       if (!pid || *pid <= 0 || ::kill(static_cast<pid_t>(*pid), 0) == 0 || errno != ESRCH) continue;
     }
@@ -564,13 +539,41 @@ void sweep_temporaries(const fs::path& dataset, bool dead_only) {
   for (const auto& p : doomed) fs::remove_all(p, ec);
 }
 
+// Creates a folder of the dataset (and its parents): IoError naming it and why, e.g. a
+// read-only file system or an existing file in the way.
+void make_dataset_dir(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::is_directory(dir, ec)) return;
+  fs::create_directories(dir, ec);
+  if (ec) {
+    std::string why = ec.message();
+    for (fs::path p = dir; !p.empty() && p != p.parent_path(); p = p.parent_path()) {
+      std::error_code e2;
+      if (fs::exists(p, e2) && !fs::is_directory(p, e2)) {
+        why = "'" + p.string() + "' exists and is not a folder";
+        break;
+      }
+    }
+    throw IoError("cannot create the dataset folder " + dir.string() + ": " + why);
+  }
+}
+
 class DatasetLock {
  public:
   explicit DatasetLock(const fs::path& dataset, bool shared = false) {
-    fs::create_directories(dataset / "logs");
-    fd_ = ::open((dataset / "logs" / ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0 || flock(fd_, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB) != 0)
-      throw IoError("another 'sylva run' is using " + dataset.string() + " (logs/.lock is held)");
+    make_dataset_dir(dataset / dataset::kLogsDir);
+    const fs::path lock = dataset / dataset::lock_file_path();
+    fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw IoError("cannot open the dataset lock " + lock.string() + ": " + std::strerror(errno));
+    if (flock(fd_, (shared ? LOCK_SH : LOCK_EX) | LOCK_NB) != 0) {
+      int err = errno;
+      ::close(fd_);
+      fd_ = -1;
+      if (err == EWOULDBLOCK)
+        throw IoError("another 'sylva run' is using " + dataset.string() + " (" +
+                      dataset::lock_file_path() + " is held)");
+      throw IoError("cannot lock " + lock.string() + ": " + std::strerror(err));
+    }
   }
   ~DatasetLock() {
     if (fd_ >= 0) ::close(fd_);
@@ -594,6 +597,60 @@ int jobs_of(const DriverOptions& o) {
   return std::clamp(o.jobs > 0 ? o.jobs : cores, 1, cores);
 }
 
+// The stages whose nodes would run: the graph's stages, narrowed by --only (what
+// dataset::validate_recipe checks the recipe's files for).
+std::vector<std::string> running_stages(const DriverOptions& o, const std::vector<Node>& nodes) {
+  std::set<std::string> s;
+  for (const auto& n : nodes)
+    if (o.only.empty() || std::find(o.only.begin(), o.only.end(), n.stage) != o.only.end())
+      s.insert(n.stage);
+  // The placed meshes are added after the ecosystem: a graph with trees also meshes.
+  if (s.count("lsystem") || s.count("ecosystem")) s.insert("mesh");
+  return {s.begin(), s.end()};
+}
+
+// `--only STAGE` whose nodes could not run because nodes of other stages they read are not
+// up to date (never built, missing or stale outputs): nothing of STAGE can be trusted to
+// run, so this is invalid input (2), with what is missing and the command that makes it.
+int report_missing_upstream(const DriverOptions& o, const RunSummary& sum) {
+  std::set<std::string> only(o.only.begin(), o.only.end());
+  bool only_blocked = false;
+  for (const auto& n : sum.nodes)
+    if (only.count(n.stage) && n.outcome == Outcome::kBlocked) only_blocked = true;
+  if (!only_blocked) return 0;
+  std::vector<std::string> stages;  // upstream stages to build, in graph order
+  std::vector<const NodeReport*> held;
+  for (const auto& n : sum.nodes)
+    if (!only.count(n.stage) && n.outcome == Outcome::kNotRun &&
+        n.reason.rfind("excluded by --only", 0) == 0) {
+      held.push_back(&n);
+      if (std::find(stages.begin(), stages.end(), n.stage) == stages.end()) stages.push_back(n.stage);
+    }
+  if (held.empty()) return 0;
+  std::vector<std::string> order = stage_order();
+  std::sort(stages.begin(), stages.end(), [&](const std::string& a, const std::string& b) {
+    return std::find(order.begin(), order.end(), a) < std::find(order.begin(), order.end(), b);
+  });
+  std::fprintf(o.console, "\n--only %s: nothing could run: the outputs it reads are not up to date:\n",
+               join(o.only, " --only ").c_str());
+  size_t shown = 0;
+  for (const NodeReport* n : held) {
+    if (shown++ == 8) {
+      std::fprintf(o.console, "  ... and %zu more node(s)\n", held.size() - 8);
+      break;
+    }
+    std::fprintf(o.console, "  %s: %s\n", n->id.c_str(), n->reason.c_str());
+  }
+  std::string cmd = "sylva run " + o.recipe.string();
+  if (!o.out.empty()) cmd += " -o " + o.out.string();
+  for (const auto& s : o.sets) cmd += " --set " + s;
+  std::fprintf(o.console,
+               "make them with: %s\n  (without --only it builds what is missing (%s and what "
+               "depends on it) and skips what is up to date)\n",
+               cmd.c_str(), join(stages, ", ").c_str());
+  return static_cast<int>(ExitCode::kInvalidInput);
+}
+
 }  // namespace
 
 int cmd_run(const DriverOptions& o) {
@@ -602,7 +659,9 @@ int cmd_run(const DriverOptions& o) {
   fs::path dataset = dataset_dir(lr, o.out);
   std::vector<std::string> missing;
   std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing, graph_options(o));
-  fs::create_directories(dataset);
+  // Every check of the recipe's files and limits before anything runs or is written.
+  dataset::validate_recipe(lr, running_stages(o, nodes));
+  make_dataset_dir(dataset);
   // Render-only runs (farm tasks) may share the dataset with each other; they sweep only the
   // temporaries of dead writers (the others may belong to a renderer of another task).
   bool render_only = o.only.size() > 0 &&
@@ -633,6 +692,9 @@ int cmd_run(const DriverOptions& o) {
   Engine engine(eo);
   for (auto& n : nodes) engine.add(std::move(n));
   RunSummary sum = engine.run();
+  // Interrupted: the watcher thread is stopping the children and removing their partial
+  // outputs; it ends the process with 130/143. Nothing more is written here.
+  if (interrupt_signal() != 0) exit_process(0);
   double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   board.finish();
   std::string table = Board::summary_table(sum, stage_order(), wall);
@@ -653,6 +715,7 @@ int cmd_run(const DriverOptions& o) {
   int blocked = sum.count(Outcome::kBlocked);
   if (blocked)
     std::fprintf(o.console, "%d node(s) not run: an upstream node failed or was excluded\n", blocked);
+  if (code == 0 && !o.only.empty()) code = report_missing_upstream(o, sum);
   for (const auto& n : sum.nodes)
     if (n.outcome == Outcome::kNotRun && code == 0 && !sum.interrupted &&
         n.reason.rfind("excluded by --only", 0) != 0) {
@@ -669,7 +732,7 @@ int cmd_run(const DriverOptions& o) {
                             {"reason", n.reason}, {"seconds", n.seconds},
                             {"output_bytes", n.output_bytes}});
   try {
-    write_file_atomic(dataset / "reports" / "sylva.json", rep.dump(1) + "\n");
+    write_file_atomic(dataset / dataset::report_path(dataset::kDriverReport), rep.dump(1) + "\n");
   } catch (const IoError& e) {
     // Drivers sharing the dataset (farm tasks) race for the report; it is not an output.
     if (!render_only) throw;
@@ -697,7 +760,7 @@ int cmd_status(const DriverOptions& o) {
     std::string lock = lock_yaml(lr.recipe, lr.dir, dataset);
     std::string old;
     try {
-      old = read_file(dataset / "recipe.lock.yaml");
+      old = read_file(dataset / dataset::kLockFile);
     } catch (const IoError&) {
     }
     if (old != lock) std::fprintf(out, "recipe.lock.yaml: parameters differ from the last run\n");
@@ -750,8 +813,8 @@ int cmd_clean(const DriverOptions& o) {
     std::printf("nothing to clean: %s does not exist\n", dataset.c_str());
     return 0;
   }
-  bool ours = fs::exists(dataset / "recipe.lock.yaml", ec);
-  for (const auto& s : stage_table()) ours = ours || fs::exists(dataset / s.name / "_stage.json", ec);
+  bool ours = fs::exists(dataset / dataset::kLockFile, ec);
+  for (const auto& s : stage_table()) ours = ours || fs::exists(dataset / dataset::manifest_path(s.name), ec);
   if (!ours)
     throw InputError(SourceLoc{dataset.string()},
                      "not removed: it does not look like a Sylva dataset (no recipe.lock.yaml)");
@@ -771,6 +834,7 @@ int cmd_validate(const DriverOptions& o) {
   fs::path dataset = dataset_dir(lr, o.out);
   std::vector<std::string> missing;
   std::vector<Node> nodes = build_graph(lr, dataset, o.bin_dir, &missing, graph_options(o));
+  dataset::validate_recipe(lr, running_stages(o, nodes));
   const Recipe& r = lr.recipe;
   int stages = 0, variants = 0;
   for (const auto& s : r.species) {

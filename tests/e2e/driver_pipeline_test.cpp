@@ -240,8 +240,12 @@ TEST(e2e_graph, user_texture_files_are_inputs_by_content_not_by_path_text) {
   const auto nodes = driver::build_graph(lr, d / "out", fake_bin("bin_all"), nullptr);
   const driver::Node* m = find_node(nodes, "materials");
   ASSERT_NE(m, nullptr);
-  ASSERT_EQ(m->inputs.size(), 1u);
-  EXPECT_TRUE(fs::equivalent(m->inputs[0], d / "tex/bark.png")) << m->inputs[0];
+  // An input outside the dataset, recorded by where the recipe names it (never its path).
+  EXPECT_TRUE(m->inputs.empty());
+  ASSERT_EQ(m->external_inputs.size(), 1u);
+  EXPECT_EQ(m->external_inputs[0].key, "recipe:materials.files[0].albedo");
+  EXPECT_TRUE(fs::equivalent(m->external_inputs[0].file, d / "tex/bark.png")) << m->external_inputs[0].file;
+  EXPECT_TRUE(m->external_inputs[0].file.is_absolute());
   EXPECT_EQ(m->params.find("tex/bark.png"), std::string::npos) << m->params;
   // The lock file, written into the dataset, names the same file and gives the same node.
   fs::create_directories(d / "out");
@@ -250,7 +254,9 @@ TEST(e2e_graph, user_texture_files_are_inputs_by_content_not_by_path_text) {
   const auto again = driver::build_graph(locked, d / "out", fake_bin("bin_all"), nullptr);
   const driver::Node* m2 = find_node(again, "materials");
   ASSERT_NE(m2, nullptr);
-  EXPECT_EQ(m2->inputs, m->inputs);
+  ASSERT_EQ(m2->external_inputs.size(), 1u);
+  EXPECT_EQ(m2->external_inputs[0].key, m->external_inputs[0].key);
+  EXPECT_TRUE(fs::equivalent(m2->external_inputs[0].file, m->external_inputs[0].file));
   EXPECT_EQ(m2->params, m->params);
 }
 

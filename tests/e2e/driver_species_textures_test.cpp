@@ -61,8 +61,12 @@ TEST(e2e_graph, species_file_textures_are_inputs_of_the_materials_node) {
   const driver::Node* m = materials_node(nodes);
   ASSERT_NE(m, nullptr);
   // Relative to the species file, not to the recipe.
-  ASSERT_EQ(m->inputs.size(), 1u);
-  EXPECT_TRUE(fs::equivalent(m->inputs[0], d / "species/tex/oak_bark.png")) << m->inputs[0];
+  // An input outside the dataset: named by where the recipe puts it, hashed by content.
+  EXPECT_TRUE(m->inputs.empty());
+  ASSERT_EQ(m->external_inputs.size(), 1u);
+  EXPECT_EQ(m->external_inputs[0].key, "recipe:species.oak.textures.bark.albedo");
+  EXPECT_TRUE(fs::equivalent(m->external_inputs[0].file, d / "species/tex/oak_bark.png"))
+      << m->external_inputs[0].file;
   // By content: the path text is not a parameter, the map it fills is.
   EXPECT_EQ(m->params.find("oak_bark.png"), std::string::npos) << m->params;
   EXPECT_NE(m->params.find("species.oak.textures.bark.albedo = <input>.png\n"), std::string::npos)
@@ -79,6 +83,7 @@ TEST(e2e_graph, species_file_textures_are_inputs_of_the_materials_node) {
     if (nodes[i].id == "materials") {
       EXPECT_NE(plain_nodes[i].params, nodes[i].params);
       EXPECT_TRUE(plain_nodes[i].inputs.empty());
+      EXPECT_TRUE(plain_nodes[i].external_inputs.empty());
     } else if (nodes[i].stage != "lsystem") {  // (the grammar is read from another file)
       EXPECT_EQ(plain_nodes[i].params, nodes[i].params) << nodes[i].id;
       EXPECT_EQ(plain_nodes[i].inputs, nodes[i].inputs) << nodes[i].id;
@@ -97,6 +102,9 @@ TEST(e2e_graph, species_file_textures_are_inputs_of_the_materials_node) {
   const driver::Node* m2 = materials_node(again);
   ASSERT_NE(m2, nullptr);
   EXPECT_EQ(m2->inputs, m->inputs);
+  ASSERT_EQ(m2->external_inputs.size(), 1u);
+  EXPECT_EQ(m2->external_inputs[0].key, m->external_inputs[0].key);
+  EXPECT_TRUE(fs::equivalent(m2->external_inputs[0].file, m->external_inputs[0].file));
   EXPECT_EQ(m2->params, m->params);
 
   // The engine on that node (its command replaced by a stand-in writing the set): a rerun
@@ -120,5 +128,11 @@ TEST(e2e_graph, species_file_textures_are_inputs_of_the_materials_node) {
   write_file_atomic(d / "species/tex/oak_bark.png", "another png");
   const driver::NodeReport third = run_node("r3");
   EXPECT_EQ(third.outcome, driver::Outcome::kRan);
-  EXPECT_NE(third.reason.find("oak_bark.png"), std::string::npos) << third.reason;
+  EXPECT_NE(third.reason.find("input 'recipe:species.oak.textures.bark.albedo' changed"), std::string::npos)
+      << third.reason;
+  // The manifest names the texture by its recipe key and content hash, never by its path.
+  const std::string manifest = read_file(ds / "materials/_stage.json");
+  EXPECT_NE(manifest.find("recipe:species.oak.textures.bark.albedo"), std::string::npos) << manifest;
+  EXPECT_EQ(manifest.find(root().string()), std::string::npos) << manifest;
+  EXPECT_EQ(manifest.find("oak_bark.png"), std::string::npos) << manifest;
 }
