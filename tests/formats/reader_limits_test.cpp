@@ -63,3 +63,16 @@ TEST(formats_limits, mesh_glb_external_buffer_uri_is_refused) {
   EXPECT_THROW(decode_mesh_glb(out, "external.glb"), InputError);
   std::filesystem::remove_all(dir);
 }
+
+// A mesh without geometry (every primitive empty) and without extras is written as a glTF
+// whose scene is `null`, which tinygltf refuses: write_mesh_glb must write what read_mesh_glb
+// reads (found by fuzz_mesh_glb; fails until encode_mesh_glb leaves the empty scene out).
+TEST(formats_limits, mesh_glb_without_geometry_round_trips) {
+  Mesh empty;
+  empty.name = "empty";
+  EXPECT_NO_THROW(decode_mesh_glb(encode_mesh_glb(empty), "empty.glb"));
+  MeshPrimitive p;
+  p.material = "bark";
+  empty.primitives.push_back(p);
+  EXPECT_NO_THROW(decode_mesh_glb(encode_mesh_glb(empty), "empty_primitive.glb"));
+}
