@@ -15,6 +15,7 @@
 #include "pipeline/core/log.h"
 #include "pipeline/core/progress.h"
 #include "pipeline/core/rng.h"
+#include "pipeline/recipe/estimates.h"
 
 namespace sylva::ecosystem {
 
@@ -223,12 +224,12 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
   const double w = in.width, half = 0.5 * w;
   report.assign(ns, {});
   // Counts and ages, by (species, index).
-  std::vector<int64_t> count(ns, 0);
+  // The recipe validation estimated the same counts with the same function.
+  std::vector<double> densities;
+  for (const auto& sp : in.species) densities.push_back(sp.ecology.density);
+  const std::vector<int64_t> count = estimate_initial_plants(in.params, w, densities);
   int64_t total = 0;
   for (size_t s = 0; s < ns; ++s) {
-    double c = w * w * in.params.base_density * in.species[s].ecology.density /
-               static_cast<double>(ns);
-    count[s] = static_cast<int64_t>(std::floor(c));
     total += count[s];
     report[s].requested = count[s];
   }

@@ -6,12 +6,14 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 #include <string>
 
 #include <OpenImageIO/imageio.h>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/text.h"
+#include "pipeline/formats/plants_csv.h"
 #include "pipeline/formats/sizes_table.h"
 #include "pipeline/terrain/heightfield.h"
 #include "tests/ecosystem/synthetic_species.h"
@@ -89,9 +91,14 @@ TEST(ecosystem_cli, writes_every_output_and_identical_bytes_for_1_and_2_threads)
   EXPECT_EQ(in->spec().nchannels, 3);
   in->close();
   std::string csv = read_file(d / "out1/plants.csv");
-  EXPECT_EQ(csv.rfind("id,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,", 0), 0u);
-  EXPECT_NE(csv.find(",broadleaf,"), std::string::npos);
-  EXPECT_NE(csv.find(",conifer,"), std::string::npos);
+  EXPECT_EQ(csv.rfind("# sylva plants.csv 1\nid,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,", 0), 0u);
+  // it passes every check of the plant list's reader, for this recipe's species and terrain
+  PlantsCheck check;
+  check.terrain_width = 60;
+  check.species = std::vector<std::string>{"broadleaf", "conifer"};
+  std::set<std::string> species;
+  for (const PlantRow& p : parse_plants_csv(csv, "plants.csv", check)) species.insert(p.species);
+  EXPECT_EQ(species, (std::set<std::string>{"broadleaf", "conifer"}));
   // --seed changes the forest; --set reaches the ecosystem section.
   ASSERT_EQ(run("--recipe " + recipe.string() + " --mesh-dir " + (d / "mesh").string() +
                 " --seed 99 --set ecosystem.steps=0 -o " + (d / "out3").string()),
@@ -147,13 +154,9 @@ TEST(ecosystem_cli, heightmap_gives_plant_heights) {
             0)
       << stderr_text();
   terrain::Heightfield back = terrain::read_heightmap_exr(d / "heightmap.exr");
-  auto lines = split(read_file(d / "hm/plants.csv"), '\n');
   int checked = 0;
-  for (size_t i = 1; i < lines.size(); ++i) {
-    if (lines[i].empty()) continue;
-    auto c = split(lines[i], ',');
-    double x = *parse_double(c[2]), y = *parse_double(c[3]), z = *parse_double(c[4]);
-    EXPECT_DOUBLE_EQ(y, back.height(x, z));
+  for (const PlantRow& p : read_plants_csv(d / "hm/plants.csv")) {
+    EXPECT_DOUBLE_EQ(p.y, back.height(p.x, p.z));
     ++checked;
   }
   EXPECT_GT(checked, 20);

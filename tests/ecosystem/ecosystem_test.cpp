@@ -2,6 +2,7 @@
 // every pair of the output, emerging clustering, degenerate forests, limits, determinism.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <random>
@@ -262,7 +263,10 @@ TEST(ecosystem_simulation, zero_density_and_zero_steps) {
   EXPECT_TRUE(r.initial.empty());
   EXPECT_TRUE(r.final.empty());
   Outputs o = summarise(empty, r);
-  EXPECT_EQ(plants_csv(empty, o.final).find('\n') + 1, plants_csv(empty, o.final).size());
+  // the version line and the header, no rows; and it reads back as an empty list
+  const std::string text = plants_csv(empty, o.final);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2) << text;
+  EXPECT_TRUE(parse_plants_csv(text, "plants.csv").empty());
   EXPECT_NE(stats_json(empty, r, o).find("\"segregation\": null"), std::string::npos);
   SimulationInput none = forest(50, 10, {});
   EXPECT_TRUE(simulate(none).final.empty());
