@@ -1,7 +1,6 @@
 #include "pipeline/core/frames.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <optional>
 #include <set>
 
@@ -91,12 +90,6 @@ std::vector<int> frames_of_part(const std::vector<int>& frames, std::string_view
   const size_t count = frames.size(), parts = static_cast<size_t>(*m), k = static_cast<size_t>(*n - 1);
   const size_t begin = count * k / parts, end = count * (k + 1) / parts;
   return {frames.begin() + static_cast<long>(begin), frames.begin() + static_cast<long>(end)};
-}
-
-std::string frame_name(int frame, std::string_view prefix, std::string_view ext) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%04d", frame);
-  return std::string(prefix) + buf + std::string(ext);
 }
 
 }  // namespace sylva

@@ -36,8 +36,4 @@ std::vector<FrameChunk> chunk_frames(const std::vector<int>& frames, int chunk_s
 std::vector<int> frames_of_part(const std::vector<int>& frames, std::string_view part,
                                 const std::string& origin = "--chunk");
 
-// Deprecated: dataset::frame_exr_name() (pipeline/dataset/layout.h) names frames. Kept until
-// the committed driver no longer calls it.
-std::string frame_name(int frame, std::string_view prefix = "frame.", std::string_view ext = ".exr");
-
 }  // namespace sylva
