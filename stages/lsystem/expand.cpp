@@ -139,7 +139,10 @@ struct View {
 
 View view_of(const Str& s) { return {s.sym.data, s.ar.data, s.par.data, s.sym.size, s.par.size}; }
 
-struct LimitHit {};  // thrown inside a chunk; turned into a LimitError with the iteration
+// Thrown inside a chunk; turned into a LimitError with the iteration.
+struct LimitHit {
+  bool empty_repeats = false;  // @repeat passes that emit nothing, not modules
+};
 
 std::string module_text(const View& in, size_t i, size_t pi) {
   std::string t(1, in.sym[i]);
@@ -154,9 +157,14 @@ std::string module_text(const View& in, size_t i, size_t pi) {
   return t;
 }
 
-[[noreturn]] void limit_error(int k, int n, int64_t max) {
+[[noreturn]] void limit_error(int k, int n, int64_t max, bool empty_repeats = false) {
   std::string when = k == 0 ? "the axiom" : k > n ? "the final rules" :
                      "iteration " + std::to_string(k) + " of " + std::to_string(n);
+  if (empty_repeats)
+    throw LimitError(when + " would run @repeat bodies that emit no module more than " +
+                     std::to_string(max) + " times (each such pass counts as a module toward "
+                     "the limit); lower the @repeat counts, or raise the limit with "
+                     "--max-modules (recipe key lsystem.max_modules)");
   throw LimitError(when + " would produce more than " + std::to_string(max) +
                    " modules, the limit; raise it with --max-modules (recipe key "
                    "lsystem.max_modules) or use fewer iterations");
@@ -165,11 +173,13 @@ std::string module_text(const View& in, size_t i, size_t pi) {
 // Rewrites modules of one input string; one per iteration, shared by all chunks.
 class Rewriter {
  public:
+  // `empty_passes` counts the @repeat passes that emitted nothing, over the whole step (all
+  // chunks): they produce no module, so only this bounds their time.
   Rewriter(const Grammar& g, const RuleSet& rs, const ModelValues& m,
            const std::vector<std::vector<double>>& cdf, View in, int k, const ExpandOptions& o,
-           uint64_t base = 0)
+           std::atomic<uint64_t>& empty_passes, uint64_t base = 0)
       : g_(g), rs_(rs), m_(m), cdf_(cdf), in_(in), k_(static_cast<uint64_t>(k)), o_(o),
-        max_(static_cast<size_t>(o.max_modules)), base_(base) {}
+        max_(static_cast<size_t>(o.max_modules)), base_(base), empty_passes_(empty_passes) {}
 
   // Rewrites modules [b, e) of the view, whose parameters start at `pb`, into `out`. Module
   // i of the view is module base + i of the whole string (its random stream id).
@@ -191,6 +201,7 @@ class Rewriter {
   const ExpandOptions& o_;
   size_t max_;
   uint64_t base_;
+  std::atomic<uint64_t>& empty_passes_;
 };
 
 bool Rewriter::match_left(const Rule& r, size_t i, size_t pi, double* locals) const {
@@ -315,8 +326,12 @@ void Rewriter::emit(const Successor& s, size_t b, size_t e, Env& env, Str& out) 
       auto count = static_cast<uint64_t>(c);
       for (uint64_t r = 0; r < count; ++r) {
         env.locals[it.var] = static_cast<double>(r);
+        const size_t before = out.size();
         emit(s, k + 1, it.end, env, out);
         if (out.size() > max_) throw LimitHit{};
+        if (out.size() == before &&
+            empty_passes_.fetch_add(1, std::memory_order_relaxed) >= max_)
+          throw LimitHit{true};
       }
       k = it.end;
     }
@@ -358,7 +373,7 @@ void Rewriter::chunk(size_t b, size_t e, size_t pb, Str& out) const {
           if (!r0.right.empty() && !match_right(r0, i, pi, locals)) continue;
         }
         if (grp.random && !have_stream) {
-          stream = RandomStream(o_.seed, {o_.model_id, k_, base_ + i});
+          stream = RandomStream(m_.stream_root, {o_.model_id, k_, base_ + i});
           env.stream = &stream;
           have_stream = true;
         }
@@ -590,6 +605,7 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
   std::vector<std::exception_ptr> errors(nitems);
   std::atomic<size_t> first_error{SIZE_MAX};
   std::atomic<size_t> produced{0};
+  std::atomic<uint64_t> empty_passes{0};
   const auto max = static_cast<size_t>(o.max_modules);
   // An item is skipped only when an item before it has failed, so the item reported (the
   // first failing one) is the same for any thread count. (Only when one iteration both
@@ -602,7 +618,7 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
       try {
         dst.reset(*out.arena, room_for(in.modules_per_input, it.e - it.b),
                   room_for(in.params_per_input, it.e - it.b));
-        Rewriter rw(g, rs, m, cdf, views[it.view], k, o, it.base - it.b);
+        Rewriter rw(g, rs, m, cdf, views[it.view], k, o, empty_passes, it.base - it.b);
         rw.chunk(it.b, it.e, it.pb, dst);
         if (produced.fetch_add(dst.size(), std::memory_order_relaxed) + dst.size() > max)
           throw LimitHit{};
@@ -618,8 +634,8 @@ void step(const Grammar& g, const RuleSet& rs, const ModelValues& m,
     if (!errors[c]) continue;
     try {
       std::rethrow_exception(errors[c]);
-    } catch (const LimitHit&) {
-      limit_error(k, o.iterations, o.max_modules);
+    } catch (const LimitHit& hit) {
+      limit_error(k, o.iterations, o.max_modules, hit.empty_repeats);
     }
   }
   if (const uint64_t n_in = base) {  // all the input modules
@@ -644,19 +660,20 @@ void axiom_into(const Grammar& g, const ModelValues& m, const ExpandOptions& o, 
                 Str& out) {
   View none{nullptr, nullptr, nullptr, 0, 0};
   std::vector<std::vector<double>> no_cdf;
-  Rewriter rw(g, g.rules, m, no_cdf, none, 0, o);
+  std::atomic<uint64_t> empty_passes{0};
+  Rewriter rw(g, g.rules, m, no_cdf, none, 0, o, empty_passes);
   std::vector<double> locals(std::max<uint32_t>(g.axiom_locals, 1));
   Env env = model_env(g, m);
   env.locals = locals.data();
-  RandomStream stream(o.seed, {o.model_id, 0, 0});
+  RandomStream stream(m.stream_root, {o.model_id, 0, 0});
   env.stream = &stream;
   out.reset(arena, 0, 0);
   try {
     rw.emit(g.axiom, 0, g.axiom.items.size(), env, out);
   } catch (const EvalFault& f) {
     throw InputError(g.axiom_loc, "axiom: " + f.message);
-  } catch (const LimitHit&) {
-    limit_error(0, o.iterations, o.max_modules);
+  } catch (const LimitHit& hit) {
+    limit_error(0, o.iterations, o.max_modules, hit.empty_repeats);
   }
   if (out.size() > static_cast<size_t>(o.max_modules)) limit_error(0, o.iterations, o.max_modules);
 }
@@ -664,18 +681,36 @@ void axiom_into(const Grammar& g, const ModelValues& m, const ExpandOptions& o, 
 void check_options(const ExpandOptions& o) {
   if (o.iterations < 0) throw InputError(SourceLoc{}, "iterations must be >= 0");
   if (o.max_modules < 1) throw InputError(SourceLoc{}, "max_modules must be >= 1");
+  if (o.max_iterations < 0 || o.max_iterations > kMaxMaxIterations)
+    throw InputError(SourceLoc{}, "max_iterations must be in [0, " +
+                                      std::to_string(kMaxMaxIterations) + "]");
+  check_iteration_limit(o.iterations, o.max_iterations);
 }
 
 }  // namespace
 
+uint64_t stream_root(uint64_t seed, std::string_view species) {
+  return derive_key(derive_key(seed, std::string_view("lsystem")), species);
+}
+
+void check_iteration_limit(int iterations, int max_iterations) {
+  if (iterations > max_iterations)
+    throw LimitError(std::to_string(iterations) + " iterations is more than the limit of " +
+                     std::to_string(max_iterations) +
+                     "; raise it with --max-iterations (or use fewer iterations)");
+}
+
 ModelValues draw_model(const Grammar& g, uint64_t seed, uint64_t model_id) {
   ModelValues m;
+  m.stream_root = stream_root(seed, g.species);
   for (uint32_t ci : g.model_constants) {
     const Constant& c = g.constants[ci];
-    m.model.push_back(c.range.draw(RandomStream(seed, {model_id, kModelTag, c.name_hash}).at(0)));
+    m.model.push_back(
+        c.range.draw(RandomStream(m.stream_root, {model_id, kModelTag, c.name_hash}).at(0)));
   }
   for (uint32_t ci : g.slot_constants)
-    m.slot_keys.push_back(derive_key(seed, {model_id, kSlotTag, g.constants[ci].name_hash}));
+    m.slot_keys.push_back(
+        derive_key(m.stream_root, {model_id, kSlotTag, g.constants[ci].name_hash}));
   cumulative(g, g.rules, m, model_id, m.cdf);
   cumulative(g, g.final_rules, m, model_id, m.final_cdf);
   return m;

@@ -8,25 +8,33 @@
 // cross chunk boundaries), and the buffers are concatenated in order.
 //
 // Random numbers come from counter-based streams (pipeline/core/rng.h), so the output is
-// byte-identical for any --threads and any grain:
-//   axiom                          RandomStream(seed, {model_id, 0, 0})
-//   module i of iteration k (1..n) RandomStream(seed, {model_id, k, i}); the final rules
+// byte-identical for any --threads and any grain. Every stream of a species descends from
+//   root = stream_root(seed, species) = derive_key(derive_key(seed, "lsystem"), species)
+// (species = Grammar::species, the species' name), so that species with the same grammar
+// (oak variant 0 and pine variant 0) draw different numbers (DESIGN.md "Determinism"):
+//   axiom                          RandomStream(root, {model_id, 0, 0})
+//   module i of iteration k (1..n) RandomStream(root, {model_id, k, i}); the final rules
 //                                  use k = n + 1. Draws are taken in this order: conditions
 //                                  (uniform(), per-use constants), the stochastic choice,
 //                                  then the successor's parameters left to right.
-//   per-model constant c           RandomStream(seed, {model_id, 2^64-1, hash64(name)}).at(0)
-//   per-slot constant c, slot s    RandomStream(derive_key(seed, {model_id, 2^64-2,
+//   per-model constant c           RandomStream(root, {model_id, 2^64-1, hash64(name)}).at(0)
+//   per-slot constant c, slot s    RandomStream(derive_key(root, {model_id, 2^64-2,
 //                                  hash64(name)})).at(s)
-// (i = the module's index in the string being rewritten). Keying constants by name keeps a
-// constant's values when other constants are added or removed.
+// (i = the module's index in the string being rewritten; model_id = the variant). Keying
+// constants by name keeps a constant's values when other constants are added or removed.
+// The growth stage is not a key of its own: stage g is the derivation for n = min + g
+// iterations, and iteration k draws the same numbers whatever n is, so the tree of stage g+1
+// is the tree of stage g grown one more step (only the final rules, k = n + 1, differ).
 //
 // Errors: a division by zero, a NaN/infinite parameter or a bad slot index or repeat count is
 // an InputError naming the rule (file:line:col), the module and its parameter values; the
 // first such module in string order is reported. A string that would exceed max_modules is a
-// LimitError naming the iteration and the limit.
+// LimitError naming the iteration and the limit; so is asking for more than max_iterations
+// iterations (checked before any work).
 
 #include <cstdint>
 #include <functional>
+#include <string_view>
 #include <vector>
 
 #include "pipeline/formats/module_string.h"
@@ -35,11 +43,25 @@
 
 namespace sylva::lsystem {
 
+// Default limit on derivation steps (GRAMMAR.md §9). Species grow for 5-12 iterations; a
+// string that grows at all reaches max_modules long before 1000, so more is a mistake (a
+// typo in -n), which would otherwise spin for hours on a grammar that does not grow.
+inline constexpr int kDefaultMaxIterations = 1000;
+// The largest max_iterations (the final rules run as iteration n + 1).
+inline constexpr int kMaxMaxIterations = 1'000'000'000;
+
+// Root key of every random stream of `species` (see above).
+uint64_t stream_root(uint64_t seed, std::string_view species);
+
+// LimitError when `iterations` > `max_iterations`, naming the limit and --max-iterations.
+void check_iteration_limit(int iterations, int max_iterations);
+
 struct ExpandOptions {
   int iterations = 0;                        // derivation steps n >= 0
   uint64_t seed = 0;                         // root of every random stream
   uint64_t model_id = 0;                     // which model (variant): keys per-model draws
   int64_t max_modules = kDefaultMaxModules;  // LimitError beyond this many modules
+  int max_iterations = kDefaultMaxIterations;  // LimitError beyond this many iterations
   size_t grain = 65536;                      // modules per chunk (>= 1); speed only
   bool apply_final = true;                   // run `final_rules` after the last iteration
   // Called after each iteration (k = 1..n, then n+1 for the final rules) with the sizes.
@@ -48,6 +70,7 @@ struct ExpandOptions {
 
 // The values a grammar takes for one model.
 struct ModelValues {
+  uint64_t stream_root = 0;         // stream_root(seed, grammar's species)
   std::vector<double> model;        // per-model constants, by index
   std::vector<uint64_t> slot_keys;  // stream keys of per-slot constants, by index
   // Cumulative probabilities of each stochastic group (empty for deterministic groups).

@@ -2,11 +2,84 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "pipeline/core/text.h"
 
 namespace sylva::lsystem {
+
+// ---- source characters ------------------------------------------------------------------
+
+namespace {
+// Length of the well-formed UTF-8 sequence at `pos` (RFC 3629: no overlong forms, no
+// surrogates, at most U+10FFFF), 0 when there is none; its code point in `cp`.
+size_t utf8_sequence(std::string_view s, size_t pos, uint32_t& cp) {
+  auto byte = [&](size_t k) { return static_cast<unsigned char>(s[pos + k]); };
+  const unsigned char b0 = byte(0);
+  size_t n = 0;
+  unsigned char lo = 0x80, hi = 0xBF;  // range of the second byte
+  if (b0 < 0x80) {
+    cp = b0;
+    return 1;
+  } else if (b0 >= 0xC2 && b0 <= 0xDF) {
+    n = 2;
+    cp = b0 & 0x1Fu;
+  } else if (b0 >= 0xE0 && b0 <= 0xEF) {
+    n = 3;
+    cp = b0 & 0x0Fu;
+    if (b0 == 0xE0) lo = 0xA0;
+    if (b0 == 0xED) hi = 0x9F;
+  } else if (b0 >= 0xF0 && b0 <= 0xF4) {
+    n = 4;
+    cp = b0 & 0x07u;
+    if (b0 == 0xF0) lo = 0x90;
+    if (b0 == 0xF4) hi = 0x8F;
+  } else {
+    return 0;
+  }
+  if (pos + n > s.size()) return 0;
+  for (size_t k = 1; k < n; ++k) {
+    const unsigned char b = byte(k);
+    if (b < (k == 1 ? lo : 0x80) || b > (k == 1 ? hi : 0xBF)) return 0;
+    cp = (cp << 6) | (b & 0x3Fu);
+  }
+  return n;
+}
+
+std::string code_point(uint32_t cp) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "U+%04X", static_cast<unsigned>(cp));
+  return buf;
+}
+}  // namespace
+
+size_t char_bytes(std::string_view text, size_t pos) {
+  if (pos >= text.size()) return 0;
+  uint32_t cp = 0;
+  size_t n = utf8_sequence(text, pos, cp);
+  return n ? n : 1;
+}
+
+std::string describe_char(std::string_view text, size_t pos) {
+  if (pos >= text.size()) return "the end";
+  uint32_t cp = 0;
+  const size_t n = utf8_sequence(text, pos, cp);
+  if (n == 0) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "byte 0x%02X (not valid UTF-8)",
+                  static_cast<unsigned>(static_cast<unsigned char>(text[pos])));
+    return buf;
+  }
+  if (cp < 0x20 || (cp >= 0x7F && cp < 0xA0)) return code_point(cp) + " (a control character)";
+  if (n == 1) return std::string("'") + text[pos] + "'";
+  return "'" + std::string(text.substr(pos, n)) + "' (" + code_point(cp) + ")";
+}
+
+std::string suggest(std::string_view word, std::span<const std::string> candidates) {
+  constexpr size_t kMaxSuggestedLength = 64;
+  return word.size() > kMaxSuggestedLength ? std::string() : did_you_mean(word, candidates);
+}
 
 // ---- parser -----------------------------------------------------------------------------
 
@@ -16,17 +89,37 @@ bool is_ident_char(char c) { return is_ident_start(c) || (c >= '0' && c <= '9');
 bool is_digit(char c) { return c >= '0' && c <= '9'; }
 
 struct BinOp {
-  const char* text;
+  std::string_view text;
   int prec;
+  Op op;
 };
 // Longest operators first so that "<=" is not read as "<".
 constexpr BinOp kBinOps[] = {
-    {"||", 1}, {"&&", 2}, {"==", 3}, {"!=", 3}, {"<=", 4}, {">=", 4}, {"<", 4},
-    {">", 4},  {"+", 5},  {"-", 5},  {"*", 6},  {"/", 6},
+    {"||", 1, Op::kOrJ}, {"&&", 2, Op::kAndJ}, {"==", 3, Op::kEq}, {"!=", 3, Op::kNe},
+    {"<=", 4, Op::kLe},  {">=", 4, Op::kGe},   {"<", 4, Op::kLt},  {">", 4, Op::kGt},
+    {"+", 5, Op::kAdd},  {"-", 5, Op::kSub},   {"*", 6, Op::kMul}, {"/", 6, Op::kDiv},
 };
+constexpr int kPowPrec = 9;  // above every chain operator: never merged into a chain
+
+int precedence(Op op) {
+  if (op == Op::kPow) return kPowPrec;
+  for (const BinOp& b : kBinOps)
+    if (b.op == op) return b.prec;
+  return 0;
+}
+
+const char* const kTooDeep =
+    "expression nested too deeply: more than 256 levels (each parenthesis, call, index, unary "
+    "operator, '^' and '?:' opens one; GRAMMAR.md §9)";
+static_assert(kMaxExpressionDepth == 256, "update the message");
 }  // namespace
 
 void ExprParser::fail(size_t at, std::string msg) const { throw ParseFailure{at, std::move(msg)}; }
+
+ExprParser::Level::Level(ExprParser& p, size_t at) : p_(p) {
+  if (p_.depth_ >= kMaxExpressionDepth) p_.fail(at, kTooDeep);
+  ++p_.depth_;
+}
 
 void ExprParser::skip_space() {
   while (!at_end() && (s_[pos_] == ' ' || s_[pos_] == '\t')) ++pos_;
@@ -40,6 +133,7 @@ Expr ExprParser::ternary() {
   Expr c = binary(1);
   skip_space();
   if (peek() != '?') return c;
+  Level level(*this, pos_);
   ++pos_;
   Expr a = ternary();
   skip_space();
@@ -49,47 +143,53 @@ Expr ExprParser::ternary() {
   Expr t;
   t.kind = Expr::Kind::kTernary;
   t.offset = at;
-  t.kids = {std::move(c), std::move(a), std::move(b)};
+  t.kids.reserve(3);
+  t.kids.push_back(std::move(c));
+  t.kids.push_back(std::move(a));
+  t.kids.push_back(std::move(b));
   return t;
 }
 
+// Precedence climbing; operators of one level accumulate in one chain node. (Building
+// `{lhs, rhs}` pairs instead made a tree as deep as the sum was long — a stack overflow in
+// its destructor — and copying lhs through an initializer_list made parsing quadratic.)
 Expr ExprParser::binary(int min_prec) {
   Expr lhs = unary();
   while (true) {
     skip_space();
     const BinOp* op = nullptr;
     for (const BinOp& b : kBinOps) {
-      std::string_view t = b.text;
-      if (s_.substr(pos_, t.size()) == t) { op = &b; break; }
+      if (s_.substr(pos_, b.text.size()) == b.text) { op = &b; break; }
     }
     if (!op || op->prec < min_prec) return lhs;
     size_t at = pos_;
-    pos_ += std::string_view(op->text).size();
+    pos_ += op->text.size();
     Expr rhs = binary(op->prec + 1);
-    Expr e;
-    e.kind = Expr::Kind::kBinary;
-    e.offset = at;
-    e.name = op->text;
-    e.kids = {std::move(lhs), std::move(rhs)};
-    lhs = std::move(e);
+    if (lhs.kind != Expr::Kind::kBinary || precedence(lhs.ops[0].op) != op->prec) {
+      Expr e;
+      e.kind = Expr::Kind::kBinary;
+      e.offset = at;
+      e.kids.push_back(std::move(lhs));
+      lhs = std::move(e);
+    }
+    lhs.kids.push_back(std::move(rhs));
+    lhs.ops.push_back({op->op, at});
   }
 }
 
 Expr ExprParser::unary() {
   skip_space();
   char c = peek();
-  if (c == '-' || (c == '!' && peek(1) != '=')) {
+  if (c == '-' || (c == '!' && peek(1) != '=') || c == '+') {
     size_t at = pos_++;
+    Level level(*this, at);
+    if (c == '+') return unary();
     Expr e;
     e.kind = Expr::Kind::kUnary;
     e.offset = at;
     e.name = std::string(1, c);
     e.kids.push_back(unary());
     return e;
-  }
-  if (c == '+') {
-    ++pos_;
-    return unary();
   }
   return power();
 }
@@ -99,12 +199,14 @@ Expr ExprParser::power() {
   skip_space();
   if (peek() != '^') return base;
   size_t at = pos_++;
+  Level level(*this, at);
   Expr e;
   e.kind = Expr::Kind::kBinary;
   e.offset = at;
-  e.name = "^";
+  e.kids.reserve(2);
   e.kids.push_back(std::move(base));
   e.kids.push_back(unary());  // right-associative; 2^-1 allowed
+  e.ops.push_back({Op::kPow, at});
   return e;
 }
 
@@ -114,6 +216,7 @@ Expr ExprParser::postfix() {
   if (peek() == '[') {
     size_t at = pos_++;
     if (e.kind != Expr::Kind::kName) fail(at, "only a per-slot constant can be indexed");
+    Level level(*this, at);
     Expr idx = ternary();
     skip_space();
     if (peek() != ']') fail(pos_, "expected ']' after the slot index");
@@ -158,6 +261,7 @@ Expr ExprParser::primary() {
     pos_ = end;
     skip_space();
     if (peek() == '(') {
+      Level level(*this, pos_);
       ++pos_;
       e.kind = Expr::Kind::kCall;
       skip_space();
@@ -176,6 +280,7 @@ Expr ExprParser::primary() {
     return e;
   }
   if (c == '(') {
+    Level level(*this, pos_);
     ++pos_;
     Expr e = ternary();
     skip_space();
@@ -184,7 +289,7 @@ Expr ExprParser::primary() {
     return e;
   }
   if (at_end()) fail(at, "expected an expression, found the end of the text");
-  fail(at, std::string("expected an expression, found '") + c + "'");
+  fail(at, "expected an expression, found " + describe_char(s_, at));
 }
 
 // ---- evaluation -------------------------------------------------------------------------
@@ -317,16 +422,39 @@ double evaluate(const Instr* code, const Program& p, Env& env) {
 
 // ---- compilation ------------------------------------------------------------------------
 
+// The indices key string_views into the names they index: a vector may move its elements
+// on growth, and a short std::string keeps its characters inside itself, so the views are
+// rebuilt whenever the vector reallocates.
+void GlobalScope::add_constant(std::string name, Symbol s) {
+  const bool moves = constants.size() == constants.capacity();
+  constants.emplace_back(std::move(name), s);
+  if (moves) {
+    constant_index_.clear();
+    for (size_t i = 0; i < constants.size(); ++i) constant_index_.emplace(constants[i].first, i);
+  } else {
+    constant_index_.emplace(constants.back().first, constants.size() - 1);
+  }
+}
+
+void GlobalScope::add_function(UserFunction f) {
+  const bool moves = functions.size() == functions.capacity();
+  functions.push_back(std::move(f));
+  if (moves) {
+    function_index_.clear();
+    for (size_t i = 0; i < functions.size(); ++i) function_index_.emplace(functions[i].name, i);
+  } else {
+    function_index_.emplace(functions.back().name, functions.size() - 1);
+  }
+}
+
 const Symbol* GlobalScope::find_constant(std::string_view name) const {
-  for (const auto& [n, s] : constants)
-    if (n == name) return &s;
-  return nullptr;
+  auto it = constant_index_.find(name);
+  return it == constant_index_.end() ? nullptr : &constants[it->second].second;
 }
 
 const UserFunction* GlobalScope::find_function(std::string_view name) const {
-  for (const auto& f : functions)
-    if (f.name == name) return &f;
-  return nullptr;
+  auto it = function_index_.find(name);
+  return it == function_index_.end() ? nullptr : &functions[it->second];
 }
 
 namespace {
@@ -358,94 +486,224 @@ std::vector<std::string> Compiler::local_names() const {
   return v;
 }
 
+namespace {
+// Thrown out of emit_expr() when a limit is hit; compile() turns it into one error.
+struct TooDeep {};
+struct OverBudget {};
+}  // namespace
+
 struct Compiler::Ctx {
   Program* prog;
-  int depth = 0;
+  int depth = 0;      // stack depth at this point of the program
   int max_depth = 0;
+  int nesting = 0;    // emit_expr() frames (kMaxCompileDepth)
   size_t text_id = 0;
   std::vector<CompileError>* errors;
-  std::vector<std::string> calls;  // user functions being inlined (recursion check)
+  // The outermost user function call being inlined, in the expression's own text: where
+  // limits hit inside inlined bodies are reported.
+  bool in_call = false;
+  size_t call_offset = 0;
   void error(size_t offset, std::string m) { errors->push_back({text_id, offset, std::move(m)}); }
 };
 
 void Compiler::emit(Op op, uint32_t a, double v, int delta, Ctx& c) {
+  if (budget_ && ++budget_->emitted > kMaxGrammarInstructions) throw OverBudget{};
   pool_.push_back(Instr{op, a, v});
   c.depth += delta;
   c.max_depth = std::max(c.max_depth, c.depth);
 }
 
+void Compiler::emit_name(const Expr& e, Ctx& c) {
+  for (auto it = locals_.rbegin(); it != locals_.rend(); ++it) {
+    if (it->first != e.name) continue;
+    if (!allow_locals)
+      c.error(e.offset, "'" + e.name + "' is a parameter; a probability may use only "
+                                         "numbers and fixed or per-model constants");
+    c.prog->uses_locals = true;
+    emit(Op::kLocal, it->second, 0, 1, c);
+    return;
+  }
+  if (const Symbol* s = globals_.find_constant(e.name)) {
+    switch (s->kind) {
+      case Symbol::Kind::kFixed: emit(Op::kNum, 0, s->value, 1, c); return;
+      case Symbol::Kind::kModel:
+        c.prog->uses_model = true;
+        emit(Op::kModel, s->index, 0, 1, c);
+        return;
+      case Symbol::Kind::kUse:
+        if (!allow_random)
+          c.error(e.offset, "'" + e.name + "' is drawn at every use; a probability may use "
+                                           "only numbers and fixed or per-model constants");
+        c.prog->random = true;
+        emit(Op::kUse, s->index, 0, 1, c);
+        return;
+      case Symbol::Kind::kSlot:
+        c.error(e.offset, "'" + e.name + "' is a per-slot constant: index it, e.g. " +
+                              e.name + "[i]");
+        emit(Op::kNum, 0, 0, 1, c);
+        return;
+      case Symbol::Kind::kLocal: break;
+    }
+  }
+  std::string hint;
+  if (may_suggest()) {
+    std::vector<std::string> cands = local_names();
+    for (const auto& [n, s] : globals_.constants) cands.push_back(n);
+    hint = suggest(e.name, cands);
+  }
+  if (find_builtin(e.name) || globals_.find_function(e.name))
+    hint = " ('" + e.name + "' is a function: call it with arguments)";
+  c.error(e.offset, "undefined name '" + e.name + "'" + hint);
+  emit(Op::kNum, 0, 0, 1, c);
+}
+
+void Compiler::emit_user_call(const Expr& e, const UserFunction& f, Ctx& c) {
+  const int n = static_cast<int>(e.kids.size());
+  if (!inline_calls || f.recursive) {
+    // Checked, not inlined: the arguments, then a stand-in for the result. (A recursive
+    // function was reported where it is defined.)
+    if (calls && !inline_calls)
+      calls->push_back({static_cast<uint32_t>(&f - globals_.functions.data()), e.offset});
+    for (const auto& k : e.kids) emit_expr(k, c);
+    c.prog->uses_locals = true;  // never folded
+    emit(Op::kNum, 0, 0, 1 - n, c);
+    return;
+  }
+  // Arguments are evaluated once, in order, into fresh locals; the body sees only its
+  // own parameters and the grammar's constants and functions.
+  std::vector<std::pair<std::string, uint32_t>> scope;
+  for (int k = 0; k < n; ++k) {
+    emit_expr(e.kids[static_cast<size_t>(k)], c);
+    uint32_t slot = next_local_++;
+    max_local_ = std::max(max_local_, next_local_);
+    c.prog->uses_locals = true;
+    emit(Op::kStore, slot, 0, -1, c);
+    scope.emplace_back(f.params[static_cast<size_t>(k)], slot);
+  }
+  std::swap(scope, locals_);
+  const size_t saved_text = c.text_id;
+  const bool saved_allow = allow_locals, saved_in_call = c.in_call;
+  if (!c.in_call && c.text_id == 0) {
+    c.in_call = true;
+    c.call_offset = e.offset;
+  }
+  allow_locals = true;
+  c.text_id = f.text_id;
+  emit_expr(f.body, c);
+  c.text_id = saved_text;
+  c.in_call = saved_in_call;
+  allow_locals = saved_allow;
+  std::swap(scope, locals_);
+}
+
+// Error paths live out of line: emit_expr(), emit_call() and emit_user_call() recurse, and
+// the strings of their messages would otherwise take room in every frame.
+void Compiler::emit_bad_call(const Expr& e, int expected, Ctx& c) {
+  const int n = static_cast<int>(e.kids.size());
+  if (expected >= 0) {
+    c.error(e.offset, "'" + e.name + "' takes " + std::to_string(expected) + " argument" +
+                          (expected == 1 ? "" : "s") + ", found " + std::to_string(n));
+  } else {
+    std::string hint;
+    if (may_suggest()) {
+      std::vector<std::string> names;
+      for (const auto& b : kBuiltins) names.emplace_back(b.name);
+      for (const auto& f : globals_.functions) names.push_back(f.name);
+      hint = suggest(e.name, names);
+    }
+    c.error(e.offset, "unknown function '" + e.name + "'" + hint);
+  }
+  emit(Op::kNum, 0, 0, 1, c);
+}
+
+void Compiler::emit_bad_index(const Expr& e, Ctx& c) {
+  std::string hint;
+  if (may_suggest()) {
+    std::vector<std::string> slots;
+    for (const auto& [n, sym] : globals_.constants)
+      if (sym.kind == Symbol::Kind::kSlot) slots.push_back(n);
+    hint = suggest(e.name, slots);
+  }
+  c.error(e.offset, "'" + e.name + "' is not a per-slot constant, so it cannot be indexed" + hint);
+  emit(Op::kNum, 0, 0, 1, c);
+}
+
+bool Compiler::may_suggest() {
+  if (!budget_) return true;
+  if (budget_->suggestions_left <= 0) return false;
+  --budget_->suggestions_left;
+  return true;
+}
+
+void Compiler::emit_call(const Expr& e, Ctx& c) {
+  int n = static_cast<int>(e.kids.size());
+  if (const BuiltinInfo* b = find_builtin(e.name)) {
+    if (n != b->args) {
+      emit_bad_call(e, b->args, c);
+      return;
+    }
+    for (const auto& k : e.kids) emit_expr(k, c);
+    if (b->id == Builtin::kUniform) {
+      if (!allow_random) c.error(e.offset, "a probability cannot draw random numbers (uniform)");
+      c.prog->random = true;
+      emit(Op::kUniform, 0, 0, -1, c);
+    } else {
+      Op op = n == 1 ? Op::kFn1 : n == 2 ? Op::kFn2 : Op::kFn3;
+      emit(op, static_cast<uint32_t>(b->id), 0, 1 - n, c);
+    }
+    return;
+  }
+  if (const UserFunction* f = globals_.find_function(e.name)) {
+    if (n != static_cast<int>(f->params.size())) {
+      emit_bad_call(e, static_cast<int>(f->params.size()), c);
+      return;
+    }
+    emit_user_call(e, *f, c);
+    return;
+  }
+  emit_bad_call(e, -1, c);
+}
+
 void Compiler::emit_expr(const Expr& e, Ctx& c) {
+  // Frames of this recursion are bounded by the tree's depth, which parsing bounds for one
+  // text; inlining adds the depth of every function body on the way down.
+  struct Frame {
+    Ctx& c;
+    explicit Frame(Ctx& ctx) : c(ctx) {
+      if (c.nesting >= kMaxCompileDepth) throw TooDeep{};
+      ++c.nesting;
+    }
+    ~Frame() { --c.nesting; }
+  } frame(c);
+
   using K = Expr::Kind;
   switch (e.kind) {
     case K::kNumber: emit(Op::kNum, 0, e.number, 1, c); return;
-
-    case K::kName: {
-      for (auto it = locals_.rbegin(); it != locals_.rend(); ++it) {
-        if (it->first != e.name) continue;
-        if (!allow_locals)
-          c.error(e.offset, "'" + e.name + "' is a parameter; a probability may use only "
-                                             "numbers and fixed or per-model constants");
-        c.prog->uses_locals = true;
-        emit(Op::kLocal, it->second, 0, 1, c);
-        return;
-      }
-      if (const Symbol* s = globals_.find_constant(e.name)) {
-        switch (s->kind) {
-          case Symbol::Kind::kFixed: emit(Op::kNum, 0, s->value, 1, c); return;
-          case Symbol::Kind::kModel:
-            c.prog->uses_model = true;
-            emit(Op::kModel, s->index, 0, 1, c);
-            return;
-          case Symbol::Kind::kUse:
-            if (!allow_random)
-              c.error(e.offset, "'" + e.name + "' is drawn at every use; a probability may use "
-                                               "only numbers and fixed or per-model constants");
-            c.prog->random = true;
-            emit(Op::kUse, s->index, 0, 1, c);
-            return;
-          case Symbol::Kind::kSlot:
-            c.error(e.offset, "'" + e.name + "' is a per-slot constant: index it, e.g. " +
-                                  e.name + "[i]");
-            emit(Op::kNum, 0, 0, 1, c);
-            return;
-          case Symbol::Kind::kLocal: break;
-        }
-      }
-      std::vector<std::string> cands = local_names();
-      for (const auto& [n, s] : globals_.constants) cands.push_back(n);
-      std::string hint = did_you_mean(e.name, cands);
-      if (find_builtin(e.name) || globals_.find_function(e.name))
-        hint = " ('" + e.name + "' is a function: call it with arguments)";
-      c.error(e.offset, "undefined name '" + e.name + "'" + hint);
-      emit(Op::kNum, 0, 0, 1, c);
-      return;
-    }
+    case K::kName: emit_name(e, c); return;
+    case K::kCall: emit_call(e, c); return;
 
     case K::kUnary:
       emit_expr(e.kids[0], c);
       emit(e.name == "-" ? Op::kNeg : Op::kNot, 0, 0, 0, c);
       return;
 
-    case K::kBinary: {
-      const std::string& o = e.name;
-      if (o == "&&" || o == "||") {
-        emit_expr(e.kids[0], c);
-        size_t j = pool_.size();
-        emit(o == "&&" ? Op::kAndJ : Op::kOrJ, 0, 0, -1, c);
-        emit_expr(e.kids[1], c);
-        emit(Op::kBool, 0, 0, 0, c);
-        pool_[j].a = static_cast<uint32_t>(pool_.size());
-        return;
-      }
+    case K::kBinary:
+      // A chain: kids[0], then each operator with its right operand, left to right.
       emit_expr(e.kids[0], c);
-      emit_expr(e.kids[1], c);
-      Op op = o == "+" ? Op::kAdd : o == "-" ? Op::kSub : o == "*" ? Op::kMul
-            : o == "/" ? Op::kDiv : o == "^" ? Op::kPow : o == "<" ? Op::kLt
-            : o == "<=" ? Op::kLe : o == ">" ? Op::kGt : o == ">=" ? Op::kGe
-            : o == "==" ? Op::kEq : Op::kNe;
-      emit(op, 0, 0, -1, c);
+      for (size_t k = 1; k < e.kids.size(); ++k) {
+        const Op op = e.ops[k - 1].op;
+        if (op == Op::kAndJ || op == Op::kOrJ) {
+          size_t j = pool_.size();
+          emit(op, 0, 0, -1, c);
+          emit_expr(e.kids[k], c);
+          emit(Op::kBool, 0, 0, 0, c);
+          pool_[j].a = static_cast<uint32_t>(pool_.size());
+        } else {
+          emit_expr(e.kids[k], c);
+          emit(op, 0, 0, -1, c);
+        }
+      }
       return;
-    }
 
     case K::kTernary: {
       emit_expr(e.kids[0], c);
@@ -465,83 +723,12 @@ void Compiler::emit_expr(const Expr& e, Ctx& c) {
     case K::kIndex: {
       const Symbol* s = globals_.find_constant(e.name);
       if (!s || s->kind != Symbol::Kind::kSlot) {
-        std::vector<std::string> slots;
-        for (const auto& [n, sym] : globals_.constants)
-          if (sym.kind == Symbol::Kind::kSlot) slots.push_back(n);
-        c.error(e.offset, "'" + e.name + "' is not a per-slot constant, so it cannot be indexed" +
-                              did_you_mean(e.name, slots));
-        emit(Op::kNum, 0, 0, 1, c);
+        emit_bad_index(e, c);
         return;
       }
       emit_expr(e.kids[0], c);
       c.prog->uses_model = true;
       emit(Op::kSlot, s->index, 0, 0, c);
-      return;
-    }
-
-    case K::kCall: {
-      int n = static_cast<int>(e.kids.size());
-      if (const BuiltinInfo* b = find_builtin(e.name)) {
-        if (n != b->args) {
-          c.error(e.offset, "'" + e.name + "' takes " + std::to_string(b->args) + " argument" +
-                                (b->args == 1 ? "" : "s") + ", found " + std::to_string(n));
-          emit(Op::kNum, 0, 0, 1, c);
-          return;
-        }
-        for (const auto& k : e.kids) emit_expr(k, c);
-        if (b->id == Builtin::kUniform) {
-          if (!allow_random)
-            c.error(e.offset, "a probability cannot draw random numbers (uniform)");
-          c.prog->random = true;
-          emit(Op::kUniform, 0, 0, -1, c);
-        } else {
-          Op op = n == 1 ? Op::kFn1 : n == 2 ? Op::kFn2 : Op::kFn3;
-          emit(op, static_cast<uint32_t>(b->id), 0, 1 - n, c);
-        }
-        return;
-      }
-      if (const UserFunction* f = globals_.find_function(e.name)) {
-        if (n != static_cast<int>(f->params.size())) {
-          c.error(e.offset, "'" + e.name + "' takes " + std::to_string(f->params.size()) +
-                                " argument" + (f->params.size() == 1 ? "" : "s") + ", found " +
-                                std::to_string(n));
-          emit(Op::kNum, 0, 0, 1, c);
-          return;
-        }
-        if (std::find(c.calls.begin(), c.calls.end(), f->name) != c.calls.end()) {
-          c.error(e.offset, "function '" + f->name + "' calls itself (recursion is not allowed)");
-          emit(Op::kNum, 0, 0, 1, c);
-          return;
-        }
-        // Arguments are evaluated once, in order, into fresh locals; the body sees only its
-        // own parameters and the grammar's constants and functions.
-        std::vector<std::pair<std::string, uint32_t>> scope;
-        for (int k = 0; k < n; ++k) {
-          emit_expr(e.kids[static_cast<size_t>(k)], c);
-          uint32_t slot = next_local_++;
-          max_local_ = std::max(max_local_, next_local_);
-          c.prog->uses_locals = true;
-          emit(Op::kStore, slot, 0, -1, c);
-          scope.emplace_back(f->params[static_cast<size_t>(k)], slot);
-        }
-        std::swap(scope, locals_);
-        size_t saved_text = c.text_id;
-        bool saved_allow = allow_locals;
-        allow_locals = true;
-        c.text_id = f->text_id;
-        c.calls.push_back(f->name);
-        emit_expr(f->body, c);
-        c.calls.pop_back();
-        c.text_id = saved_text;
-        allow_locals = saved_allow;
-        std::swap(scope, locals_);
-        return;
-      }
-      std::vector<std::string> names;
-      for (const auto& b : kBuiltins) names.emplace_back(b.name);
-      for (const auto& f : globals_.functions) names.push_back(f.name);
-      c.error(e.offset, "unknown function '" + e.name + "'" + did_you_mean(e.name, names));
-      emit(Op::kNum, 0, 0, 1, c);
       return;
     }
   }
@@ -557,18 +744,48 @@ bool Compiler::compile(const Expr& e, Program& out, std::vector<CompileError>& e
   c.prog = &out;
   c.errors = &errors;
   max_local_ = std::max(max_local_, next_local_);
-  emit_expr(e, c);
+  auto fail = [&] {
+    pool_.resize(out.begin);
+    out.end = out.begin;
+    return false;
+  };
+  // Where a limit hit inside an inlined function is reported: at the outermost call.
+  auto limit_at = [&] { return c.in_call ? c.call_offset : e.offset; };
+  const std::vector<std::pair<std::string, uint32_t>> saved_locals = locals_;
+  const uint32_t saved_next = next_local_;
+  const bool saved_allow = allow_locals;
+  try {
+    if (budget_ && budget_->exhausted) throw OverBudget{};
+    emit_expr(e, c);
+  } catch (const TooDeep&) {
+    errors.push_back({0, limit_at(),
+                      c.in_call ? "expression nested too deeply after inlining the functions it "
+                                  "calls: more than 2048 levels (GRAMMAR.md §9)"
+                                : "expression nested too deeply: more than 2048 levels "
+                                  "(GRAMMAR.md §9)"});
+    static_assert(kMaxCompileDepth == 2048, "update the message");
+  } catch (const OverBudget&) {
+    if (!budget_->exhausted) {
+      budget_->exhausted = true;
+      errors.push_back({0, limit_at(),
+                        "the grammar compiles to more than 4194304 instructions (with every "
+                        "function call inlined; GRAMMAR.md §9)"});
+      static_assert(kMaxGrammarInstructions == 4194304, "update the message");
+    }
+    // Every later compilation fails at once; the grammar is invalid already.
+  }
+  // An exception leaves the scopes of the calls it unwound: restore them.
+  locals_ = saved_locals;
+  next_local_ = saved_next;
+  allow_locals = saved_allow;
+  if (budget_ && budget_->exhausted) return fail();
   out.end = static_cast<uint32_t>(pool_.size());
   if (c.max_depth > kMaxStack) {
     c.error(e.offset, "expression too deeply nested (more than " + std::to_string(kMaxStack) +
                           " pending values)");
   }
   out.stack = static_cast<uint8_t>(std::min(c.max_depth, 255));
-  if (errors.size() != errors_before) {
-    pool_.resize(out.begin);
-    out.end = out.begin;
-    return false;
-  }
+  if (errors.size() != errors_before) return fail();
   if (is_pure(out)) {
     // Fold: a literal program is a single kNum (division by zero is found here, at its place).
     Env env;
@@ -577,15 +794,11 @@ bool Compiler::compile(const Expr& e, Program& out, std::vector<CompileError>& e
       v = evaluate(pool_.data(), out, env);
     } catch (const EvalFault& f) {
       errors.push_back({0, e.offset, f.message});
-      pool_.resize(out.begin);
-      out.end = out.begin;
-      return false;
+      return fail();
     }
     if (!std::isfinite(v)) {
       errors.push_back({0, e.offset, "expression evaluates to " + format_double(v)});
-      pool_.resize(out.begin);
-      out.end = out.begin;
-      return false;
+      return fail();
     }
     pool_.resize(out.begin);
     pool_.push_back(Instr{Op::kNum, 0, v});

@@ -76,6 +76,11 @@ class RuleScanner {
     while (pos < end && is_space(s_[pos])) ++pos;
   }
 
+  // The character at `pos` for a message: a UTF-8 character whole, with its code point.
+  std::string found(size_t pos, size_t end) const {
+    return describe_char(std::string_view(s_).substr(0, end), pos);
+  }
+
   // First occurrence of `what` at parenthesis depth 0 in [begin, end), or npos.
   size_t find_top(std::string_view what, size_t begin, size_t end) const {
     int depth = 0;
@@ -94,7 +99,7 @@ class RuleScanner {
     size_t b = pos;
     if (pos >= end || !is_ident_start(s_[pos])) {
       fail(pos, std::string("expected ") + what +
-                    (pos < end ? ", found " + quoted(s_[pos]) : ", found the end"));
+                    (pos < end ? ", found " + found(pos, end) : ", found the end"));
     }
     while (pos < end && is_ident_char(s_[pos])) ++pos;
     return s_.substr(b, pos - b);
@@ -104,7 +109,7 @@ class RuleScanner {
     skip(pos, end);
     if (pos >= end || s_[pos] != c)
       fail(pos, "expected " + quoted(c) + " " + context +
-                    (pos < end ? ", found " + quoted(s_[pos]) : ", found the end"));
+                    (pos < end ? ", found " + found(pos, end) : ", found the end"));
     ++pos;
   }
 
@@ -135,7 +140,7 @@ class RuleScanner {
         continue;
       }
       if (!is_module_symbol(c))
-        fail(pos, quoted(c) + " is not a module symbol (" + kSymbolHelp + ")");
+        fail(pos, found(pos, end) + " is not a module symbol (" + kSymbolHelp + ")");
       p.symbol = c;
       ++pos;
       size_t save = pos;
@@ -172,6 +177,7 @@ class RuleScanner {
 
   std::vector<ItemAst> items(size_t pos, size_t end) const {
     std::vector<ItemAst> out;
+    int repeat_depth = 0;  // @repeat bodies open here (kMaxRepeatDepth)
     while (true) {
       skip(pos, end);
       if (pos >= end) break;
@@ -183,6 +189,10 @@ class RuleScanner {
         size_t at = pos;
         std::string word = (pos < end && is_ident_start(s_[pos])) ? ident(pos, end, "") : "";
         if (word == "repeat") {
+          if (repeat_depth >= kMaxRepeatDepth)
+            fail(it.offset, "'@repeat' nested more than 64 deep (GRAMMAR.md §9)");
+          static_assert(kMaxRepeatDepth == 64, "update the message");
+          ++repeat_depth;
           it.kind = SuccessorItem::Kind::kRepeat;
           expect(pos, end, '(', "after '@repeat'");
           skip(pos, end);
@@ -192,17 +202,18 @@ class RuleScanner {
           it.count = expr(pos, end);
           expect(pos, end, ')', "after the count of '@repeat'");
         } else if (word == "end") {
+          if (repeat_depth > 0) --repeat_depth;  // an unmatched @end is reported later
           it.kind = SuccessorItem::Kind::kEnd;
         } else {
           std::vector<std::string> words{"repeat", "end"};
-          fail(at, "unknown directive '@" + word + "'" + did_you_mean(word, words) +
+          fail(at, "unknown directive '@" + word + "'" + suggest(word, words) +
                        " (directives are @repeat(i, n) ... @end)");
         }
         out.push_back(std::move(it));
         continue;
       }
       if (!is_module_symbol(c))
-        fail(pos, quoted(c) + " is not a module symbol (" + kSymbolHelp + ")");
+        fail(pos, found(pos, end) + " is not a module symbol (" + kSymbolHelp + ")");
       it.symbol = c;
       ++pos;
       size_t save = pos;
@@ -219,7 +230,7 @@ class RuleScanner {
             if (pos < end && s_[pos] == ',') { ++pos; continue; }
             if (pos < end && s_[pos] == ')') { ++pos; break; }
             fail(pos, "expected ',' or ')' in the parameters of " + quoted(c) +
-                          (pos < end ? ", found " + quoted(s_[pos]) : ", found the end"));
+                          (pos < end ? ", found " + found(pos, end) : ", found the end"));
           }
         }
         if (it.args.size() > kMaxModuleParamsHere)
@@ -278,6 +289,7 @@ class GrammarParser {
 
   void read_constants(const YAML::Node& n);
   void read_functions(const YAML::Node& n);
+  void check_functions();
   void read_ignore(const YAML::Node& n);
   std::vector<RuleAst> read_rules(const YAML::Node& n, const std::string& key);
   bool parse_rule(RuleAst& r);
@@ -293,6 +305,7 @@ class GrammarParser {
   Grammar g_;
   GlobalScope globals_;
   std::vector<Text> fn_texts_;
+  CodeBudget budget_;  // shared by every Compiler of the grammar
   std::array<std::bitset<256>, 256> arities_{};  // symbol -> arities some predecessor has
   std::array<SourceLoc, 256> arity_loc_{};       // a rule that declares them
 };
@@ -305,6 +318,13 @@ bool GrammarParser::text_of(const YAML::Node& n, const std::string& path, const 
       hint = " (quote it: an unquoted ': ' makes YAML read a mapping, e.g. \"A(x) : x > 1 -> B\")";
     sink_.error(node_loc(path, n), std::string("'") + path + "': expected " + what +
                                        ", found " + yaml_type_name(n) + hint);
+    return false;
+  }
+  if (n.Scalar().size() > kMaxTextBytes) {
+    sink_.error(node_loc(path, n), "'" + path + "' is " + std::to_string(n.Scalar().size()) +
+                                       " bytes long; a grammar text (axiom, rule, function) "
+                                       "may have at most " + std::to_string(kMaxTextBytes) +
+                                       " (GRAMMAR.md §9)");
     return false;
   }
   t.s = n.Scalar();
@@ -392,7 +412,7 @@ void GrammarParser::read_constants(const YAML::Node& n) {
         std::string k = kv->first.as<std::string>("");
         if (std::find(keys.begin(), keys.end(), k) == keys.end()) {
           sink_.error(node_loc(path + "." + k, kv->first),
-                      "unknown key '" + k + "' in '" + path + "'" + did_you_mean(k, keys));
+                      "unknown key '" + k + "' in '" + path + "'" + suggest(k, keys));
           ok = false;
         }
       }
@@ -414,7 +434,7 @@ void GrammarParser::read_constants(const YAML::Node& n) {
         per = p.IsScalar() ? p.Scalar() : "";
         if (std::find(pers.begin(), pers.end(), per) == pers.end()) {
           sink_.error(node_loc(path + ".per", p), "'" + path + ".per': expected use, model or slot" +
-                                                      did_you_mean(per, pers));
+                                                      suggest(per, pers));
           ok = false;
         }
       }
@@ -456,7 +476,7 @@ void GrammarParser::read_constants(const YAML::Node& n) {
         s = {Symbol::Kind::kSlot, c.index, 0};
         break;
     }
-    globals_.constants.emplace_back(name, s);
+    globals_.add_constant(name, s);
     g_.constants.push_back(std::move(c));
   }
 }
@@ -500,7 +520,8 @@ void GrammarParser::read_functions(const YAML::Node& n) {
         }
       }
       sc.skip(pos, end);
-      if (pos < end) RuleScanner::fail(pos, "unexpected " + quoted(head.s[pos]) + " after ')'");
+      if (pos < end)
+        RuleScanner::fail(pos, "unexpected " + describe_char(head.s, pos) + " after ')'");
       if (is_builtin_function(f.name)) RuleScanner::fail(0, "'" + f.name + "' is a built-in function");
       if (globals_.find_constant(f.name))
         RuleScanner::fail(0, "function '" + f.name + "' has the name of a constant");
@@ -514,34 +535,85 @@ void GrammarParser::read_functions(const YAML::Node& n) {
       f.body = p.parse();
       p.skip_space();
       if (p.pos() < body.s.size())
-        RuleScanner::fail(p.pos(), "unexpected " + quoted(body.s[p.pos()]) + " in the expression");
+        RuleScanner::fail(p.pos(),
+                          "unexpected " + describe_char(body.s, p.pos()) + " in the expression");
     } catch (const ParseFailure& e) {
       sink_.error(at(body, e.offset), e.message);
       continue;
     }
     fn_texts_.push_back(body);
     f.text_id = fn_texts_.size();
-    globals_.functions.push_back(std::move(f));
+    globals_.add_function(std::move(f));
   }
-  // Check every body once on its own (call sites only repeat these messages).
-  for (const auto& f : globals_.functions) {
+  check_functions();
+}
+
+// Checks every body once on its own, without inlining the functions it calls (each of those
+// is checked on its own; call sites only repeat these messages), then finds recursion on the
+// graph of calls. Linear in the size of the bodies: inlining here made every check as big as
+// everything the function calls.
+void GrammarParser::check_functions() {
+  const size_t nf = globals_.functions.size();
+  std::vector<std::vector<CallSite>> calls(nf);
+  std::vector<std::vector<CompileError>> errs(nf);  // per function, in its body's text
+  for (size_t fi = 0; fi < nf; ++fi) {
+    const UserFunction& f = globals_.functions[fi];
     std::vector<Instr> scratch;
-    Compiler c(globals_, scratch);
+    Compiler c(globals_, scratch, &budget_);
+    c.inline_calls = false;
+    c.calls = &calls[fi];
     for (uint32_t k = 0; k < f.params.size(); ++k) c.bind(f.params[k], k);
     c.set_next_local(static_cast<uint32_t>(f.params.size()));
-    Expr call;
-    call.kind = Expr::Kind::kCall;
-    call.name = f.name;
-    for (size_t k = 0; k < f.params.size(); ++k) {
-      Expr a;
-      a.kind = Expr::Kind::kName;
-      a.name = f.params[k];
-      call.kids.push_back(a);
-    }
     Program prog;
-    std::vector<CompileError> errs;
-    c.compile(call, prog, errs);
-    report(fn_texts_[f.text_id - 1], errs);
+    c.compile(f.body, prog, errs[fi]);
+  }
+  // Depth-first search without recursion; a call to a function on the current path closes a
+  // cycle: reported at that call, and the functions of the cycle are never inlined.
+  enum : uint8_t { kNew, kOnPath, kDone };
+  std::vector<uint8_t> state(nf, kNew);
+  struct Visit {
+    uint32_t f;
+    size_t next;  // next call of f to follow
+  };
+  std::vector<Visit> path;
+  for (uint32_t root = 0; root < nf; ++root) {
+    if (state[root] != kNew) continue;
+    path.push_back({root, 0});
+    state[root] = kOnPath;
+    while (!path.empty()) {
+      Visit& v = path.back();
+      if (v.next == calls[v.f].size()) {
+        state[v.f] = kDone;
+        path.pop_back();
+        continue;
+      }
+      const CallSite cs = calls[v.f][v.next++];
+      if (state[cs.function] == kNew) {
+        state[cs.function] = kOnPath;
+        path.push_back({cs.function, 0});
+      } else if (state[cs.function] == kOnPath) {
+        std::string cycle;
+        bool in = false;
+        for (const Visit& p : path) {
+          in = in || p.f == cs.function;
+          if (!in) continue;
+          globals_.functions[p.f].recursive = true;
+          cycle += globals_.functions[p.f].name + " -> ";
+        }
+        const UserFunction& callee = globals_.functions[cs.function];
+        std::string how = cs.function == v.f ? "" : " (" + cycle + callee.name + ")";
+        errs[v.f].push_back({0, cs.offset, "function '" + callee.name + "' calls itself" + how +
+                                               " (recursion is not allowed)"});
+      }
+    }
+  }
+  // Reported function by function, each in the order of its text.
+  for (size_t fi = 0; fi < nf; ++fi) {
+    auto by_offset = [](const CompileError& a, const CompileError& b) {
+      return a.offset < b.offset;
+    };
+    std::stable_sort(errs[fi].begin(), errs[fi].end(), by_offset);
+    report(fn_texts_[globals_.functions[fi].text_id - 1], errs[fi]);
   }
 }
 
@@ -549,13 +621,14 @@ void GrammarParser::read_ignore(const YAML::Node& n) {
   if (!n) return;
   Text t;
   if (!text_of(n, "ignore", "a string of module symbols", t)) return;
-  for (size_t i = 0; i < t.s.size(); ++i) {
+  for (size_t i = 0; i < t.s.size(); i += char_bytes(t.s, i)) {
     char c = t.s[i];
     if (is_space(c)) continue;
     if (c == '[' || c == ']') {
       sink_.error(at(t, i), "brackets cannot be ignored: context matching follows the branches");
     } else if (!is_module_symbol(c)) {
-      sink_.error(at(t, i), quoted(c) + " is not a module symbol (" + kSymbolHelp + ")");
+      sink_.error(at(t, i),
+                  describe_char(t.s, i) + " is not a module symbol (" + kSymbolHelp + ")");
     } else {
       g_.ignore[static_cast<unsigned char>(c)] = true;
     }
@@ -599,7 +672,8 @@ bool GrammarParser::parse_rule(RuleAst& r) {
       r.cond = sc.expr(pos, arrow);
       r.has_cond = true;
       sc.skip(pos, arrow);
-      if (pos < arrow) RuleScanner::fail(pos, "unexpected " + quoted(s[pos]) + " in the condition");
+      if (pos < arrow)
+        RuleScanner::fail(pos, "unexpected " + describe_char(s, pos) + " in the condition");
     }
     size_t pos = arrow + 2;
     sc.skip(pos, s.size());
@@ -760,7 +834,7 @@ void GrammarParser::compile_rules(std::vector<RuleAst>& asts, RuleSet& set) {
     r.text = a.text.s;
     r.symbol = a.pred.symbol;
     r.arity = static_cast<uint8_t>(a.pred.names.size());
-    Compiler comp(globals_, g_.code);
+    Compiler comp(globals_, g_.code, &budget_);
     std::vector<std::string> bound;
     uint32_t slot = 0;
     bool ok = true;
@@ -794,7 +868,7 @@ void GrammarParser::compile_rules(std::vector<RuleAst>& asts, RuleSet& set) {
     }
     if (a.has_prob) {
       r.has_probability = true;
-      Compiler pc(globals_, g_.code);
+      Compiler pc(globals_, g_.code, &budget_);
       pc.allow_locals = false;
       pc.allow_random = false;
       if (!pc.compile(a.prob, r.probability, errs)) {
@@ -880,8 +954,20 @@ void GrammarParser::compile_rules(std::vector<RuleAst>& asts, RuleSet& set) {
   }
 }
 
+// The species a grammar belongs to (its random streams' name): `name:` of a species file,
+// else the file's stem, as pipeline/recipe/species.cpp names species.
+std::string species_name(const YamlFile& f) {
+  if (f.root && f.root.IsMap() && f.root["grammar"]) {
+    const YAML::Node n = f.root["name"];
+    if (n && n.IsScalar() && !n.Scalar().empty()) return n.Scalar();
+  }
+  std::string stem = std::filesystem::path(f.name).stem().string();
+  return stem.empty() ? "grammar" : stem;
+}
+
 Grammar GrammarParser::run(const YAML::Node& node) {
   g_.file = file_.name;
+  g_.species = species_name(file_);
   if (!node || !node.IsMap()) {
     sink_.error(yaml_loc(file_.name, node),
                 std::string("a grammar is a mapping with 'axiom' and 'rules', found ") +
@@ -893,7 +979,7 @@ Grammar GrammarParser::run(const YAML::Node& node) {
     std::string k = it->first.as<std::string>("");
     if (std::find(known.begin(), known.end(), k) == known.end())
       sink_.error(yaml_loc(file_.name, it->first),
-                  "unknown key '" + k + "' in the grammar" + did_you_mean(k, known));
+                  "unknown key '" + k + "' in the grammar" + suggest(k, known));
   }
   read_constants(node["constants"]);
   read_functions(node["functions"]);
@@ -911,7 +997,7 @@ Grammar GrammarParser::run(const YAML::Node& node) {
         RuleScanner sc(t.s);
         std::vector<ItemAst> items = sc.items(0, t.s.size());
         if (items.empty()) RuleScanner::fail(0, "the axiom is empty");
-        Compiler comp(globals_, g_.code);
+        Compiler comp(globals_, g_.code, &budget_);
         if (compile_successor(comp, items, t, g_.axiom)) g_.axiom_locals = comp.locals_used();
       } catch (const ParseFailure& e) {
         sink_.error(at(t, e.offset), e.message);
@@ -968,7 +1054,7 @@ void apply_grammar_overrides(YAML::Node& node, const std::vector<std::string>& s
       continue;
     }
     if (std::find(known.begin(), known.end(), parts[0]) == known.end()) {
-      sink.error(loc, "unknown grammar key '" + parts[0] + "'" + did_you_mean(parts[0], known));
+      sink.error(loc, "unknown grammar key '" + parts[0] + "'" + suggest(parts[0], known));
       continue;
     }
     if (parts[0] == "constants" && parts.size() >= 2) {
@@ -978,7 +1064,7 @@ void apply_grammar_overrides(YAML::Node& node, const std::vector<std::string>& s
           names.push_back(it->first.as<std::string>(""));
       if (std::find(names.begin(), names.end(), parts[1]) == names.end()) {
         sink.error(loc, "the grammar has no constant '" + parts[1] + "'" +
-                            did_you_mean(parts[1], names));
+                            suggest(parts[1], names));
         continue;
       }
     }

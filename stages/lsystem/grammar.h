@@ -24,6 +24,11 @@
 
 namespace sylva::lsystem {
 
+// Limits on a grammar's texts (GRAMMAR.md §9; kMaxExpressionDepth and the compile limits are
+// in expression.h). Beyond them a grammar is an input error at the offending character.
+inline constexpr size_t kMaxTextBytes = size_t{1} << 20;  // one axiom, rule, function head or body
+inline constexpr int kMaxRepeatDepth = 64;  // nested @repeat bodies (expanded recursively)
+
 // One element of a context pattern.
 struct ContextItem {
   enum class Kind : uint8_t { kModule, kPush, kPop } kind = Kind::kModule;
@@ -110,6 +115,9 @@ struct Constant {
 
 struct Grammar {
   std::string file;
+  // Names the random streams (expand.h): a species file's `name:`, else the file's stem,
+  // as the recipe loader names species. Two species with the same rules draw differently.
+  std::string species;
   Successor axiom;
   SourceLoc axiom_loc;
   uint32_t axiom_locals = 0;

@@ -22,6 +22,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-modules", opt.max_modules,
                  "stop with exit code 4 when a string would exceed this many modules")
       ->capture_default_str();
+  app.add_option("--max-iterations", opt.max_iterations,
+                 "stop with exit code 4 when -n asks for more iterations than this")
+      ->capture_default_str();
   app.add_option("--model", opt.model_id,
                  "model (variant) id: per-model and per-slot constants are drawn for it")
       ->capture_default_str();

@@ -44,6 +44,9 @@ void StageOptions::validate() const {
   if (grammar.empty()) sink.error({}, "no grammar file given (sylva-lsystem GRAMMAR.yaml -n N)");
   if (iterations < 0) sink.error(SourceLoc{"-n/--iterations", 0, 0}, "give the number of iterations (>= 0)");
   if (max_modules < 1) sink.error(SourceLoc{"--max-modules", 0, 0}, "expected a value >= 1");
+  if (max_iterations < 0 || max_iterations > kMaxMaxIterations)
+    sink.error(SourceLoc{"--max-iterations", 0, 0},
+               "expected a value in [0, " + std::to_string(kMaxMaxIterations) + "]");
   if (grain < 1) sink.error(SourceLoc{"--grain", 0, 0}, "expected a value >= 1");
   check_format(format, "--format", sink);
   sink.throw_if_any();
@@ -51,9 +54,13 @@ void StageOptions::validate() const {
 
 void run(const StageOptions& o) {
   o.validate();
+  // A limit, not invalid input: the same -n succeeds with a higher --max-iterations. Checked
+  // before the grammar is read, so a mistyped -n fails at once.
+  check_iteration_limit(o.iterations, o.max_iterations);
   Grammar g = load_grammar(o.grammar, o.sets);
   ExpandOptions eo;
   eo.iterations = o.iterations;
+  eo.max_iterations = o.max_iterations;
   eo.seed = o.seed;
   eo.model_id = o.model_id;
   eo.max_modules = o.max_modules;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "pipeline/recipe/lsystem_params.h"
+#include "stages/lsystem/expand.h"
 
 namespace sylva::lsystem {
 
@@ -16,6 +17,7 @@ struct StageOptions {
   std::string format;                        // text|binary; "" = binary with -o, text on stdout
   std::string out;                           // output file; "" = stdout
   int64_t max_modules = kDefaultMaxModules;  // exit code 4 beyond this
+  int max_iterations = kDefaultMaxIterations;  // exit code 4 when -n asks for more
   uint64_t seed = 0;                         // root of every random stream
   uint64_t model_id = 0;                     // model (variant) id: keys per-model constants
   int64_t grain = 65536;                     // modules per parallel chunk (speed only)

@@ -20,9 +20,16 @@ std::string bin() {
 }
 
 struct Result {
-  int code;
+  int code;  // -1 when killed by a signal
   std::string out, err;
 };
+
+std::string repeat(const std::string& s, size_t n) {
+  std::string r;
+  r.reserve(s.size() * n);
+  for (size_t i = 0; i < n; ++i) r += s;
+  return r;
+}
 
 class lsystem_cli : public ::testing::Test {
  protected:
@@ -46,7 +53,9 @@ class lsystem_cli : public ::testing::Test {
     return s.str();
   }
   Result run(const std::string& args) {
-    std::string cmd = "cd '" + dir_.string() + "' && '" + bin() + "' " + args + " > out.txt 2> err.txt";
+    // A time limit, so that a hang fails the test instead of stalling the suite.
+    std::string cmd = "cd '" + dir_.string() + "' && timeout 300 '" + bin() + "' " + args +
+                      " > out.txt 2> err.txt";
     int status = std::system(cmd.c_str());
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(dir_ / "out.txt"), slurp(dir_ / "err.txt")};
   }
@@ -154,8 +163,8 @@ TEST_F(lsystem_cli, max_modules_exit_4_and_nothing_written) {
 TEST_F(lsystem_cli, help_lists_options_with_defaults) {
   Result r = run("--help");
   EXPECT_EQ(r.code, 0);
-  for (const char* s : {"--iterations", "--max-modules", "50000000", "--format", "--seed",
-                        "--threads", "--set", "--model", "cat"})
+  for (const char* s : {"--iterations", "--max-modules", "50000000", "--max-iterations", "1000",
+                        "--format", "--seed", "--threads", "--set", "--model", "cat"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
 }
 
@@ -169,4 +178,88 @@ TEST_F(lsystem_cli, species_file_and_set) {
   r = run("oak.yaml -n 2 -q --set constants.n=1");
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out, "FFA\n");
+}
+
+TEST_F(lsystem_cli, deep_nesting_exits_2_with_the_location) {
+  // Nested expressions deeper than kMaxExpressionDepth (256) stop at the character that opens
+  // level 257; texts over kMaxTextBytes (1 MiB) are refused whole. Never a stack overflow.
+  const std::string too_deep =
+      ": expression nested too deeply: more than 256 levels (each parenthesis, call, index, "
+      "unary operator, '^' and '?:' opens one; GRAMMAR.md \xC2\xA7" "9)";
+  struct Case {
+    const char* kind;
+    size_t n;
+    std::string expr;
+    std::string where;  // file:line:col and the start of the message
+  };
+  std::vector<Case> cases;
+  for (size_t n : {5000, 100000, 1000000}) {
+    std::string paren = repeat("(", n) + "1" + repeat(")", n);
+    std::string neg = repeat("-", n) + "1";
+    std::string pow = "1" + repeat("^1", n);
+    auto expect = [&](const std::string& e, int col) {
+      if (e.size() + 3 > (size_t{1} << 20))
+        return ":1:8: 'axiom' is " + std::to_string(e.size() + 3) + " bytes long";
+      return ":1:" + std::to_string(col) + too_deep;
+    };
+    cases.push_back({"paren", n, paren, expect(paren, 11 + 256)});
+    cases.push_back({"neg", n, neg, expect(neg, 11 + 256)});
+    cases.push_back({"pow", n, pow, expect(pow, 11 + 2 * 257 - 1)});
+  }
+  for (const Case& c : cases) {
+    std::string name = std::string(c.kind) + "_" + std::to_string(c.n);
+    write(name + ".yaml", "axiom: \"F(" + c.expr + ")\"\nrules:\n  - \"F(x) -> F(x + 1)\"\n");
+    for (const char* out : {"", " -o out.mods"}) {
+      Result r = run(name + ".yaml -n 1" + out);
+      EXPECT_EQ(r.code, 2) << name << out << ": " << r.err.substr(0, 300);
+      EXPECT_NE(r.err.find(name + ".yaml" + c.where), std::string::npos)
+          << name << ": " << r.err.substr(0, 300);
+      EXPECT_EQ(r.out, "") << name;
+      EXPECT_FALSE(fs::exists(dir_ / "out.mods")) << name;
+    }
+  }
+}
+
+TEST_F(lsystem_cli, iteration_limit_exits_4_before_any_work) {
+  write("one.yaml", "axiom: A\nrules:\n  - \"A -> A\"\n");
+  Result r = run("one.yaml -n 2000000000 -o out.mods");
+  EXPECT_EQ(r.code, 4) << r.err;
+  EXPECT_NE(r.err.find("2000000000 iterations is more than the limit of 1000; raise it with "
+                       "--max-iterations"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out.mods"));
+  EXPECT_EQ(run("one.yaml -n 1001 -q").code, 4);
+  r = run("one.yaml -n 1001 --max-iterations 1001 -q");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "A\n");
+  EXPECT_EQ(run("one.yaml -n 5 --max-iterations -1").code, 2);
+}
+
+TEST_F(lsystem_cli, species_names_key_the_random_streams) {
+  auto species = [](const std::string& name) {
+    return "name: " + name + "\ngrammar:\n  axiom: \"@repeat(i, 30) A @end\"\n"
+           "  constants:\n    a: [0, 1]\n  rules:\n    - \"A -> (0.5) F(a)[+A]A\"\n"
+           "    - \"A -> (0.5) F(a)A\"\n";
+  };
+  write("oak.yaml", species("oak"));
+  write("pine.yaml", species("pine"));
+  fs::create_directories(dir_ / "lsystem" / "oak");
+  write("lsystem/oak/species.yaml", species("oak"));
+  ASSERT_EQ(run("oak.yaml -n 5 --seed 4 --model 1 --threads 1 -o a1.mods -q").code, 0);
+  ASSERT_EQ(run("oak.yaml -n 5 --seed 4 --model 1 --threads 2 --grain 3 -o a2.mods -q").code, 0);
+  ASSERT_EQ(run("lsystem/oak/species.yaml -n 5 --seed 4 --model 1 -o a3.mods -q").code, 0);
+  ASSERT_EQ(run("pine.yaml -n 5 --seed 4 --model 1 -o p.mods -q").code, 0);
+  EXPECT_EQ(slurp(dir_ / "a1.mods"), slurp(dir_ / "a2.mods"));
+  EXPECT_EQ(slurp(dir_ / "a1.mods"), slurp(dir_ / "a3.mods"));
+  EXPECT_NE(slurp(dir_ / "a1.mods"), slurp(dir_ / "p.mods"));
+}
+
+TEST_F(lsystem_cli, non_ascii_symbols_are_reported_whole) {
+  write("utf.yaml", "axiom: A\nrules:\n  - \"A -> F\xC3\xA9\"\n");
+  Result r = run("utf.yaml -n 1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("utf.yaml:3:12: '\xC3\xA9' (U+00E9) is not a module symbol"),
+            std::string::npos)
+      << r.err;
 }

@@ -182,3 +182,46 @@ TEST(lsystem, limit_names_the_iteration) {
   o.iterations = 9;
   EXPECT_EQ(expand(g, o).size(), 512u);
 }
+
+TEST(lsystem, error_non_ascii_symbols_are_named_whole) {
+  // Columns count bytes from the YAML mark, as yaml-cpp's marks do (GRAMMAR.md §2).
+  const std::string help =
+      " is not a module symbol (module symbols are letters and + - & ^ / \\ | ! $ % ~ [ ] ' { } .)";
+  EXPECT_EQ(rule_error("A -> F\xC3\xA9"), at(12) + "'\xC3\xA9' (U+00E9)" + help);
+  EXPECT_EQ(rule_error("\xC3\xA9 -> A"), at(6) + "'\xC3\xA9' (U+00E9)" + help);
+  EXPECT_EQ(rule_error("A -> \xF0\x9F\x8C\xB2"), at(11) + "'\xF0\x9F\x8C\xB2' (U+1F332)" + help);
+  EXPECT_EQ(rule_error("A -> F(\xC3\xA9)"),
+            at(13) + "expected an expression, found '\xC3\xA9' (U+00E9)");
+  EXPECT_EQ(rule_error("A(x) -> A(x \xE2\x88\x92 1)"),
+            at(18) + "expected ',' or ')' in the parameters of 'A', found '\xE2\x88\x92' (U+2212)");
+  EXPECT_EQ(rule_error("A(x) : x \xE2\x89\xA4 1 -> A(x)"),
+            at(15) + "unexpected '\xE2\x89\xA4' (U+2264) in the condition");
+  // Bytes that are not UTF-8 are named as bytes.
+  EXPECT_EQ(rule_error("A -> F\xC3("), at(12) + "byte 0xC3 (not valid UTF-8)" + help);
+  EXPECT_EQ(rule_error("A -> F\xFF"), at(12) + "byte 0xFF (not valid UTF-8)" + help);
+  // An overlong form.
+  EXPECT_EQ(rule_error("A -> F\xC0\xAF"), at(12) + "byte 0xC0 (not valid UTF-8)" + help);
+  // Control characters by code point.
+  EXPECT_EQ(rule_error("A -> F\x01"), at(12) + "U+0001 (a control character)" + help);
+  // Every character of the ignore set is reported once, at its first byte.
+  InputError e = grammar_error("axiom: A\nignore: \"\xC3\xA9+\xC3\xA9\"\nrules: []\n");
+  ASSERT_EQ(e.diagnostics().size(), 2u) << e.what();
+  EXPECT_EQ(e.diagnostics()[0].str(), "g.yaml:2:10: '\xC3\xA9' (U+00E9)" + help);
+  EXPECT_EQ(e.diagnostics()[1].str(), "g.yaml:2:13: '\xC3\xA9' (U+00E9)" + help);
+  // Function heads.
+  InputError f = grammar_error("axiom: A\nfunctions:\n  \"f\xC3\xA9(x)\": \"x\"\nrules: []\n");
+  EXPECT_EQ(f.diagnostics().at(0).str(),
+            "g.yaml:3:5: expected '(' after the function name (write name(a, b)), found "
+            "'\xC3\xA9' (U+00E9)");
+}
+
+TEST(lsystem, error_indirect_recursion_is_found_without_inlining) {
+  // f -> g -> h -> f: one message, at the call that closes the cycle; a rule calling f gets
+  // no second message (the functions of a cycle are not inlined).
+  InputError e = grammar_error(
+      "axiom: \"A(1)\"\nfunctions:\n  \"f(x)\": \"g(x) + 1\"\n  \"g(x)\": \"h(x) * 2\"\n"
+      "  \"h(x)\": \"x > 0 ? f(x - 1) : 0\"\nrules:\n  - \"A(x) -> A(f(x))\"\n");
+  ASSERT_EQ(e.diagnostics().size(), 1u) << e.what();
+  EXPECT_EQ(e.diagnostics()[0].str(),
+            "g.yaml:5:20: function 'f' calls itself (f -> g -> h -> f) (recursion is not allowed)");
+}

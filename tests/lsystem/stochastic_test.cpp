@@ -6,6 +6,7 @@
 
 #include "lsystem_test_util.h"
 #include "pipeline/core/rng.h"
+#include "pipeline/core/threads.h"
 
 using namespace sylva;
 using namespace sylva::lsystem;
@@ -48,17 +49,75 @@ TEST(lsystem, stochastic_choice_frequencies_along_a_string) {
 }
 
 TEST(lsystem, stochastic_choice_uses_the_documented_stream) {
-  // Module i of iteration k of model m draws from RandomStream(seed, {m, k, i}).
+  // Module i of iteration k of model m of species sp draws from
+  // RandomStream(derive_key(derive_key(seed, "lsystem"), sp), {m, k, i}); a standalone
+  // grammar file's species is its file stem ("g" for g.yaml).
   Grammar g = grammar("axiom: \"@repeat(i, 64) A @end\"\nrules:\n  - \"A -> (0.5) B\"\n  - \"A -> (0.5) C\"\n");
+  EXPECT_EQ(g.species, "g");
   ExpandOptions o;
   o.iterations = 1;
   o.seed = 99;
   o.model_id = 5;
   std::string s = to_text(expand(g, o));
+  const uint64_t root = derive_key(derive_key(99, "lsystem"), "g");
+  EXPECT_EQ(stream_root(99, "g"), root);
   for (uint64_t i = 0; i < 64; ++i) {
-    RandomStream r(99, {5, 1, i});
+    RandomStream r(root, {5, 1, i});
     EXPECT_EQ(s[i], r.next_double() < 0.5 ? 'B' : 'C') << i;
   }
+}
+
+namespace {
+// A species file whose grammar draws at every step: stochastic choice, per-use, per-model
+// and per-slot constants.
+std::string species_file(const std::string& name) {
+  return (name.empty() ? std::string() : "name: " + name + "\n") +
+         "ecology: {density: 0.5}\ngrammar:\n  axiom: \"@repeat(i, 40) A(i) @end\"\n"
+         "  constants:\n    a: [0, 1]\n    m: {range: [0, 1], per: model}\n"
+         "    s: {range: [0, 1], per: slot}\n"
+         "  rules:\n    - \"A(i) -> (0.5) F(a, m, s[i])A(i)\"\n    - \"A(i) -> (0.5) A(i)\"\n";
+}
+}  // namespace
+
+TEST(lsystem, species_draw_from_their_own_streams) {
+  // Two species with the same grammar (shape and all) but different names derive different
+  // strings for the same seed and variant: every stream is keyed by the species name.
+  Grammar oak = parse_grammar_text(species_file("oak"), "recipes/species/oak.yaml");
+  Grammar pine = parse_grammar_text(species_file("pine"), "recipes/species/pine.yaml");
+  EXPECT_EQ(oak.species, "oak");
+  EXPECT_EQ(pine.species, "pine");
+  for (uint64_t variant : {0, 1, 7}) {
+    std::string a = derive(oak, 4, 3, 65536, variant), b = derive(pine, 4, 3, 65536, variant);
+    EXPECT_NE(a, b) << "variant " << variant;
+    // The per-model constant differs too (it is the same in every module of one model).
+    ModelValues mo = draw_model(oak, 3, variant), mp = draw_model(pine, 3, variant);
+    EXPECT_NE(model_constant(oak, mo, "m"), model_constant(pine, mp, "m"));
+    EXPECT_NE(slot_constant(oak, mo, "s", 0), slot_constant(pine, mp, "s", 0));
+  }
+  // The name, not the file, is the key: the driver's copy lsystem/oak/species.yaml (which
+  // has `name: oak`) derives what recipes/species/oak.yaml does.
+  Grammar copy = parse_grammar_text(species_file("oak"), "out/lsystem/oak/species.yaml");
+  EXPECT_EQ(derive(copy, 4, 3), derive(oak, 4, 3));
+  // Without `name:` the file stem names the species, as the recipe loader does.
+  Grammar unnamed = parse_grammar_text(species_file(""), "x/pine.yaml");
+  EXPECT_EQ(unnamed.species, "pine");
+  EXPECT_EQ(derive(unnamed, 4, 3), derive(pine, 4, 3));
+}
+
+TEST(lsystem, species_streams_are_deterministic_for_any_thread_count_and_grain) {
+  Grammar oak = parse_grammar_text(species_file("oak"), "oak.yaml");
+  std::string ref;
+  {
+    ThreadControl one(1);
+    ref = derive(oak, 6, 11, 65536, 2);
+  }
+  for (int threads : {1, 2, 4}) {
+    ThreadControl tc(threads);
+    for (size_t grain : {1, 7, 65536})
+      EXPECT_EQ(derive(oak, 6, 11, grain, 2), ref) << threads << " threads, grain " << grain;
+  }
+  EXPECT_NE(derive(oak, 6, 12, 65536, 2), ref) << "another seed";
+  EXPECT_NE(derive(oak, 6, 11, 65536, 3), ref) << "another variant";
 }
 
 TEST(lsystem, stochastic_alternatives_under_conditions) {
