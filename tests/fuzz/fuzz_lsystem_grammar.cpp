@@ -1,16 +1,46 @@
 // Fuzzes the grammar file parser and, for grammars that compile, a small expansion: any
 // input must end in a parsed grammar or a typed input/limit error, never a crash, a hang or
 // an internal error.
+//
+// A piece of the input may be repeated: "\x01PIECE\x01C" stands for PIECE written 1 + C²
+// times (C is one byte, so up to 65,026 times), so that short inputs reach the deep-nesting
+// and long-expression limits of GRAMMAR.md §9 (e.g. an axiom "F(\x01(\x01\xff1)" with 65,026
+// open parentheses, or an 80k-term sum). The expansion stops at 160 KiB: yaml-cpp reads about
+// 1 MB/s under ASan, and bigger inputs would cost more runs than they find (fuzz_lsystem_rule,
+// without YAML, goes past the 1 MiB text limit).
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/yaml.h"
 #include "stages/lsystem/expand.h"
 #include "stages/lsystem/grammar.h"
 
+namespace {
+std::string expand_repeats(std::string_view in) {
+  constexpr size_t kMaxExpanded = size_t{160} << 10;
+  std::string out;
+  size_t i = 0;
+  while (i < in.size()) {
+    const size_t a = in.find('\x01', i);
+    const size_t b = a == std::string_view::npos ? a : in.find('\x01', a + 1);
+    if (b == std::string_view::npos || b + 1 >= in.size()) {
+      out.append(in.substr(i));
+      break;
+    }
+    out.append(in.substr(i, a - i));
+    const std::string_view piece = in.substr(a + 1, b - a - 1);
+    const auto c = static_cast<size_t>(static_cast<unsigned char>(in[b + 1]));
+    for (size_t k = 0; k < 1 + c * c && out.size() < kMaxExpanded; ++k) out.append(piece);
+    i = b + 2;
+  }
+  return out;
+}
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  std::string text(reinterpret_cast<const char*>(data), size);
+  std::string text = expand_repeats(std::string_view(reinterpret_cast<const char*>(data), size));
   try {
     sylva::YamlFile f = sylva::parse_yaml_text(text, "fuzz.yaml");
     sylva::lsystem::Grammar g = sylva::lsystem::parse_grammar(f, sylva::lsystem::grammar_node(f));

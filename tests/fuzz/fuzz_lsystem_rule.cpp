@@ -1,15 +1,45 @@
 // Fuzzes the rule and expression parsers directly (no YAML syntax in the way): the input is
 // one rule string, tried against a fixed axiom with contexts, parameters and brackets.
+//
+// A piece of the input may be repeated: "\x01PIECE\x01C" stands for PIECE written 1 + C²
+// times (C is one byte, so up to 65,026 times), so that short inputs reach the deep-nesting
+// and long-expression limits of GRAMMAR.md §9: "A(x,y) -> F(\x01(\x01\xffx)" nests 65,026
+// parentheses, "A(x,y) -> F(x\x01+x\x01\xff)" is a 65k-term sum. The functions chain (h
+// calls g calls f) so that inlining is exercised too. The expansion stops at 1.25 MiB, past
+// the 1 MiB text limit.
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/yaml.h"
 #include "stages/lsystem/expand.h"
 #include "stages/lsystem/grammar.h"
 
+namespace {
+std::string expand_repeats(std::string_view in) {
+  constexpr size_t kMaxExpanded = (size_t{5} << 20) / 4;  // 1.25 MiB
+  std::string out;
+  size_t i = 0;
+  while (i < in.size()) {
+    const size_t a = in.find('\x01', i);
+    const size_t b = a == std::string_view::npos ? a : in.find('\x01', a + 1);
+    if (b == std::string_view::npos || b + 1 >= in.size()) {
+      out.append(in.substr(i));
+      break;
+    }
+    out.append(in.substr(i, a - i));
+    const std::string_view piece = in.substr(a + 1, b - a - 1);
+    const auto c = static_cast<size_t>(static_cast<unsigned char>(in[b + 1]));
+    for (size_t k = 0; k < 1 + c * c && out.size() < kMaxExpanded; ++k) out.append(piece);
+    i = b + 2;
+  }
+  return out;
+}
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  std::string rule(reinterpret_cast<const char*>(data), size);
+  std::string rule = expand_repeats(std::string_view(reinterpret_cast<const char*>(data), size));
   if (rule.find('\0') != std::string::npos) return 0;
   sylva::YamlFile f;
   f.name = "fuzz.yaml";
@@ -23,6 +53,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   root["constants"]["s"]["range"].push_back(10);
   root["constants"]["s"]["per"] = "slot";
   root["functions"]["f(x)"] = "x * r + 1";
+  root["functions"]["g(x, y)"] = "f(x) + f(y) * u";
+  root["functions"]["h(x)"] = "g(f(x), x) > 2 ? g(x, 1) : -x";
   root["rules"].push_back(rule);
   f.root = root;
   try {

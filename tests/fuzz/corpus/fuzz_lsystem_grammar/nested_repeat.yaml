@@ -1,0 +1,2 @@
+axiom: "@repeat(i, 2) F @end"
+rules: []

@@ -1,0 +1,4 @@
+axiom: A
+ignore: "é+"
+rules:
+  - "A -> Fé"
