@@ -16,6 +16,7 @@ function(sylva_add_bench name)
 endfunction()
 
 sylva_add_bench(lsystem_bench SOURCES lsystem_bench.cpp LIBS sylva::lsystem)
+sylva_add_bench(lsystem_parse_bench SOURCES lsystem_parse_bench.cpp LIBS sylva::lsystem)
 sylva_add_bench(terrain_bench SOURCES terrain_bench.cpp LIBS sylva::terrain)
 sylva_add_bench(ecosystem_bench SOURCES ecosystem_bench.cpp LIBS sylva::ecosystem)
 sylva_add_bench(driver_bench SOURCES driver_bench.cpp LIBS sylva::driver)
