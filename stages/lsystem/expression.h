@@ -40,8 +40,9 @@ inline constexpr int kMaxExpressionDepth = 256;
 // Levels of the syntax tree being compiled, the bodies of inlined functions included. A
 // single text stays below it (one level of nesting makes at most 7 tree levels: a call or
 // index and six chains of operators of falling precedence), so it limits chains of
-// functions calling functions. It bounds the compiler's recursion: ~0.3 MiB of stack in
-// release builds, ~2 MiB under ASan.
+// functions calling functions. It bounds the compiler's recursion: at most ~0.5 MiB of
+// stack in release builds, ~2 MiB under ASan (the parser at kMaxExpressionDepth: ~0.7 MiB),
+// far inside a main thread's 8 MiB.
 inline constexpr int kMaxCompileDepth = 2048;
 // Instructions emitted for a whole grammar, every inlined function body counted (64 MiB of
 // code): stops functions whose inlining doubles at every level.
