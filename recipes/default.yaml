@@ -5,7 +5,10 @@
 # each section (see `sylva-<stage> --help`).
 sylva_recipe: 1
 name: default
-seed: 12
+# Every species of the seed paper's default scene stays alive at this seed (1 ha, about 100
+# trees: at other seeds one species may lose the competition; stats.json says how many of
+# each survive). A test checks it: tests/e2e/driver_contract_test.cpp.
+seed: 1
 terrain:
   width: 100
   depth: 4

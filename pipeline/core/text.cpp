@@ -69,7 +69,11 @@ size_t edit_distance(std::string_view a, std::string_view b) {
 std::string nearest(std::string_view word, std::span<const std::string> candidates) {
   std::string best;
   size_t best_d = SIZE_MAX;
+  // Edit distance costs |word|·|candidate|: a megabyte-long unknown key is no misspelling.
+  constexpr size_t kLongestSuggested = 64;
+  if (word.size() > kLongestSuggested) return best;
   for (const auto& c : candidates) {
+    if (c.size() > kLongestSuggested) continue;
     size_t d = edit_distance(word, c);
     if (d < best_d) {
       best_d = d;

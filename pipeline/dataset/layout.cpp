@@ -64,11 +64,14 @@ std::string plants_path() { return cat(kEcosystemDir, kPlantsName); }
 std::string scene_path() { return cat(kQuadtreeDir, "scene.sylvascene"); }
 
 std::string material_set_path() { return cat(kMaterialsDir, kMaterialSetName); }
-std::string material_map_name(std::string_view material, std::string_view kind) {
-  return std::string(material) + "_" + std::string(kind) + ".png";
+std::string material_map_name(std::string_view material, std::string_view kind, std::string_view ext) {
+  return std::string(material) + "_" + std::string(kind) + std::string(ext);
 }
 
 std::string forest_path() { return cat(kExportDir, kForestName); }
+std::string export_tile_name(int level, int x, int y) {
+  return "tiles/" + num(level) + "/" + num(x) + "/" + num(y) + ".glb";
+}
 
 std::string shot_dir(std::string_view shot) { return cat(kRenderDir, shot); }
 std::string frame_stem(int frame) {
@@ -79,6 +82,21 @@ std::string frame_stem(int frame) {
 std::string frame_exr_name(int frame) { return frame_stem(frame) + ".exr"; }
 std::string frame_preview_name(int frame) { return frame_stem(frame) + ".png"; }
 std::string checkpoint_name(int frame) { return cat(kCheckpointsDir, frame_stem(frame) + ".yaml"); }
+int frame_of_file(std::string_view name) {
+  const std::string_view prefix = "frame.";
+  if (name.substr(0, prefix.size()) != prefix) return -1;
+  name.remove_prefix(prefix.size());
+  size_t digits = 0;
+  while (digits < name.size() && name[digits] >= '0' && name[digits] <= '9') ++digits;
+  if (digits < 4 || digits > 9) return -1;
+  int frame = 0;
+  for (size_t i = 0; i < digits; ++i) frame = frame * 10 + (name[i] - '0');
+  if (frame < 1) return -1;
+  // The name functions' own spelling: the exact EXR or preview name of that number.
+  if (name.size() != digits + 4) return -1;
+  std::string full = "frame." + std::string(name);
+  return full == frame_exr_name(frame) || full == frame_preview_name(frame) ? frame : -1;
+}
 std::string frame_exr_path(std::string_view shot, int frame) { return cat(shot_dir(shot), frame_exr_name(frame)); }
 std::string frame_preview_path(std::string_view shot, int frame) {
   return cat(shot_dir(shot), frame_preview_name(frame));

@@ -108,25 +108,33 @@ std::string scene_path();                                             // "quadtr
 inline constexpr const char* kMaterialsDir = "materials";
 inline constexpr const char* kMaterialSetName = "materials.json";
 std::string material_set_path();                                      // "materials/materials.json"
-// "<material>_<kind>.png", e.g. "bark_oak_albedo.png".
-std::string material_map_name(std::string_view material, std::string_view kind);
+// "<material>_<kind><ext>", e.g. "bark_oak_albedo.png"; a user's map keeps its own
+// extension (".jpg").
+std::string material_map_name(std::string_view material, std::string_view kind,
+                              std::string_view ext = ".png");
 
 // ---- export ----------------------------------------------------------------------------
 inline constexpr const char* kExportDir = "export";
 inline constexpr const char* kForestName = "forest.glb";
 inline constexpr const char* kTilesetName = "tileset.json";
 std::string forest_path();                                            // "export/forest.glb"
+// Inside the export folder: a tile's glTF, "tiles/<level>/<x>/<y>.glb" (tileset URIs).
+std::string export_tile_name(int level, int x, int y);
 
 // ---- render ----------------------------------------------------------------------------
 inline constexpr const char* kRenderDir = "render";
 inline constexpr const char* kCamerasName = "cameras.json";
 inline constexpr const char* kClassesName = "classes.json";
+// Held (flock) while a render process merges its frames into cameras.json.
+inline constexpr const char* kCamerasLockName = ".cameras.json.lock";
 inline constexpr const char* kCheckpointsDir = "checkpoints";
 std::string shot_dir(std::string_view shot);                          // "render/<shot>"
 std::string frame_stem(int frame);                                    // "frame.0001"
 std::string frame_exr_name(int frame);                                // "frame.0001.exr"
 std::string frame_preview_name(int frame);                            // "frame.0001.png"
 std::string checkpoint_name(int frame);                               // "checkpoints/frame.0001.yaml"
+// The frame number of a frame's EXR or preview file name ("frame.0012.exr" → 12), or -1.
+int frame_of_file(std::string_view name);
 std::string frame_exr_path(std::string_view shot, int frame);
 std::string frame_preview_path(std::string_view shot, int frame);
 std::string cameras_path(std::string_view shot);                      // "render/<shot>/cameras.json"

@@ -127,6 +127,7 @@ Node lsystem_node(const GraphContext& c, const Species& s, int g, int v) {
   n.argv = {exe.string(), species_file(s.name), "-n",
             std::to_string(s.params.growth.min_iterations + g), "--seed", std::to_string(r.seed),
             "--model", std::to_string(v), "--max-modules", std::to_string(r.lsystem.max_modules),
+            "--max-iterations", std::to_string(r.lsystem.max_iterations),
             "--format", r.lsystem.format, "-o", mods_file(s.name, g, v)};
   n.tool = tool_version(exe);
   n.params = seed_text(r) + text_of(r.lsystem, "lsystem") + grammar_text(s);
@@ -597,6 +598,25 @@ int jobs_of(const DriverOptions& o) {
   return std::clamp(o.jobs > 0 ? o.jobs : cores, 1, cores);
 }
 
+// A shot's frames that are no longer part of it (render.frames shrank): their EXR and
+// preview files are removed, so the shot folder holds exactly the shot (cameras.json
+// already lists only the shot's frames). Returns how many files were removed.
+int remove_frames_outside_the_shot(const fs::path& dataset, const Recipe& r) {
+  const fs::path shot = dataset / dataset::shot_dir(r.render.shot);
+  std::error_code ec;
+  if (!fs::is_directory(shot, ec)) return 0;
+  const std::vector<int> frames = parse_frames(r.render.frames, "render.frames");
+  const std::set<int> in_shot(frames.begin(), frames.end());
+  std::vector<fs::path> doomed;
+  for (const auto& e : fs::directory_iterator(shot, ec)) {
+    int f = dataset::frame_of_file(e.path().filename().string());
+    if (f > 0 && !in_shot.count(f)) doomed.push_back(e.path());
+  }
+  int removed = 0;
+  for (const auto& p : doomed) removed += fs::remove(p, ec) ? 1 : 0;
+  return removed;
+}
+
 // The stages whose nodes would run: the graph's stages, narrowed by --only (what
 // dataset::validate_recipe checks the recipe's files for).
 std::vector<std::string> running_stages(const DriverOptions& o, const std::vector<Node>& nodes) {
@@ -669,6 +689,9 @@ int cmd_run(const DriverOptions& o) {
   DatasetLock lock(dataset, render_only);
   sweep_temporaries(dataset, render_only);
   write_dataset_inputs(lr, dataset);
+  if (std::any_of(nodes.begin(), nodes.end(), [](const Node& n) { return n.stage == "render"; }))
+    if (int n = remove_frames_outside_the_shot(dataset, lr.recipe))
+      log::info("removed ", n, " frame file(s) no longer in the shot (render.frames = ", lr.recipe.render.frames, ")");
   if (!missing.empty())
     log::warn("stages not built, left out of the graph (with what depends on them): ",
               join(missing, ", "), " (looked in ", o.bin_dir.string(), ")");

@@ -160,6 +160,8 @@ std::string encode_mesh_glb(const Mesh& mesh) {
     scene.nodes.push_back(0);
   } else if (!mesh.extras.empty()) {
     scene.extras = to_value(mesh.extras);  // keep metadata of an empty mesh
+  } else {
+    scene.name = mesh.name.empty() ? "empty" : mesh.name;  // an empty scene is written as null
   }
   m.scenes.push_back(scene);
   m.defaultScene = 0;
@@ -183,7 +185,8 @@ void read_accessor(const tinygltf::Model& m, int index, int type, std::vector<V>
     fail("accessor " + std::to_string(index) + " is not float of the expected type (lossless meshes only)");
   if (a.bufferView < 0 || a.bufferView >= static_cast<int>(m.bufferViews.size())) fail("bad bufferView");
   const auto& v = m.bufferViews[static_cast<size_t>(a.bufferView)];
-  const auto& b = m.buffers.at(static_cast<size_t>(v.buffer)).data;
+  if (v.buffer < 0 || v.buffer >= static_cast<int>(m.buffers.size())) fail("bufferView names no buffer");
+  const auto& b = m.buffers[static_cast<size_t>(v.buffer)].data;
   size_t stride = v.byteStride ? v.byteStride : sizeof(V);
   size_t start = v.byteOffset + a.byteOffset;
   if (a.count && start + (a.count - 1) * stride + sizeof(V) > b.size()) fail("accessor exceeds its buffer");
@@ -196,6 +199,19 @@ void read_accessor(const tinygltf::Model& m, int index, int type, std::vector<V>
 Mesh decode_mesh_glb(std::string_view bytes, const std::string& name) {
   tinygltf::Model m;
   tinygltf::TinyGLTF loader;
+  // A mesh file is self-contained (its buffer is the GLB's BIN chunk): a buffer or image URI
+  // naming another file is refused instead of followed (it could name anything on disk).
+  tinygltf::FsCallbacks no_files{};
+  no_files.FileExists = [](const std::string&, void*) { return false; };
+  no_files.ExpandFilePath = [](const std::string& p, void*) { return p; };
+  no_files.ReadWholeFile = [](std::vector<unsigned char>*, std::string* why, const std::string& p, void*) {
+    if (why) *why += "refers to the external file '" + p + "' (mesh files are self-contained)";
+    return false;
+  };
+  no_files.WriteWholeFile = [](std::string*, const std::string&, const std::vector<unsigned char>&, void*) {
+    return false;
+  };
+  loader.SetFsCallbacks(no_files);
   std::string err, warn;
   if (!loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
                                    static_cast<unsigned>(bytes.size())))
@@ -224,9 +240,14 @@ Mesh decode_mesh_glb(std::string_view bytes, const std::string& name) {
     if (attr("TANGENT") >= 0) read_accessor(m, attr("TANGENT"), TINYGLTF_TYPE_VEC4, p.tangents, name);
     if (attr("TEXCOORD_0") >= 0) read_accessor(m, attr("TEXCOORD_0"), TINYGLTF_TYPE_VEC2, p.uvs, name);
     if (gp.indices < 0) throw InputError(SourceLoc{name, 0, 0}, "primitive without indices");
-    const auto& ia = m.accessors.at(static_cast<size_t>(gp.indices));
-    const auto& iv = m.bufferViews.at(static_cast<size_t>(ia.bufferView));
-    const auto& ib = m.buffers.at(static_cast<size_t>(iv.buffer)).data;
+    auto bad_indices = [&](const char* what) { throw InputError(SourceLoc{name, 0, 0}, what); };
+    if (gp.indices >= static_cast<int>(m.accessors.size())) bad_indices("indices accessor out of range");
+    const auto& ia = m.accessors[static_cast<size_t>(gp.indices)];
+    if (ia.bufferView < 0 || ia.bufferView >= static_cast<int>(m.bufferViews.size()))
+      bad_indices("indices bufferView out of range");
+    const auto& iv = m.bufferViews[static_cast<size_t>(ia.bufferView)];
+    if (iv.buffer < 0 || iv.buffer >= static_cast<int>(m.buffers.size())) bad_indices("indices bufferView names no buffer");
+    const auto& ib = m.buffers[static_cast<size_t>(iv.buffer)].data;
     if (ia.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT ||
         iv.byteOffset + ia.byteOffset + ia.count * 4 > ib.size())
       throw InputError(SourceLoc{name, 0, 0}, "indices must be uint32 inside their buffer");

@@ -45,7 +45,7 @@ void write_maps(const MaterialMaps& m, MaterialEntry& e, const std::filesystem::
     if (!from.empty()) {
       std::filesystem::path src = from;
       if (src.is_relative() && !user_dir.empty()) src = user_dir / src;
-      const std::string name = e.name + "_" + kind + src.extension().string();
+      const std::string name = dataset::material_map_name(e.name, kind, src.extension().string());
       write_file_atomic(dir / name, read_file(src));
       e.maps[kind] = name;
       e.user_maps.push_back(kind);

@@ -224,6 +224,20 @@ void check_recipe(const LoadedRecipe& lr, DiagnosticSink& sink) {
 void check_recipe_limits(const LoadedRecipe& lr) {
   const Recipe& r = lr.recipe;
   const TerrainParams& t = r.terrain;
+  // ---- L-system iterations: the stage's --max-iterations, checked here for every species
+  for (const auto* list : {&r.species, &r.twig_species})
+    for (size_t i = 0; i < list->size(); ++i) {
+      const Species& s = (*list)[i];
+      const int iterations = s.params.growth.max_iterations;
+      if (iterations <= r.lsystem.max_iterations) continue;
+      const std::string key = std::string(list == &r.species ? "species" : "twig_species") + "[" +
+                              std::to_string(i) + "].max_iterations";
+      const SourceLoc loc = lr.locations.count(key) ? lr.locate(key) : SourceLoc{s.file.generic_string()};
+      throw LimitError(prefixed(loc, "species '" + s.name + "' asks for " + std::to_string(iterations) +
+                                         " iterations (max_iterations), more than the limit lsystem.max_iterations = " +
+                                         std::to_string(r.lsystem.max_iterations) +
+                                         "; lower max_iterations or raise it with --set lsystem.max_iterations=N"));
+    }
   // ---- tile vertices
   const double verts = estimate_tile_vertices(t);
   if (verts > t.tiles.max_vertices)

@@ -21,10 +21,8 @@
 namespace sylva::exporter {
 namespace {
 
-// A per-tile file beside forest.glb: "tiles/<level>/<x>/<y>.glb" (the tileset's URIs).
-std::string tile_file(int level, int x, int y) {
-  return "tiles/" + std::to_string(level) + "/" + std::to_string(x) + "/" + std::to_string(y) + ".glb";
-}
+// A per-tile file beside forest.glb (the tileset's URIs).
+std::string tile_file(int level, int x, int y) { return dataset::export_tile_name(level, x, y); }
 
 using json = nlohmann::json;
 

@@ -233,7 +233,7 @@ std::string frame_fingerprint(const std::filesystem::path& file) {
 void merge_cameras_json(const std::filesystem::path& shot_dir, const std::vector<FrameMeta>& frames,
                         const std::optional<std::vector<int>>& shot) {
   const std::set<int> in_shot = shot ? std::set<int>(shot->begin(), shot->end()) : std::set<int>();
-  FileLock lock(shot_dir / (std::string(".") + dataset::kCamerasName + ".lock"));
+  FileLock lock(shot_dir / dataset::kCamerasLockName);
   const std::filesystem::path file = shot_dir / dataset::kCamerasName;
   std::map<int, nlohmann::ordered_json> records;
   for (auto& [frame, r] : read_camera_records(file)) {

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "pipeline/core/hash.h"
+#include "pipeline/recipe/estimates.h"
 #include "stages/terrain/ground_cover.h"
 #include "stages/terrain/terrain_stage.h"
 #include "stages/terrain/tiles.h"
@@ -105,7 +106,7 @@ int main() {
       CoverType t;
       t.name = name;
       t.models = {0};
-      t.total = static_cast<int64_t>(instance_count(d0, rho, p.width, nt));
+      t.total = static_cast<int64_t>(cover_instance_count(d0, rho, p.width, nt));
       t.placement = {0.7, 0.75, 1.2, 0.0, 0.1};
       types.push_back(t);
     }

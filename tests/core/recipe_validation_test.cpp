@@ -348,3 +348,21 @@ TEST(recipe_validation, a_square_kilometre_default_recipe_is_refused_for_the_exp
   // The shipped default itself is well inside.
   EXPECT_NO_THROW(check_export_limit(load_recipe(recipe)));
 }
+
+TEST(recipe_validation, iterations_beyond_the_lsystem_limit_are_refused_at_load) {
+  fs::path d = scratch("iterations");
+  const std::string P = (d / "r.yaml").string();
+  write_file_atomic(d / "r.yaml", "sylva_recipe: 1\nname: d\nspecies:\n  - use: species/oak.yaml\n"
+                                  "    max_iterations: 40\n");
+  EXPECT_EQ(limit_error(d / "r.yaml", {"lsystem.max_iterations=30"}),
+            P + ":5:21: species 'oak' asks for 40 iterations (max_iterations), more than the limit "
+                "lsystem.max_iterations = 30; lower max_iterations or raise it with --set "
+                "lsystem.max_iterations=N");
+  EXPECT_EQ(limit_error(d / "r.yaml", {"lsystem.max_iterations=40"}), "");
+  // a species file's own value is reported in the species file
+  write_file_atomic(d / "species/deep.yaml", "grammar: {axiom: A}\nmax_iterations: 50\n");
+  write_file_atomic(d / "s.yaml", "sylva_recipe: 1\nname: d\nspecies:\n  - use: species/deep.yaml\n");
+  std::string msg = limit_error(d / "s.yaml", {"lsystem.max_iterations=45"});
+  EXPECT_EQ(msg.rfind((d / "species/deep.yaml").string() + ": species 'deep' asks for 50 iterations", 0), 0u)
+      << msg;
+}

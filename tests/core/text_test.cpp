@@ -39,4 +39,8 @@ TEST(text, suggestions) {
   EXPECT_EQ(nearest("denisty", keys), "density");
   EXPECT_EQ(nearest("zzzzzzzzzz", keys), "");
   EXPECT_EQ(did_you_mean("step", keys), " (did you mean 'steps'?)");
+  // A huge unknown word is no misspelling, and costs nothing (no |a|·|b| distance).
+  EXPECT_EQ(nearest(std::string(1 << 20, 'd') + "ensity", keys), "");
+  const std::vector<std::string> huge = {std::string(1 << 20, 'x'), "density"};
+  EXPECT_EQ(nearest("densty", huge), "density");
 }

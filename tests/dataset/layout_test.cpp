@@ -37,6 +37,20 @@ TEST(dataset_layout, paths_are_the_documented_ones) {
   EXPECT_EQ(dataset::lock_file_path(), "logs/.lock");
   EXPECT_EQ(dataset::farm_jobs_path(), "farm/jobs.json");
   EXPECT_EQ(dataset::farm_render_script(), "farm/render.sbatch");
+  EXPECT_EQ(dataset::export_tile_name(2, 1, 3), "tiles/2/1/3.glb");
+  EXPECT_EQ(dataset::material_map_name("bark_oak", "albedo"), "bark_oak_albedo.png");
+  EXPECT_EQ(dataset::material_map_name("rock", "normal", ".jpg"), "rock_normal.jpg");
+}
+
+TEST(dataset_layout, frame_file_names_parse_back_to_their_frame) {
+  for (int f : {1, 7, 999, 1000, 9999, 10000, 1234567}) {
+    EXPECT_EQ(dataset::frame_of_file(dataset::frame_exr_name(f)), f);
+    EXPECT_EQ(dataset::frame_of_file(dataset::frame_preview_name(f)), f);
+  }
+  for (const char* other : {"frame.001.exr", "frame.00012.exr", "frame.0000.exr", "frame.0001.tmp-12-0.exr",
+                            "frame.0001.exr.bak", "cameras.json", "frame.0001.yaml", "frame.abcd.exr",
+                            "xframe.0001.exr", ""})
+    EXPECT_EQ(dataset::frame_of_file(other), -1) << other;
 }
 
 TEST(dataset_layout, names_that_become_path_components_are_checked) {

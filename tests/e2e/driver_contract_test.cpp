@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -302,9 +303,52 @@ TEST(e2e_contract, bytes_do_not_depend_on_where_the_dataset_is) {
       std::string rel = fs::relative(e.path(), ds).generic_string();
       if (rel.rfind("logs/", 0) == 0 || rel.rfind("farm/bin/", 0) == 0) continue;  // stderr, executables
       std::string bytes = read_file(e.path());
+      if (rel == "recipe.lock.yaml") {
+        // Its paths lead to the recipe's files from the dataset: relative, never absolute.
+        for (const char* key : {"use: \"", "hdri: \"", "path: \"", "file: \""})
+          for (size_t at = bytes.find(key); at != std::string::npos; at = bytes.find(key, at + 1))
+            EXPECT_NE(bytes[at + std::strlen(key)], '/') << bytes.substr(at, 80);
+        continue;
+      }
       for (const std::string& dir : {ds.string(), std::string(SYLVA_SOURCE_DIR), std::string(SYLVA_BINARY_DIR),
                                      fs::temp_directory_path().string() + "/sylva"})
         EXPECT_EQ(bytes.find(dir), std::string::npos) << rel << " contains " << dir;
     }
   }
+}
+
+TEST(e2e_contract, frames_that_leave_the_shot_leave_the_shot_folder) {
+  REQUIRE_STAGES();
+  fs::path ds = copy_of_scene("shrink");
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_EQ(frames_on_disk(ds / "render/ci"), (std::vector<int>{1, 2, 3, 4}));
+  r = run_sylva({"run", kCi.string(), "-o", ds.string(), "-q", "--set", "render.frames=2-3"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(frames_on_disk(ds / "render/ci"), (std::vector<int>{2, 3}));
+  EXPECT_FALSE(fs::exists(ds / "render/ci/frame.0001.png"));
+  EXPECT_FALSE(fs::exists(ds / "render/ci/frame.0004.png"));
+  EXPECT_EQ(camera_frames(ds / "render/ci"), (std::vector<int>{2, 3}));
+}
+
+// The seed paper's default scene shows every species: so does the shipped default recipe
+// (the population of each at the end of the simulation, from stats.json).
+TEST(e2e_contract, the_default_recipe_keeps_all_five_species_alive) {
+  REQUIRE_STAGES();
+  const fs::path recipe = fs::path(SYLVA_SOURCE_DIR) / "recipes/default.yaml";
+  fs::path ds = root() / "default_species";
+  // Up to the ecosystem only: the L-system skeleton and sizes tables, the terrain, then the
+  // simulation (whose placed meshes are left out by --only).
+  Result r = run_sylva({"run", recipe.string(), "-o", ds.string(), "-q", "--only", "lsystem", "--only",
+                        "mesh", "--only", "terrain"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run_sylva({"run", recipe.string(), "-o", ds.string(), "-q", "--only", "ecosystem"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  auto stats = nlohmann::json::parse(read_file(ds / "ecosystem/stats.json"));
+  std::set<std::string> alive;
+  for (const auto& s : stats["species"]) {
+    EXPECT_GT(s["final"].get<int64_t>(), 0) << s.dump();
+    if (s["final"].get<int64_t>() > 0) alive.insert(s["name"].get<std::string>());
+  }
+  EXPECT_EQ(alive, (std::set<std::string>{"aspen", "branching", "oak", "pine", "poplar"}));
 }
