@@ -15,6 +15,7 @@ add_library(sylva_core STATIC
   core/signals.cpp
   core/frames.cpp
   core/path_names.cpp
+  core/exr_header.cpp
 )
 add_library(sylva::core ALIAS sylva_core)
 target_include_directories(sylva_core PUBLIC

@@ -26,12 +26,17 @@ struct TooDeep {
 // collection; a mapping's frame alternates between expecting a key and its value.
 class StructureCheck final : public YAML::EventHandler {
  public:
-  explicit StructureCheck(const std::string& file) : file_(file) {}
+  StructureCheck(const std::string& file, const std::string& text) : file_(file), text_(text) {}
   std::vector<Diagnostic> problems;
 
   void OnDocumentStart(const YAML::Mark& m) override {
     stack_.clear();
-    if (++documents_ == 2)
+    if (++documents_ == 1) first_ = m;
+    if (documents_ != 2) return;
+    if (m.pos == first_.pos)  // yaml-cpp made no progress: text it cannot read (a lone ',')
+      problems.push_back({mark_loc(file_, m), "YAML syntax error: unexpected character '" +
+                                                  std::string(1, text_char(m.pos)) + "'"});
+    else
       problems.push_back({mark_loc(file_, m),
                           "a second YAML document starts here; a file holds one document "
                           "(remove the '---' line or split the file)"});
@@ -132,7 +137,12 @@ class StructureCheck final : public YAML::EventHandler {
     return it == anchors_.end() ? std::string() : it->second;
   }
 
+  char text_char(int pos) const {
+    return pos >= 0 && static_cast<size_t>(pos) < text_.size() ? text_[static_cast<size_t>(pos)] : '?';
+  }
   const std::string& file_;
+  const std::string& text_;
+  YAML::Mark first_;
   std::vector<Frame> stack_;
   int documents_ = 0;
   std::string pending_anchor_;
@@ -146,10 +156,12 @@ InputError syntax_error(const std::string& name, const YAML::ParserException& e)
 // The checking pass; throws InputError with every problem found.
 void check_structure(const std::string& text, const std::string& name) {
   std::istringstream in(text);
-  StructureCheck check(name);
+  StructureCheck check(name, text);
   try {
     YAML::Parser parser(in);
-    while (parser.HandleNextDocument(check)) {
+    // At most two documents: the second is an error the check records, and yaml-cpp 0.7
+    // returns an endless stream of empty documents for some malformed text (a lone ',').
+    for (int docs = 0; docs < 2 && parser.HandleNextDocument(check); ++docs) {
     }
   } catch (const TooDeep& d) {
     throw InputError(mark_loc(name, d.mark),

@@ -9,6 +9,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/dataset/resolve.h"
 #include "pipeline/materials/textures.h"
 
 namespace sylva::materials {
@@ -43,8 +44,7 @@ void write_maps(const MaterialMaps& m, MaterialEntry& e, const std::filesystem::
     if (img.empty()) return;
     const std::string from = user_file(kind);
     if (!from.empty()) {
-      std::filesystem::path src = from;
-      if (src.is_relative() && !user_dir.empty()) src = user_dir / src;
+      const std::filesystem::path src = dataset::resolve_input(user_dir, from, dataset::InputKind::kTexture);
       const std::string name = dataset::material_map_name(e.name, kind, src.extension().string());
       write_file_atomic(dir / name, read_file(src));
       e.maps[kind] = name;
@@ -228,8 +228,7 @@ MaterialSet generate_material_set(const MaterialParams& params, uint64_t seed,
     for (const std::string* path : {&f.albedo, &f.normal, &f.roughness, &f.translucency,
                                     &f.thickness, &f.hl2}) {
       if (path->empty()) continue;
-      std::filesystem::path src = *path;
-      if (src.is_relative() && !user_dir.empty()) src = user_dir / src;
+      const std::filesystem::path src = dataset::resolve_input(user_dir, *path, dataset::InputKind::kTexture);
       std::error_code fec;
       if (!std::filesystem::is_regular_file(src, fec))
         throw IoError("materials.files: '" + f.name + "': cannot read " + src.string());
@@ -288,7 +287,7 @@ MaterialSet read_material_set(const std::filesystem::path& file) {
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for 1e500
     throw InputError(loc, std::string("not valid JSON: ") + e.what());
   }
   try {

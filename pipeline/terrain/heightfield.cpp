@@ -15,6 +15,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/exr_header.h"
 #include "sylva/version.h"
 
 namespace sylva::terrain {
@@ -126,6 +127,7 @@ Heightfield read_heightmap_exr(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(path, ec))
     throw IoError("cannot open heightmap " + path.string() + ": no such file");
   const std::string name = path.string();
+  check_exr_header(path);  // before OpenEXR believes the sizes its header claims
   try {
     Imf::InputFile in(path.c_str(), 1);
     const Imf::Header& h = in.header();

@@ -7,6 +7,7 @@
 #include <glm/geometric.hpp>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/exr_header.h"
 #ifdef SYLVA_HAVE_MATERIALS
 #include "pipeline/materials/sky.h"
 #endif
@@ -14,6 +15,7 @@
 namespace sylva::render {
 
 EquirectImage read_equirect(const std::filesystem::path& file) {
+  check_exr_header(file);  // an EXR sky: its header sizes before OpenEXR allocates them
   auto in = OIIO::ImageInput::open(file.string());
   if (!in) throw IoError("cannot read the sky HDRI " + file.string() + ": " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();

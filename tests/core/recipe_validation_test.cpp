@@ -366,3 +366,13 @@ TEST(recipe_validation, iterations_beyond_the_lsystem_limit_are_refused_at_load)
   EXPECT_EQ(msg.rfind((d / "species/deep.yaml").string() + ": species 'deep' asks for 50 iterations", 0), 0u)
       << msg;
 }
+
+// Found by the soak (tests/fuzz/regressions/fuzz_recipe/stray_comma.yaml): yaml-cpp returns
+// empty documents forever for a lone ','; the checking pass stops at the second.
+TEST(recipe_validation, a_lone_comma_is_a_syntax_error_not_a_hang) {
+  fs::path d = scratch("comma");
+  write_file_atomic(d / "r.yaml", ",");
+  EXPECT_EQ(input_errors(d / "r.yaml"), (d / "r.yaml").string() + ":1:1: YAML syntax error: unexpected character ','");
+  write_file_atomic(d / "r.yaml", "sylva_recipe: 1\nname: a\n,\n");
+  EXPECT_NE(input_errors(d / "r.yaml"), "");
+}

@@ -168,6 +168,9 @@ TEST(materials_set, rejects_malformed_json_and_unknown_versions) {
   sylva::write_file_atomic(dir / "c.json", "{not json");
   EXPECT_THROW(read_material_set(dir / "c.json"), sylva::InputError);
   EXPECT_THROW(read_material_set(dir / "missing.json"), sylva::IoError);
+  // a number beyond double is invalid input, not nlohmann's out_of_range escaping (soak)
+  sylva::write_file_atomic(dir / "d.json", "{\"sylva_materials\": 1, \"materials\": [], \"x\": 1e500}");
+  EXPECT_THROW(read_material_set(dir / "d.json"), sylva::InputError);
   fs::remove_all(dir);
 }
 
