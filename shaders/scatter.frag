@@ -2,8 +2,9 @@
 // Volumetric light scattering (Mitchell 2007, GPU Gems 3 ch. 13) as a post pass on the
 // lit HDR image, over the occlusion buffer (occlusion.frag: sky colour clamped to s_max,
 // black elsewhere; black border outside the image). Each pixel sums its own texel and N
-// samples on the segment towards the projected sun, delta = (x - sun) / (N rho), weighted
-// d^i, times the exposure, added to the pixel. The caller skips this pass when the sun is
+// samples on the segment towards the projected sun, delta = (x - sun) / (N rho) with the
+// segment at most one image diagonal long, weighted d^i, times the exposure, added to the
+// pixel. The caller skips this pass when the sun is
 // behind the camera (clip w <= 0).
 layout(binding = 0) uniform sampler2D u_hdr;
 layout(binding = 1) uniform sampler2D u_occlusion;  // nearest, clamp to a black border
@@ -16,9 +17,17 @@ out vec4 o_hdr;
 
 void main() {
   vec2 x = gl_FragCoord.xy;
-  vec2 inv = 1.0 / vec2(textureSize(u_occlusion, 0));
+  vec2 size = vec2(textureSize(u_occlusion, 0));
+  vec2 inv = 1.0 / size;
   vec3 base = texelFetch(u_hdr, ivec2(x), 0).rgb;
-  vec2 delta = (x - u_sun) / (float(u_samples) * u_density);
+  // The march covers at most one image diagonal towards the sun: beyond the image the
+  // occlusion buffer is black, and a sun far outside it (low or high in the sky, beside
+  // the view) would otherwise space the samples tens of pixels apart, which draws ghost
+  // copies of every sky gap (bands) instead of shafts.
+  vec2 ray = x - u_sun;
+  float reach = length(size);
+  if (dot(ray, ray) > reach * reach) ray *= reach / length(ray);
+  vec2 delta = ray / (float(u_samples) * u_density);
   // sample positions snapped to texel centres (texelFetch-equivalent lookups)
   vec3 sum = texelFetch(u_occlusion, ivec2(x), 0).rgb;
   float weight = 1.0;

@@ -4,6 +4,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -214,6 +215,29 @@ TEST(render_effects, scattering_brightens_towards_a_sun_in_front_only) {
     ExrFrame off = render("scatter_behind_off", "plane", cam + sky);
     ExrFrame f = render("scatter_behind_on", "plane", cam + sky + on);
     for (size_t i = 0; i < f.rgba.size(); ++i) ASSERT_EQ(f.rgba[i], off.rgba[i]) << "sun behind: no rays";
+  }
+}
+
+// A sun far outside the image (high above a level view): the march covers at most one image
+// diagonal, so its samples stay about a pixel apart and the shafts below the sky vary
+// smoothly from row to row (steps of 5 % of the largest gain here). Marching all the way to
+// the projected sun spaced them ~3.5 px apart here (tens of pixels at full size): steps of
+// 12 % in this test, ghost bands of every sky gap in a forest.
+TEST(render_effects, scattering_from_a_sun_far_outside_the_image_varies_smoothly) {
+  fs::path dir = fresh_dir("scatter_far");
+  const std::string cam = camera({0.0, 2.0, 0.0}, 0, 0);  // horizon across the middle
+  const std::string sky = " --set render.hdri=" + write_sun_hdri(dir / "high.exr", direction(0, 80)).string() +
+                          " --set render.sun.from_hdri=true";
+  ExrFrame off = render("scatter_far_off", "plane", cam + sky);
+  ExrFrame f = render("scatter_far_on", "plane", cam + sky + " --set render.scattering.enabled=true");
+  for (int x : {kW / 4, kW / 2, 3 * kW / 4}) {
+    std::vector<double> gain;  // below the horizon, down the column
+    for (int y = kH / 2 + 2; y < kH; ++y) gain.push_back(lum(f, x, y) - lum(off, x, y));
+    const double top = *std::max_element(gain.begin(), gain.end());
+    ASSERT_GT(top, 0.0) << "column " << x << ": the sky above lights the ground below";
+    for (size_t k = 1; k < gain.size(); ++k)
+      EXPECT_LE(std::abs(gain[k] - gain[k - 1]), 0.08 * top)
+          << "column " << x << ", rows " << kH / 2 + 1 + k << "-" << kH / 2 + 2 + k;
   }
 }
 
