@@ -9,6 +9,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/text.h"
+#include "pipeline/dataset/resolve.h"
 
 namespace sylva::materials_stage {
 
@@ -45,10 +46,6 @@ SourceLoc loc_of(const LoadedRecipe& lr, const std::string& path) {
   return SourceLoc{lr.file.generic_string()};
 }
 
-fs::path resolve(const fs::path& recipe_dir, const std::string& file) {
-  fs::path p = file;
-  return p.is_relative() && !recipe_dir.empty() ? recipe_dir / p : p;
-}
 
 // True for a file name the library writes for a map: <material>_<map>.<ext>.
 bool looks_like_map(const std::string& name) {
@@ -204,7 +201,7 @@ MaterialParams effective(const LoadedRecipe& lr, MapOrigins* origins) {
     }
     for (const auto& [kind, file] : f.kinds()) {
       if (file->empty()) continue;
-      const fs::path src = resolve(lr.dir, *file);
+      const fs::path src = dataset::resolve_input(lr.dir, *file, dataset::InputKind::kTexture);
       if (origins) (*origins)[f.name + "." + kind] = MapOrigin{loc_of(lr, key + "." + kind), key + "." + kind};
       if (!readable(src))
         sink.error(loc_of(lr, key + "." + kind),

@@ -396,7 +396,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
   summary["seed"] = std::to_string(in.seed);
   summary["width"] = p.width;
   summary["depth"] = p.depth;
-  summary["heightmap"] = {{"file", "heightmap.exr"}, {"resolution", hf.resolution()},
+  summary["heightmap"] = {{"file", dataset::kHeightmapName}, {"resolution", hf.resolution()},
                           {"spacing", hf.spacing()}, {"min_height", hf.min_height()},
                           {"max_height", hf.max_height()}};
   nlohmann::json levels = nlohmann::json::array();
