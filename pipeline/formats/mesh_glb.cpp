@@ -252,7 +252,7 @@ Mesh decode_mesh_glb(std::string_view bytes, const std::string& name) {
         iv.byteOffset + ia.byteOffset + ia.count * 4 > ib.size())
       throw InputError(SourceLoc{name, 0, 0}, "indices must be uint32 inside their buffer");
     p.indices.resize(ia.count);
-    std::memcpy(p.indices.data(), ib.data() + iv.byteOffset + ia.byteOffset, ia.count * 4);
+    if (ia.count) std::memcpy(p.indices.data(), ib.data() + iv.byteOffset + ia.byteOffset, ia.count * 4);
     for (uint32_t i : p.indices)
       if (i >= p.positions.size()) throw InputError(SourceLoc{name, 0, 0}, "index out of range");
     if (auto n = p.positions.size(); (!p.normals.empty() && p.normals.size() != n) ||
