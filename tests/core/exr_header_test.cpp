@@ -40,6 +40,11 @@ TEST(exr_header, the_soaks_reproducers_are_refused) {
   EXPECT_NE(chlist.find("not a readable OpenEXR file"), std::string::npos) << chlist;
   std::string huge = problem(dir / "opaque_attribute_2gib.exr");
   EXPECT_NE(huge.find("beyond the end of the file"), std::string::npos) << huge;
+  for (const char* f : {"box2i_size_2320_then_opaque.exr", "compression_size_59_then_opaque.exr",
+                        "compression_size_59_then_string.exr"}) {
+    std::string msg = problem(dir / f);
+    EXPECT_NE(msg.find("not a readable OpenEXR file"), std::string::npos) << f << ": " << msg;
+  }
 }
 
 TEST(exr_header, every_prefix_of_the_header_is_refused_and_other_files_are_left_alone) {
