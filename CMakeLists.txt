@@ -56,7 +56,7 @@ find_package(glm CONFIG REQUIRED)
 find_package(TBB CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
-find_package(TinyGLTF CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)   # for the header only: see sylva::tinygltf below
 find_package(draco CONFIG REQUIRED)
 find_package(meshoptimizer CONFIG REQUIRED)
 find_package(OpenEXR CONFIG REQUIRED)
@@ -75,6 +75,15 @@ pkg_check_modules(xxhash REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(OSMesa IMPORTED_TARGET osmesa)
 pkg_check_modules(stb IMPORTED_TARGET stb)
 find_package(assimp CONFIG QUIET)
+# tinygltf is compiled into sylva::formats (pipeline/formats/tinygltf_impl.cpp) instead of
+# linking Debian's libtinygltf.so: libdraco.so.7 exports another tinygltf version's symbols,
+# and a binary linking both bound its calls to libdraco's (heap corruption). Every file that
+# includes <tiny_gltf.h> (only pipeline/formats) links this target, so all see the same class.
+add_library(sylva_tinygltf INTERFACE)
+add_library(sylva::tinygltf ALIAS sylva_tinygltf)
+target_compile_definitions(sylva_tinygltf INTERFACE
+  TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE TINYGLTF_NO_EXTERNAL_IMAGE)
+target_link_libraries(sylva_tinygltf INTERFACE nlohmann_json::nlohmann_json)
 
 set(SYLVA_VERSION ${PROJECT_VERSION})
 # Every executable lands in build/bin so the driver finds the stage executables beside itself.

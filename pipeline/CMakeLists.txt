@@ -30,12 +30,17 @@ add_library(sylva_formats STATIC
   formats/binary_io.cpp
   formats/module_string.cpp
   formats/mesh_glb.cpp
+  formats/tinygltf_impl.cpp
   formats/sizes_table.cpp
   formats/instance_list.cpp
   formats/plants_csv.cpp
 )
 add_library(sylva::formats ALIAS sylva_formats)
-target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE TinyGLTF::TinyGLTF sylva::warnings)
+# tinygltf's own code, not ours: its warnings are not ours to fix, and the fuzz build leaves it
+# uninstrumented, as Debian's libtinygltf.so was (the fuzzers explore Sylva's checks around it).
+set_source_files_properties(formats/tinygltf_impl.cpp PROPERTIES
+  COMPILE_OPTIONS "-w;$<$<BOOL:${SYLVA_BUILD_FUZZ}>:-fno-sanitize=all>")
+target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE sylva::tinygltf sylva::warnings)
 
 # ---- sylva::recipe: the recipe schema (one parameter table per section)
 add_library(sylva_recipe STATIC
