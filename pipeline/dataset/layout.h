@@ -8,7 +8,8 @@
 //     lsystem/<species>/species.yaml, s<g>_v<v>.mods
 //     mesh/<species>/sizes.csv, s<g>_v<v>_lod<l>.glb, s<g>_v<v>.json
 //     terrain/heightmap.exr, terrain.json, tiles/L<d>_<i>_<j>.glb,
-//             instances/L<d>_<i>_<j>.inst, ground_cover/<model>_lod<l>.glb
+//             instances/L<d>_<i>_<j>.inst (only with terrain.ground_cover.store_instances;
+//             otherwise readers regenerate each leaf's cover), ground_cover/<model>_lod<l>.glb
 //     ecosystem/plants.csv, map.png, map_initial.png, stats.json
 //     quadtree/scene.sylvascene
 //     materials/materials.json (+ maps)
@@ -83,6 +84,7 @@ inline constexpr const char* kTerrainDir = "terrain";
 inline constexpr const char* kHeightmapName = "heightmap.exr";
 inline constexpr const char* kTerrainInfoName = "terrain.json";
 inline constexpr const char* kTilesDir = "tiles";
+// Absent when the run stored no instance lists (terrain.json ground_cover.instances_stored).
 inline constexpr const char* kInstancesDir = "instances";
 inline constexpr const char* kGroundCoverDir = "ground_cover";
 std::string heightmap_path();                                         // "terrain/heightmap.exr"

@@ -15,6 +15,13 @@
 
 namespace sylva {
 
+// Ground-cover instance ids are kGroundCoverIdBase + n, 0 ≤ n < kMaxGroundCoverInstances
+// (plant ids stay below 2^30). The renderer writes 2^31 + id into the EXR instanceId layer and
+// keeps 2^32 − 1 for "nothing", so the last id may be 2^31 − 2: a recipe whose ground cover
+// asks for more is refused at validation (check_recipe_limits).
+inline constexpr uint32_t kGroundCoverIdBase = 1u << 30;
+inline constexpr int64_t kMaxGroundCoverInstances = (int64_t{1} << 30) - 1;
+
 // n_I = d₀·ρ·w²/n_T (seed paper §2.5): instances of one ground-cover type of density ρ among
 // n_T types of its kind sharing the base density d₀ on a terrain of side w; 0 when n_T ≤ 0.
 double cover_instance_count(double base_density, double density, double width, int n_types);

@@ -194,6 +194,7 @@ struct GroundCoverParams {
   std::vector<ExternalModelParams> models;  // the reference's Rock1.obj is not shipped
   double trunk_exclusion = 0.0;             // m around each plant of --plants (0 = off)
   double max_instances = 20e6;              // limit on all ground-cover instances
+  bool store_instances = true;              // write terrain/instances/<leaf>.inst
 
   template <class V> void visit(V& v) {
     v.section("grass", grass, "crossed-billboard grass");
@@ -207,9 +208,14 @@ struct GroundCoverParams {
             "trunk_radius column if present); 0 = off",
             params::at_least(0));
     v.field("max_instances", max_instances,
-            "limit on all ground-cover instances together (exit code 4 beyond it; ids are "
-            "2^30 + n, so at most 3e9)",
+            "limit on all ground-cover instances together (exit code 4 beyond it); the ids "
+            "2^30 + n allow at most 2^30 - 1 instances, whatever this says",
             params::between(0, 3e9));
+    v.field("store_instances", store_instances,
+            "write every leaf tile's instances to terrain/instances/<leaf>.inst; false = store "
+            "none: readers (sylva-quadtree) regenerate each tile's cover on demand from the "
+            "recipe and seed, bit for bit the same (FORMATS.md 'Instance list'); needs "
+            "trunk_exclusion 0 or no --plants");
   }
 };
 

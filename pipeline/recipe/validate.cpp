@@ -259,6 +259,15 @@ void check_recipe_limits(const LoadedRecipe& lr) {
             " ground-cover instances on a terrain of " + width + " m (n_I = d0·density·w²/n_T: " +
             breakdown(cover) + "); lower terrain.width or the densities, or raise it with "
             "--set terrain.ground_cover.max_instances=N"));
+  // The id space is the hard limit behind a raised max_instances.
+  if (n_cover > kMaxGroundCoverInstances)
+    throw LimitError(prefixed(
+        cover_loc(lr, cover),
+        "the densities ask for " + std::to_string(n_cover) + " ground-cover instances on a terrain of " +
+            width + " m (n_I = d0·density·w²/n_T: " + breakdown(cover) + "), more than the " +
+            std::to_string(kMaxGroundCoverInstances) +
+            " ground-cover ids (2^30 + n: the renderer's instance ids 2^31 + id must stay below "
+            "2^32 - 1); lower terrain.width or the densities (terrain.ground_cover.<type>.density)"));
   // ---- initial plants
   std::vector<double> densities;
   for (const auto& s : r.species) densities.push_back(s.params.ecology.density);

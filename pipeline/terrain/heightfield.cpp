@@ -16,6 +16,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_header.h"
+#include "pipeline/terrain/surface_interp.h"
 #include "sylva/version.h"
 
 namespace sylva::terrain {
@@ -26,58 +27,23 @@ Heightfield::Heightfield(double width, int n)
   SYLVA_CHECK(n >= 2);
 }
 
-double Heightfield::grid_coord(int64_t g) const {
-  return -0.5 * width_ + static_cast<double>(g) * (width_ / (n_ - 1));
-}
+double Heightfield::grid_coord(int64_t g) const { return detail::GridFrame{width_, n_}.coord(g); }
 
-void Heightfield::locate(double x, double z, int& i, int& j, double& fx, double& fz) const {
-  const double s = spacing();
-  double u = std::clamp((x + 0.5 * width_) / s, 0.0, static_cast<double>(n_ - 1));
-  double v = std::clamp((z + 0.5 * width_) / s, 0.0, static_cast<double>(n_ - 1));
-  i = std::min(static_cast<int>(u), n_ - 2);
-  j = std::min(static_cast<int>(v), n_ - 2);
-  fx = u - i;
-  fz = v - j;
-}
-
+// The interpolation lives in surface_interp.h, shared with TileSurface (ground_cover.h) so a
+// tile's surface regenerated from the noise gives these very bits.
 double Heightfield::height(double x, double z) const {
-  int i, j;
-  double fx, fz;
-  locate(x, z, i, j, fx, fz);
-  const double h00 = sample(i, j), h10 = sample(i + 1, j), h01 = sample(i, j + 1),
-               h11 = sample(i + 1, j + 1);
-  if (fx + fz <= 1.0) return h00 + fx * (h10 - h00) + fz * (h01 - h00);
-  return h11 + (1.0 - fx) * (h01 - h11) + (1.0 - fz) * (h10 - h11);
+  return detail::triangle_height(detail::GridFrame{width_, n_}, x, z,
+                                 [this](int i, int j) { return sample(i, j); });
 }
 
 double Heightfield::height_bilinear(double x, double z) const {
-  int i, j;
-  double fx, fz;
-  locate(x, z, i, j, fx, fz);
-  const double a = sample(i, j) + fx * (sample(i + 1, j) - sample(i, j));
-  const double b = sample(i, j + 1) + fx * (sample(i + 1, j + 1) - sample(i, j + 1));
-  return a + fz * (b - a);
-}
-
-glm::dvec3 Heightfield::sample_normal(int i, int j) const {
-  auto s = [&](int a, int b) {
-    return static_cast<double>(sample(std::clamp(a, 0, n_ - 1), std::clamp(b, 0, n_ - 1)));
-  };
-  const int il = std::max(i - 1, 0), ir = std::min(i + 1, n_ - 1);
-  const int jd = std::max(j - 1, 0), ju = std::min(j + 1, n_ - 1);
-  const double dhdx = (s(ir, j) - s(il, j)) / ((ir - il) * spacing());
-  const double dhdz = (s(i, ju) - s(i, jd)) / ((ju - jd) * spacing());
-  glm::dvec3 n(-dhdx, 1.0, -dhdz);
-  return n / std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+  return detail::bilinear_height(detail::GridFrame{width_, n_}, x, z,
+                                 [this](int i, int j) { return sample(i, j); });
 }
 
 glm::dvec3 Heightfield::normal(double x, double z) const {
-  int i, j;
-  double fx, fz;
-  locate(x, z, i, j, fx, fz);
-  glm::dvec3 n = (1 - fx) * (1 - fz) * sample_normal(i, j) + fx * (1 - fz) * sample_normal(i + 1, j) +
-                 (1 - fx) * fz * sample_normal(i, j + 1) + fx * fz * sample_normal(i + 1, j + 1);
-  return n / std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z);
+  return detail::interpolated_normal(detail::GridFrame{width_, n_}, x, z,
+                                     [this](int i, int j) { return sample(i, j); });
 }
 
 double Heightfield::min_height() const {

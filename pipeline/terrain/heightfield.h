@@ -58,10 +58,6 @@ class Heightfield {
   std::string seed;               // decimal
 
  private:
-  // Cell (i, j) and fractions (fx, fz) ∈ [0, 1] of a clamped point.
-  void locate(double x, double z, int& i, int& j, double& fx, double& fz) const;
-  glm::dvec3 sample_normal(int i, int j) const;
-
   double width_ = 0;
   int n_ = 0;
   std::vector<float> h_;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include <glm/gtc/quaternion.hpp>
 #include <nlohmann/json.hpp>
@@ -16,6 +17,7 @@
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/formats/plants_csv.h"
 #include "pipeline/recipe/recipe.h"
+#include "pipeline/terrain/ground_cover.h"
 #include "pipeline/terrain/heightfield.h"
 #include "pipeline/terrain/quadtree_grid.h"
 
@@ -48,6 +50,21 @@ Aabb transform_bounds(const Aabb& local, const glm::dvec3& t, const glm::dquat& 
     out.extend(t + q * (s * c));
   }
   return out;
+}
+
+// terrain.json's ground_cover.instances_stored (true when absent: a terrain folder from
+// before the parameter, or no terrain.json, stores its lists).
+bool cover_instances_stored(const fs::path& terrain_dir) {
+  const fs::path file = terrain_dir / dataset::kTerrainInfoName;
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return true;
+  const auto j = nlohmann::json::parse(read_file(file), nullptr, false);
+  if (!j.is_object() || !j.contains("ground_cover") || !j["ground_cover"].is_object()) return true;
+  const auto& gc = j["ground_cover"];
+  if (!gc.contains("instances_stored")) return true;
+  if (!gc["instances_stored"].is_boolean())
+    throw InputError(SourceLoc{file.generic_string()}, "'ground_cover.instances_stored' is not a boolean");
+  return gc["instances_stored"].get<bool>();
 }
 
 std::string rel_to(const fs::path& file, const fs::path& base_dir) {
@@ -119,17 +136,26 @@ scene::Scene build(const Options& o) {
     s.nodes[static_cast<size_t>(k)].tile = rel_to(tile, scene_dir);
   }
 
-  // ---- ground cover
+  // ---- ground cover: the terrain's per-leaf instance lists, or, when it stored none
+  //      (terrain.ground_cover.store_instances = false), each leaf regenerated on demand from
+  //      the recipe: the same instances bit for bit (pipeline/terrain/ground_cover.h)
   std::vector<Aabb> cover_bounds;
   std::map<std::string, uint32_t> cover_model;  // model name -> pool index
   std::vector<Aabb> model_local;                // pool index -> local bounds (coarsest LOD)
+  std::optional<terrain::CoverPlan> plan;
+  if (!cover_instances_stored(o.terrain)) plan.emplace(terrain::load_cover_plan(r.terrain, r.seed, o.terrain));
   for (int j = 0; j < leaves_side; ++j)
     for (int i = 0; i < leaves_side; ++i) {
       terrain::TileKey key{s.depth, i, j};
       fs::path file = o.terrain / dataset::tile_instances_name(key.name());
-      std::error_code ec;
-      if (!fs::exists(file, ec)) continue;
-      InstanceList list = read_instance_file(file);
+      InstanceList list;
+      if (plan) {
+        list = terrain::tile_instance_list(*plan, key, terrain::generate_tile_cover(*plan, key));
+      } else {
+        std::error_code ec;
+        if (!fs::exists(file, ec)) continue;
+        list = read_instance_file(file);
+      }
       std::vector<uint32_t> remap(list.models.size());
       for (size_t m = 0; m < list.models.size(); ++m) {
         const InstanceModel& im = list.models[m];

@@ -4,7 +4,11 @@
 //
 // Inputs (paths as given; the driver runs in the dataset folder):
 //   --terrain DIR   heightmap.exr, tiles/L<d>_<i>_<j>.glb, instances/L<D>_<i>_<j>.inst,
-//                   ground_cover/*.glb, terrain.json (skirt depth)
+//                   ground_cover/*.glb, terrain.json (skirt depth). When terrain.json says
+//                   ground_cover.instances_stored = false (terrain.ground_cover.store_instances),
+//                   there are no .inst files: each leaf's cover is regenerated from the recipe's
+//                   terrain section and seed (sylva::ground_cover, generate_tile_cover), the
+//                   same instances bit for bit.
 //   --plants FILE   ecosystem/plants.csv (id, species, x, y, z, age, growth_stage, variant,
 //                   scale, yaw, height, crown_radius, ...)
 //   --mesh DIR      <species>/s<g>_v<v>_lod{0,1,2}.glb for every placed model

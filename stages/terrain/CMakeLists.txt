@@ -9,7 +9,7 @@ add_library(sylva_terrain STATIC
 )
 add_library(sylva::terrain ALIAS sylva_terrain)
 target_link_libraries(sylva_terrain
-  PUBLIC sylva::core sylva::formats sylva::recipe sylva::terrain_query TBB::tbb
+  PUBLIC sylva::core sylva::formats sylva::recipe sylva::terrain_query sylva::ground_cover TBB::tbb
   PRIVATE sylva::dataset assimp::assimp sylva::warnings)
 # Tile heights come from the noise kernel; keep a*b+c unfused here too.
 target_compile_options(sylva_terrain PRIVATE -ffp-contract=off)

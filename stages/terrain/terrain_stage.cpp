@@ -48,78 +48,6 @@ SourceLoc loc_of(const TerrainInputs& in, const std::string& path) {
 }
 
 
-Placement placement_of(double scale, const std::array<double, 2>& sf, double y_offset, double pitch) {
-  return {scale, sf[0], sf[1], y_offset, pitch};
-}
-
-// The ground-cover types of a run, with their models in the instance lists' model table.
-struct CoverPlan {
-  std::vector<CoverType> types;
-  std::vector<InstanceModel> models;
-};
-
-CoverPlan plan_cover(const TerrainParams& p, size_t twig_models) {
-  const auto& gc = p.ground_cover;
-  CoverPlan plan;
-  const double w = p.width;
-  std::vector<std::pair<std::string, const BillboardParams*>> boards;
-  for (auto& [n, b] : {std::pair<std::string, const BillboardParams*>{"grass", &gc.grass},
-                       {"fern1", &gc.fern1}, {"fern2", &gc.fern2}})
-    if (b->density > 0) boards.emplace_back(n, b);
-  for (auto& [n, b] : boards) {
-    CoverType t;
-    t.name = n;
-    t.kind = CoverKind::kBillboard;
-    t.requested = cover_instance_count(kBillboardBaseDensity, b->density, w, static_cast<int>(boards.size()));
-    t.placement = placement_of(b->scale, b->scale_factor, b->y_offset, b->pitch_variability);
-    t.models = {static_cast<uint32_t>(plan.models.size())};
-    plan.models.push_back({0, n, {dataset::cover_mesh_name(n, 0), dataset::cover_mesh_name(n, 1)}});
-    plan.types.push_back(t);
-  }
-  if (gc.fallen_leaves.density > 0) {
-    const auto& f = gc.fallen_leaves;
-    CoverType t;
-    t.name = "fallen_leaf";
-    t.kind = CoverKind::kFallenLeaf;
-    t.requested = cover_instance_count(kFallenLeafBaseDensity, f.density, w, 1);
-    t.placement = placement_of(f.scale, f.scale_factor, f.y_offset, f.pitch_variability);
-    t.models = {static_cast<uint32_t>(plan.models.size())};
-    plan.models.push_back({1, "fallen_leaf", {dataset::cover_mesh_name("fallen_leaf", 0)}});
-    plan.types.push_back(t);
-  }
-  if (gc.twigs.density > 0 && twig_models > 0) {
-    const auto& tw = gc.twigs;
-    CoverType t;
-    t.name = "twig";
-    t.kind = CoverKind::kTwig;
-    t.requested = cover_instance_count(kTwigBaseDensity, tw.density, w, 1);
-    // Twig meshes are in metres after prepare_twig(): the instance scale is the factor.
-    t.placement = placement_of(1.0, tw.scale_factor, tw.y_offset, tw.pitch_variability);
-    t.types_per_tile = tw.types_per_tile;
-    for (size_t k = 0; k < twig_models; ++k) {
-      t.models.push_back(static_cast<uint32_t>(plan.models.size()));
-      const std::string n = "twig" + std::to_string(k);
-      plan.models.push_back({2, n, {dataset::cover_mesh_name(n, 0)}});
-    }
-    plan.types.push_back(t);
-  }
-  int n_models = 0;
-  for (const auto& m : gc.models) n_models += m.density > 0 ? 1 : 0;
-  for (const auto& m : gc.models) {
-    if (m.density <= 0) continue;
-    CoverType t;
-    t.name = "model:" + m.name;
-    t.kind = CoverKind::kModel;
-    t.requested = cover_instance_count(kModelBaseDensity, m.density, w, n_models);
-    t.placement = placement_of(m.scale, m.scale_factor, m.y_offset, m.pitch_variability);
-    t.models = {static_cast<uint32_t>(plan.models.size())};
-    plan.models.push_back({3, m.name, {dataset::cover_mesh_name(m.name, 0)}});
-    plan.types.push_back(t);
-  }
-  for (auto& t : plan.types) t.total = static_cast<int64_t>(std::floor(t.requested));
-  return plan;
-}
-
 std::vector<PlantDisc> read_plants(const fs::path& file, double exclusion, double terrain_width) {
   PlantsCheck check;
   check.terrain_width = terrain_width;
@@ -163,18 +91,7 @@ TerrainLayout make_layout(const TerrainParams& p) {
   return l;
 }
 
-NoiseSettings make_noise_settings(const TerrainParams& p, uint64_t seed) {
-  NoiseSettings s;
-  s.seed = derive_key(seed, "terrain.noise");
-  s.octaves = p.noise.octaves;
-  s.frequency = p.noise.frequency;
-  s.lacunarity = p.noise.lacunarity;
-  s.gain = p.noise.gain;
-  s.vertical_scale = p.noise.vertical_scale;
-  s.x_scale = p.noise.x_scale;
-  s.z_scale = p.noise.z_scale;
-  return s;
-}
+NoiseSettings make_noise_settings(const TerrainParams& p, uint64_t seed) { return noise_settings(p, seed); }
 
 void validate(const TerrainParams& p, const TerrainInputs& in) {
   DiagnosticSink sink;
@@ -250,7 +167,7 @@ void validate(const TerrainParams& p, const TerrainInputs& in) {
                      ") exceeded: depth " + std::to_string(p.depth) + " with these vertex counts makes " +
                      format_double(verts) + " tile vertices; lower terrain.depth or "
                      "terrain.tiles.leaf_vertices, or raise it with --set terrain.tiles.max_vertices=N");
-  CoverPlan plan = plan_cover(p, in.twig_models.size());
+  const CoverTypes plan = plan_cover_types(p, in.twig_models.size());
   double total = 0;
   for (const auto& t : plan.types) total += std::floor(t.requested);
   if (total > gc.max_instances)
@@ -258,6 +175,10 @@ void validate(const TerrainParams& p, const TerrainInputs& in) {
                      ") exceeded: the densities ask for " + format_double(total) +
                      " ground-cover instances (n_I = d0·density·w²/n_T); lower the densities or raise it "
                      "with --set terrain.ground_cover.max_instances=N");
+  if (total > static_cast<double>(kMaxGroundCoverInstances))
+    throw LimitError("the densities ask for " + format_double(total) + " ground-cover instances, more than the " +
+                     std::to_string(kMaxGroundCoverInstances) + " ground-cover ids (2^30 + n); lower "
+                     "terrain.width or the densities (terrain.ground_cover.<type>.density)");
 }
 
 nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::path& out) {
@@ -289,12 +210,24 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
     }
   }
   ExclusionMap exclusion;
-  if (!in.plants.empty() && gc.trunk_exclusion > 0) exclusion = ExclusionMap(read_plants(in.plants, gc.trunk_exclusion, p.width));
-  else if (!in.plants.empty()) log::info("--plants given but terrain.ground_cover.trunk_exclusion is 0: no exclusion");
+  if (!in.plants.empty() && gc.trunk_exclusion > 0) {
+    // A reader regenerates a tile from the recipe alone: it has no plant list to exclude by.
+    if (!gc.store_instances)
+      throw InputError(loc_of(in, "terrain.ground_cover.store_instances"),
+                       "terrain.ground_cover.store_instances = false cannot be combined with trunk "
+                       "exclusion (--plants with terrain.ground_cover.trunk_exclusion > 0): readers "
+                       "regenerate the cover without the plant list; store the instances or set "
+                       "trunk_exclusion to 0");
+    exclusion = ExclusionMap(read_plants(in.plants, gc.trunk_exclusion, p.width));
+  } else if (!in.plants.empty()) {
+    log::info("--plants given but terrain.ground_cover.trunk_exclusion is 0: no exclusion");
+  }
 
   // ---- terrain
   const TerrainLayout layout = make_layout(p);
-  const FractalNoise noise(make_noise_settings(p, in.seed));
+  // The plan of the ground cover: types, model table, counts and ids per leaf, the noise.
+  const CoverPlan plan(p, in.seed, twigs.size());
+  const FractalNoise& noise = plan.noise();
   Heightfield hf = build_heightfield(layout, noise);
   {
     TerrainNoiseParams np = p.noise;
@@ -306,7 +239,7 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
 
   make_dir(out / dataset::kTilesDir);
   make_dir(out / dataset::kGroundCoverDir);
-  make_dir(out / dataset::kInstancesDir);
+  if (gc.store_instances) make_dir(out / dataset::kInstancesDir);
   write_heightmap_exr(out / dataset::kHeightmapName, hf);
 
   const int64_t node_count = grid.node_count();
@@ -345,43 +278,31 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
     copy_textures(im, out / dataset::kGroundCoverDir);
   }
 
-  // ---- instances per leaf tile
-  const CoverPlan plan = plan_cover(p, twigs.size());
-  const int64_t leaves = grid.leaf_count();
-  const uint64_t count_key = derive_key(in.seed, "terrain.ground_cover.count");
-  std::vector<std::vector<int64_t>> counts;  // [type][leaf]
-  for (const auto& t : plan.types) counts.push_back(distribute_counts(t.total, leaves, derive_key(count_key, t.name)));
-  std::vector<uint32_t> first_id(static_cast<size_t>(leaves) * plan.types.size());
-  {
-    uint64_t next = kGroundCoverIdBase;
-    for (int64_t l = 0; l < leaves; ++l)
-      for (size_t t = 0; t < plan.types.size(); ++t) {
-        first_id[static_cast<size_t>(l) * plan.types.size() + t] = static_cast<uint32_t>(next);
-        next += static_cast<uint64_t>(counts[t][static_cast<size_t>(l)]);
-      }
-  }
-  std::vector<int64_t> placed(static_cast<size_t>(leaves) * plan.types.size(), 0);
+  // ---- instances per leaf tile: the shared generator (pipeline/terrain/ground_cover.h) on
+  //      the heightmap's samples, exactly what a reader regenerates from the noise
+  const size_t n_types = plan.types().size();
+  const int64_t leaves = plan.leaf_count();
+  std::vector<int64_t> placed(static_cast<size_t>(leaves) * n_types, 0);
   std::vector<int64_t> dropped(placed.size(), 0);
-  const int64_t first_leaf = (grid.level_count(p.depth) - 1) / 3;
-  {
+  if (!gc.store_instances) {
+    // Nothing stored and nothing excluded (refused above): every planned instance is placed,
+    // and readers regenerate them (generate_tile_cover) when they need a tile.
+    for (int64_t l = 0; l < leaves; ++l)
+      for (size_t t = 0; t < n_types; ++t) placed[static_cast<size_t>(l) * n_types + t] = plan.count(l, t);
+  } else {
     Progress progress("ground cover", static_cast<uint64_t>(leaves));
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, leaves, 1), [&](const tbb::blocked_range<int64_t>& r) {
       for (int64_t l = r.begin(); l < r.end(); ++l) {
-        const TileKey key = grid.key(first_leaf + l);
-        InstanceList list;
-        list.tile_level = key.level, list.tile_i = key.i, list.tile_j = key.j;
-        list.kinds = cover_kind_names();
-        list.models = plan.models;
-        const Bounds2 b = grid.bounds(key);
-        for (size_t t = 0; t < plan.types.size(); ++t) {
-          const size_t slot = static_cast<size_t>(l) * plan.types.size() + t;
-          TilePlacement tp = place_in_tile(plan.types[t], key, b, counts[t][static_cast<size_t>(l)],
-                                           first_id[slot], hf, exclusion, in.seed);
-          placed[slot] = static_cast<int64_t>(tp.instances.size());
-          dropped[slot] = tp.excluded;
-          list.instances.insert(list.instances.end(), tp.instances.begin(), tp.instances.end());
+        const TileKey key = plan.leaf_key(l);
+        const TileSurface surface(hf, grid.bounds(key));
+        CoverTileStats stats;
+        std::vector<Instance> cover = generate_tile_cover(plan, surface, key, exclusion, &stats);
+        for (size_t t = 0; t < n_types; ++t) {
+          placed[static_cast<size_t>(l) * n_types + t] = stats.placed[t];
+          dropped[static_cast<size_t>(l) * n_types + t] = stats.excluded[t];
         }
-        write_instance_file(out / dataset::tile_instances_name(key.name()), list, in.format);
+        write_instance_file(out / dataset::tile_instances_name(key.name()),
+                            tile_instance_list(plan, key, std::move(cover)), in.format);
         progress.advance();
       }
     });
@@ -411,22 +332,28 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
                       {"total_triangles", total_tris}, {"skirt_depth", tiles.skirt_depth()}};
   nlohmann::json types = nlohmann::json::object();
   int64_t all = 0;
-  for (size_t t = 0; t < plan.types.size(); ++t) {
+  for (size_t t = 0; t < n_types; ++t) {
+    const CoverType& type = plan.types()[t];
     int64_t n = 0, x = 0;
     for (int64_t l = 0; l < leaves; ++l) {
-      n += placed[static_cast<size_t>(l) * plan.types.size() + t];
-      x += dropped[static_cast<size_t>(l) * plan.types.size() + t];
+      n += placed[static_cast<size_t>(l) * n_types + t];
+      x += dropped[static_cast<size_t>(l) * n_types + t];
     }
     all += n;
     nlohmann::json meshes = nlohmann::json::array();
-    for (uint32_t m : plan.types[t].models)
-      for (const auto& f : plan.models[m].lods) meshes.push_back(f);
-    types[plan.types[t].name] = {{"kind", cover_kind_names()[static_cast<size_t>(plan.types[t].kind)]},
-                                 {"requested", plan.types[t].requested}, {"planned", plan.types[t].total},
-                                 {"placed", n}, {"excluded", x}, {"meshes", meshes}};
+    for (uint32_t m : type.models)
+      for (const auto& f : plan.models()[m].lods) meshes.push_back(f);
+    types[type.name] = {{"kind", cover_kind_names()[static_cast<size_t>(type.kind)]},
+                        {"requested", type.requested}, {"planned", type.total},
+                        {"placed", n}, {"excluded", x}, {"meshes", meshes}};
   }
-  summary["ground_cover"] = {{"types", types}, {"instances", all}, {"folder", dataset::kInstancesDir},
-                             {"twigs_skipped", gc.twigs.density > 0 && twigs.empty()}};
+  summary["ground_cover"] = {{"types", types}, {"instances", all}, {"folder", gc.store_instances ? nlohmann::json(dataset::kInstancesDir) : nlohmann::json()},
+                             {"twigs_skipped", gc.twigs.density > 0 && twigs.empty()},
+                             {"twig_models", twigs.size()},
+                             {"instances_stored", gc.store_instances},
+                             {"cover_params", cover_params_hash(p).hex()},
+                             {"ids", {{"first", kGroundCoverIdBase},
+                                      {"end", kGroundCoverIdBase + static_cast<uint64_t>(plan.planned_total())}}}};
   summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
   // ---- remove what an earlier run left and this one did not write
@@ -434,9 +361,16 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
   for (int64_t k = 0; k < node_count; ++k)
     tile_files.insert(fs::path(dataset::tile_mesh_name(grid.key(k).name())).filename().string());
   for (int64_t l = 0; l < leaves; ++l)
-    inst_files.insert(fs::path(dataset::tile_instances_name(grid.key(first_leaf + l).name())).filename().string());
+    inst_files.insert(fs::path(dataset::tile_instances_name(plan.leaf_key(l).name())).filename().string());
   remove_stale(out / dataset::kTilesDir, tile_files, ".glb");
-  remove_stale(out / dataset::kInstancesDir, inst_files, ".inst");
+  if (gc.store_instances) {
+    remove_stale(out / dataset::kInstancesDir, inst_files, ".inst");
+  } else {
+    // An earlier run's lists would contradict terrain.json: none stay.
+    std::error_code ec;
+    fs::remove_all(out / dataset::kInstancesDir, ec);
+    if (ec) throw IoError("cannot remove " + (out / dataset::kInstancesDir).generic_string() + ": " + ec.message());
+  }
   remove_stale(out / dataset::kGroundCoverDir, cover_files, ".glb");
 
   nlohmann::json on_disk = summary;

@@ -1,7 +1,8 @@
 // Terrain benchmark: heightmap samples/s (8-octave simplex FBm), tile vertices/s (grid,
 // normals, tangents, uvs, skirts for every quadtree level; no file writing), their
 // combination as terrain vertices/s, and ground-cover instances/s, each with 1 and 2
-// threads in one run, and checksums of the heightmap and tile bits (an optimisation must
+// threads in one run, the cost of one leaf tile's cover generated on demand (surface from
+// the noise + placement, µs per tile), and checksums of the heightmap and tile bits (an optimisation must
 // leave them unchanged). Default scene: w = 100, D = 4, 65 vertices per tile side.
 // Prints figures; asserts nothing. Target (issue 4): ≥ 20 M terrain vertices/s per core.
 #include <tbb/blocked_range.h>
@@ -18,7 +19,7 @@
 
 #include "pipeline/core/hash.h"
 #include "pipeline/recipe/estimates.h"
-#include "stages/terrain/ground_cover.h"
+#include "pipeline/terrain/ground_cover.h"
 #include "stages/terrain/terrain_stage.h"
 #include "stages/terrain/tiles.h"
 
@@ -50,8 +51,10 @@ double best_seconds(int repeats, const std::function<void()>& f, double* cpu = n
 }  // namespace
 
 int main() {
-  TerrainParams p;  // default scene
+  TerrainParams p;  // default scene, with the default recipe's rock model
+  p.ground_cover.models.push_back({"rock", "models/rock.obj", "rock", 1.0, 0.3, {0.75, 1.2}, -0.1, 0.1});
   const TerrainLayout layout = make_layout(p);
+  const CoverPlan plan(p, 1, 0);
   const FractalNoise noise(make_noise_settings(p, 1));
   Heightfield hf = build_heightfield(layout, noise);
   const TileBuilder tiles(layout, hf, noise);
@@ -97,36 +100,15 @@ int main() {
         }
       });
     }, &c_tiles[threads]);
-    // Ground cover: the default densities (grass, ferns, leaves) placed in every leaf tile.
-    std::vector<CoverType> types;
-    for (auto [name, d0, rho, nt] : {std::tuple{"grass", kBillboardBaseDensity, 20.0, 3},
-                                     {"fern1", kBillboardBaseDensity, 0.2, 3},
-                                     {"fern2", kBillboardBaseDensity, 0.2, 3},
-                                     {"fallen_leaf", kFallenLeafBaseDensity, 1.0, 1}}) {
-      CoverType t;
-      t.name = name;
-      t.models = {0};
-      t.total = static_cast<int64_t>(cover_instance_count(d0, rho, p.width, nt));
-      t.placement = {0.7, 0.75, 1.2, 0.0, 0.1};
-      types.push_back(t);
-    }
-    const int64_t leaves = grid.leaf_count(), first = (grid.level_count(p.depth) - 1) / 3;
-    std::vector<std::vector<int64_t>> counts;
-    instances = 0;
-    for (const auto& t : types) {
-      counts.push_back(distribute_counts(t.total, leaves, 7));
-      instances += static_cast<double>(t.total);
-    }
-    const ExclusionMap none;
+    // Ground cover: the default densities (grass, ferns, leaves, the rock) placed in every
+    // leaf tile by the shared generator on the heightmap's samples (what sylva-terrain does).
+    instances = static_cast<double>(plan.planned_total());
     t_gc[threads] = best_seconds(3, [&] {
-      tbb::parallel_for(tbb::blocked_range<int64_t>(0, leaves, 1), [&](const auto& r) {
+      tbb::parallel_for(tbb::blocked_range<int64_t>(0, plan.leaf_count(), 1), [&](const auto& r) {
         for (int64_t l = r.begin(); l < r.end(); ++l) {
-          const TileKey key = grid.key(first + l);
-          for (size_t t = 0; t < types.size(); ++t) {
-            TilePlacement tp = place_in_tile(types[t], key, grid.bounds(key), counts[t][static_cast<size_t>(l)],
-                                             0, hf, none, 1);
-            if (tp.instances.size() != static_cast<size_t>(counts[t][static_cast<size_t>(l)])) std::abort();
-          }
+          const TileKey key = plan.leaf_key(l);
+          const auto cover = generate_tile_cover(plan, TileSurface(hf, grid.bounds(key)), key);
+          if (static_cast<int64_t>(cover.size()) != plan.leaf_total(l)) std::abort();
         }
       });
     }, &c_gc[threads]);
@@ -143,6 +125,45 @@ int main() {
               instances / c_gc[1] / 1e6);
   std::printf("2-thread speed-up: heightmap %.2fx, tiles %.2fx, ground cover %.2fx\n", t_hm[1] / t_hm[2],
               t_tiles[1] / t_tiles[2], t_gc[1] / t_gc[2]);
+  // Ground cover on demand (1 thread, CPU time): what a reader pays per leaf tile without the
+  // heightmap: the tile's surface from the noise ((n + 4)² samples), then the placement.
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    const int64_t leaves = plan.leaf_count();
+    double c_surface = 0, c_tile = 0, c_place = 0;
+    best_seconds(3, [&] {
+      for (int64_t l = 0; l < leaves; ++l) {
+        const TileSurface s(plan, plan.leaf_key(l));
+        if (s.resolution() != hf.resolution()) std::abort();
+      }
+    }, &c_surface);
+    best_seconds(3, [&] {
+      for (int64_t l = 0; l < leaves; ++l)
+        if (static_cast<int64_t>(generate_tile_cover(plan, plan.leaf_key(l)).size()) != plan.leaf_total(l)) std::abort();
+    }, &c_tile);
+    best_seconds(3, [&] {
+      for (int64_t l = 0; l < leaves; ++l) {
+        const TileKey key = plan.leaf_key(l);
+        if (generate_tile_cover(plan, TileSurface(hf, grid.bounds(key)), key).empty()) std::abort();
+      }
+    }, &c_place);
+    double c_plan = 0;
+    best_seconds(3, [&] {
+      const CoverPlan again(p, 1, 0);
+      if (again.planned_total() != plan.planned_total()) std::abort();
+    }, &c_plan);
+    std::printf("ground cover on demand (1 thread, CPU time): %.0f instances per leaf tile; per tile %.0f us "
+                "(surface from the noise %.0f us, placement on the heightmap %.0f us); plan %.2f ms for %lld leaves\n",
+                static_cast<double>(plan.planned_total()) / static_cast<double>(leaves), c_tile / leaves * 1e6,
+                c_surface / leaves * 1e6, c_place / leaves * 1e6, c_plan * 1e3, static_cast<long long>(leaves));
+    // A landscape plan: 1 km², depth 9 (4^9 leaves), counts and ids computed once.
+    TerrainParams big = p;
+    big.width = 1000;
+    big.depth = 9;
+    big.tiles.leaf_vertices = 9;
+    best_seconds(1, [&] { const CoverPlan lp(big, 1, 0); }, &c_plan);
+    std::printf("plan of w = 1000, D = 9 (262144 leaves): %.0f ms\n", c_plan * 1e3);
+  }
   // Each available noise kernel alone, 1 thread, on the same grid (the heightmap row by row):
   // what a CPU without AVX-512 or AVX2 gets.
   {

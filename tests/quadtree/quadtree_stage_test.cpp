@@ -1,9 +1,11 @@
 // sylva-quadtree's library on synthetic inputs: a terrain folder (heightmap, tiles,
-// instance lists), meshes and a plant list written by the test.
+// instance lists), meshes and a plant list written by the test; and on the real terrain
+// stage's output with and without stored instance lists (ground cover on demand).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -13,7 +15,10 @@
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/terrain/heightfield.h"
 #include "pipeline/terrain/quadtree_grid.h"
+#include "pipeline/dataset/layout.h"
+#include "pipeline/terrain/ground_cover.h"
 #include "stages/quadtree/quadtree_stage.h"
+#include "stages/terrain/terrain_stage.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -173,4 +178,74 @@ TEST(quadtree_stage, output_is_deterministic) {
   std::string a = scene::encode_scene_binary(quadtree::build(f.options()));
   std::string b = scene::encode_scene_binary(quadtree::build(f.options()));
   EXPECT_EQ(a, b);
+}
+
+namespace {
+
+// A real sylva-terrain run (depth 2, four cover types) into <dir>/<name>/terrain.
+nlohmann::json run_terrain(const fs::path& dir, const std::string& name, bool store) {
+  terrain::TerrainOptions t;
+  t.recipe = dir / "recipe.yaml";
+  t.out = dir / name / dataset::kTerrainDir;
+  t.sets = {std::string("terrain.ground_cover.store_instances=") + (store ? "true" : "false")};
+  return terrain::run(t);
+}
+
+quadtree::Options scene_options(const fs::path& dir, const std::string& name) {
+  quadtree::Options o;
+  o.recipe = dir / "recipe.yaml";
+  o.terrain = dir / name / dataset::kTerrainDir;
+  o.mesh = dir / name / dataset::kMeshDir;
+  o.out = dir / name / dataset::scene_path();
+  return o;
+}
+
+}  // namespace
+
+TEST(quadtree_stage, cover_regenerated_on_demand_equals_the_stored_lists) {
+  const fs::path d = fs::temp_directory_path() / ("sylva_qt_demand_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  write_file_atomic(d / "recipe.yaml",
+                    "sylva_recipe: 1\nname: qt\nseed: 7\nterrain:\n  width: 16\n  depth: 2\n"
+                    "  tiles: {leaf_vertices: 9}\n  noise: {vertical_scale: 3}\n"
+                    "  ground_cover:\n    grass: {density: 0.5}\n    fern1: {density: 0.2}\n"
+                    "    fern2: {density: 0.2}\n    fallen_leaves: {density: 0.5}\n");
+  const nlohmann::json stored = run_terrain(d, "stored", true);
+  const nlohmann::json demand = run_terrain(d, "demand", false);
+  // The stage without lists writes none and says so; the counts are the same.
+  ASSERT_TRUE(fs::exists(d / "stored/terrain" / dataset::kInstancesDir));
+  EXPECT_FALSE(fs::exists(d / "demand/terrain" / dataset::kInstancesDir));
+  EXPECT_TRUE(stored["ground_cover"]["instances_stored"].get<bool>());
+  EXPECT_FALSE(demand["ground_cover"]["instances_stored"].get<bool>());
+  const int64_t n = stored["ground_cover"]["instances"].get<int64_t>();
+  EXPECT_EQ(demand["ground_cover"]["instances"].get<int64_t>(), n);
+  EXPECT_GT(n, 300);
+
+  // The scene from regenerated cover is the scene from the stored lists, byte for byte
+  // (every instance, id, float bit, model pool entry, node bound and count).
+  const scene::Scene a = quadtree::build(scene_options(d, "stored"));
+  const scene::Scene b = quadtree::build(scene_options(d, "demand"));
+  ASSERT_EQ(static_cast<int64_t>(a.cover.size()), n);
+  EXPECT_EQ(a.cover, b.cover);
+  EXPECT_EQ(scene::encode_scene_binary(a), scene::encode_scene_binary(b));
+  // Ids: the scene orders instances by node; sorted they are 2^30, 2^30 + 1, … (no exclusion:
+  // every planned id is used exactly once).
+  std::vector<uint32_t> ids;
+  for (const auto& c : b.cover) ids.push_back(c.id);
+  std::sort(ids.begin(), ids.end());
+  for (size_t k = 0; k < ids.size(); ++k) ASSERT_EQ(ids[k], terrain::kGroundCoverIdBase + k);
+
+  // A recipe whose terrain section differs from the run's cannot regenerate that run's cover.
+  quadtree::Options o = scene_options(d, "demand");
+  o.sets = {"terrain.ground_cover.grass.scale=0.9"};
+  try {
+    quadtree::build(o);
+    FAIL() << "accepted a stale terrain folder";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("terrain.json"), std::string::npos) << e.what();
+  }
+  o.sets = {"seed=8"};
+  EXPECT_THROW(quadtree::build(o), InputError);
+  fs::remove_all(d);
 }

@@ -25,47 +25,6 @@ using namespace sylva;
 using namespace sylva::terrain;
 using namespace sylva::terrain::testing;
 
-namespace {
-
-// A vertical "twig": a thin square tube along +y, as sylva-mesh would write it.
-Mesh synth_twig() {
-  Mesh m;
-  m.name = "twig";
-  MeshPrimitive p;
-  p.material = "bark";
-  const float r = 0.2f, len = 6.0f;
-  for (int ring = 0; ring < 2; ++ring)
-    for (int k = 0; k < 4; ++k) {
-      const float a = static_cast<float>(k) * 1.5707964f;
-      p.positions.emplace_back(r * std::cos(a), ring * len, r * std::sin(a));
-      p.normals.emplace_back(std::cos(a), 0.0f, std::sin(a));
-      p.tangents.emplace_back(0.0f, 1.0f, 0.0f, 1.0f);
-      p.uvs.emplace_back(k / 4.0f, static_cast<float>(ring));
-    }
-  for (uint32_t k = 0; k < 4; ++k) {
-    uint32_t a = k, b = (k + 1) % 4;
-    p.indices.insert(p.indices.end(), {a, b + 4, b, a, a + 4, b + 4});
-  }
-  m.primitives.push_back(p);
-  return m;
-}
-
-// A unit cube OBJ with a material and a texture file beside it.
-void write_rock_obj(const fs::path& dir) {
-  write_text(dir / "rock.obj",
-             "mtllib rock.mtl\n"
-             "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 2 -1\nv 1 2 -1\nv 1 2 1\nv -1 2 1\n"
-             "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
-             "usemtl stone\n"
-             "f 1/1 2/2 3/3 4/4\nf 5/1 8/2 7/3 6/4\nf 1/1 5/2 6/3 2/4\nf 2/1 6/2 7/3 3/4\n"
-             "f 3/1 7/2 8/3 4/4\nf 4/1 8/2 5/3 1/4\n");
-  write_text(dir / "rock.mtl", "newmtl stone\nKd 0.5 0.5 0.5\nmap_Kd textures/stone.png\n");
-  fs::create_directories(dir / "textures");
-  write_text(dir / "textures" / "stone.png", "\x89PNG fake texture bytes");
-}
-
-}  // namespace
-
 TEST(terrain_cover, density_formula_and_exact_distribution) {
   // n_I = d0·ρ·w²/n_T: the reference's default scene (w 100): grass 153 333, ferns 1 533.
   EXPECT_EQ(std::floor(cover_instance_count(kBillboardBaseDensity, 20.0, 100, 3)), 153333);
@@ -94,7 +53,7 @@ TEST(terrain_cover, instances_lie_on_the_surface_inside_their_tile) {
   t.placement = {0.7, 0.75, 1.2, 0.25, 0.1};
   const TileKey key{2, 1, 3};
   const Bounds2 b = g.bounds(key);
-  TilePlacement tp = place_in_tile(t, key, b, 500, 77, hf, ExclusionMap(), 5);
+  TilePlacement tp = place_in_tile(t, key, b, 500, 77, TileSurface(hf, b), ExclusionMap(), 5);
   ASSERT_EQ(tp.instances.size(), 500u);
   for (size_t k = 0; k < tp.instances.size(); ++k) {
     const Instance& in = tp.instances[k];
@@ -121,7 +80,7 @@ TEST(terrain_cover, trunk_exclusion_keeps_discs_free) {
   t.models = {0};
   std::vector<PlantDisc> discs{{{0, 0}, 1.5}, {{2.5, -2}, 0.8}};
   ExclusionMap ex(discs);
-  TilePlacement tp = place_in_tile(t, {0, 0, 0}, g.bounds({0, 0, 0}), 2000, 0, hf, ex, 1);
+  TilePlacement tp = place_in_tile(t, {0, 0, 0}, g.bounds({0, 0, 0}), 2000, 0, TileSurface(hf, g.bounds({0, 0, 0})), ex, 1);
   EXPECT_EQ(tp.instances.size() + static_cast<size_t>(tp.excluded), 2000u);
   EXPECT_GT(tp.instances.size(), 1990u);  // 32 retries almost always find a free spot
   for (const auto& in : tp.instances)

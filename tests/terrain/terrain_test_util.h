@@ -1,14 +1,18 @@
 #pragma once
-// Helpers of the terrain tests: scratch folders, small recipes, running the executable.
+// Helpers of the terrain tests: scratch folders, small recipes, running the executable,
+// synthetic twig and rock models.
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
+
+#include "pipeline/formats/mesh_glb.h"
 
 namespace sylva::terrain::testing {
 
@@ -64,5 +68,43 @@ inline RunResult run_tool(const std::string& args, const fs::path& scratch_dir) 
   r.output = slurp(log);
   return r;
 }
+
+// A vertical "twig": a thin square tube along +y, as sylva-mesh would write it.
+inline Mesh synth_twig() {
+  Mesh m;
+  m.name = "twig";
+  MeshPrimitive p;
+  p.material = "bark";
+  const float r = 0.2f, len = 6.0f;
+  for (int ring = 0; ring < 2; ++ring)
+    for (int k = 0; k < 4; ++k) {
+      const float a = static_cast<float>(k) * 1.5707964f;
+      p.positions.emplace_back(r * std::cos(a), ring * len, r * std::sin(a));
+      p.normals.emplace_back(std::cos(a), 0.0f, std::sin(a));
+      p.tangents.emplace_back(0.0f, 1.0f, 0.0f, 1.0f);
+      p.uvs.emplace_back(k / 4.0f, static_cast<float>(ring));
+    }
+  for (uint32_t k = 0; k < 4; ++k) {
+    uint32_t a = k, b = (k + 1) % 4;
+    p.indices.insert(p.indices.end(), {a, b + 4, b, a, a + 4, b + 4});
+  }
+  m.primitives.push_back(p);
+  return m;
+}
+
+// A unit cube OBJ with a material and a texture file beside it.
+inline void write_rock_obj(const fs::path& dir) {
+  write_text(dir / "rock.obj",
+             "mtllib rock.mtl\n"
+             "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 2 -1\nv 1 2 -1\nv 1 2 1\nv -1 2 1\n"
+             "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+             "usemtl stone\n"
+             "f 1/1 2/2 3/3 4/4\nf 5/1 8/2 7/3 6/4\nf 1/1 5/2 6/3 2/4\nf 2/1 6/2 7/3 3/4\n"
+             "f 3/1 7/2 8/3 4/4\nf 4/1 8/2 5/3 1/4\n");
+  write_text(dir / "rock.mtl", "newmtl stone\nKd 0.5 0.5 0.5\nmap_Kd textures/stone.png\n");
+  fs::create_directories(dir / "textures");
+  write_text(dir / "textures" / "stone.png", "\x89PNG fake texture bytes");
+}
+
 
 }  // namespace sylva::terrain::testing
