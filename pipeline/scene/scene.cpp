@@ -9,6 +9,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/core/path_names.h"
 #include "pipeline/core/text.h"
 #include "pipeline/formats/binary_io.h"
 #include "pipeline/terrain/quadtree_grid.h"
@@ -482,11 +483,30 @@ void write_scene_file(const std::filesystem::path& path, const Scene& s, SceneFo
   write_file_atomic(path, f == SceneFormat::kBinary ? encode_scene_binary(s) : encode_scene_text(s));
 }
 
+void check_files_inside(const Scene& s, const std::filesystem::path& scene_dir, const std::string& name) {
+  const std::filesystem::path root = scene_dir.parent_path();
+  auto check = [&](const std::string& rel, const std::string& what) {
+    const std::filesystem::path file = (scene_dir / rel).lexically_normal();
+    if (rel.empty() || std::filesystem::path(rel).is_absolute() || file.filename().empty() ||
+        file == root.lexically_normal() || !is_inside(root, file))
+      throw InputError(SourceLoc{name}, "invalid scene: " + what + " '" + rel + "' is not a file inside the dataset " +
+                                            root.string() + " (scene files name their meshes relative to the "
+                                            "scene's folder, e.g. '../mesh/oak/s2_v0_lod0.glb')");
+  };
+  for (size_t m = 0; m < s.models.size(); ++m)
+    for (const auto& l : s.models[m].lods) check(l, "model " + std::to_string(m) + "'s mesh");
+  for (size_t n = 0; n < s.nodes.size(); ++n)
+    if (!s.nodes[n].tile.empty()) check(s.nodes[n].tile, "node " + std::to_string(n) + "'s terrain tile");
+}
+
 Scene read_scene_file(const std::filesystem::path& path) {
   std::string bytes = read_file(path);
-  if (bin::has_magic(bytes, kSceneMagic)) return decode_scene_binary(bytes, path.string());
-  if (bytes.rfind(kSceneTextTag, 0) == 0) return parse_scene_text(bytes, path.string());
-  throw InputError(SourceLoc{path.string()}, "not a Sylva scene (no 'SYLVASCN' magic or 'sylva-scene' line)");
+  Scene s;
+  if (bin::has_magic(bytes, kSceneMagic)) s = decode_scene_binary(bytes, path.string());
+  else if (bytes.rfind(kSceneTextTag, 0) == 0) s = parse_scene_text(bytes, path.string());
+  else throw InputError(SourceLoc{path.string()}, "not a Sylva scene (no 'SYLVASCN' magic or 'sylva-scene' line)");
+  check_files_inside(s, std::filesystem::absolute(path).parent_path(), path.string());
+  return s;
 }
 
 uint64_t memory_bytes(const Scene& s) {

@@ -136,8 +136,13 @@ Scene parse_scene_text(std::string_view text, const std::string& name);
 enum class SceneFormat { kBinary, kText };
 // Atomic write (IoError on failure).
 void write_scene_file(const std::filesystem::path& path, const Scene& scene, SceneFormat format);
-// Either form; IoError when unreadable, InputError when malformed.
+// Either form; IoError when unreadable, InputError when malformed or when a mesh or tile
+// it names (relative to the scene's folder) lies outside the dataset, the folder above the
+// scene's (check_files_inside: a scene file cannot make its readers open other files).
 Scene read_scene_file(const std::filesystem::path& path);
+// InputError naming `name` unless every model LOD and node tile of `s`, relative to
+// `scene_dir`, is a file path inside scene_dir's parent folder.
+void check_files_inside(const Scene& s, const std::filesystem::path& scene_dir, const std::string& name);
 
 // Memory the scene occupies in RAM (bytes, approximate: containers and strings).
 uint64_t memory_bytes(const Scene& scene);

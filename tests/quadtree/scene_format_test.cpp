@@ -1,6 +1,9 @@
 // The scene file: round trips (binary and text), rejection of every truncated prefix and
 // corrupted bytes, unknown versions, and the Z-order index invariants.
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
 
 #include <glm/gtc/quaternion.hpp>
 
@@ -147,4 +150,44 @@ TEST(quadtree_format, summary_counts_levels_meshes_and_instances) {
   EXPECT_NE(text.find("instances: 12 trees, 30 ground cover"), std::string::npos) << text;
   EXPECT_NE(text.find("1234 bytes on disk"), std::string::npos) << text;
   EXPECT_GT(memory_bytes(s), 12 * sizeof(TreeInstance) + 30 * sizeof(CoverInstance));
+}
+
+// Issue "paths escaping the dataset": a scene file names its meshes relative to its folder;
+// a mesh or tile outside the dataset (the folder above the scene's) is refused when the
+// file is read, so neither sylva-render nor sylva-export opens it.
+TEST(quadtree_format, meshes_and_tiles_outside_the_dataset_are_refused) {
+  namespace fs = std::filesystem;
+  const fs::path ds = fs::temp_directory_path() / ("sylva_scene_inside_" + std::to_string(::getpid()));
+  fs::create_directories(ds / "quadtree");
+  const fs::path file = ds / "quadtree" / "scene.sylvascene";
+  const Scene good = make_scene(1, 4, 4);
+  write_scene_file(file, good, SceneFormat::kBinary);
+  EXPECT_EQ(read_scene_file(file), good);
+  auto refused = [&](const Scene& s) {
+    for (SceneFormat f : {SceneFormat::kBinary, SceneFormat::kText}) {
+      write_scene_file(file, s, f);
+      try {
+        read_scene_file(file);
+        ADD_FAILURE() << "accepted";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("is not a file inside the dataset"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos) << e.what();
+      }
+    }
+  };
+  for (const char* escape : {"../../mesh/oak/x.glb", "../../../etc/passwd", "/etc/passwd", "..", ""}) {
+    Scene s = good;
+    s.models[1].lods[0] = escape;
+    if (*escape) refused(s);  // an empty LOD path does not encode; a node's empty tile means "none"
+    s = good;
+    s.nodes[2].tile = escape;
+    if (*escape) refused(s);
+  }
+  // a symbolic link inside the dataset that leads out of it is followed by the check
+  fs::create_directories(ds / "mesh");
+  fs::create_symlink("/etc", ds / "mesh" / "out");
+  Scene s = good;
+  s.models[0].lods[0] = "../mesh/out/passwd";
+  refused(s);
+  fs::remove_all(ds);
 }
