@@ -31,6 +31,8 @@ add_library(sylva_formats STATIC
   formats/module_string.cpp
   formats/mesh_glb.cpp
   formats/tinygltf_impl.cpp
+  formats/mesh_quantize.cpp
+  formats/tangents.cpp
   formats/sizes_table.cpp
   formats/instance_list.cpp
   formats/plants_csv.cpp
@@ -40,7 +42,7 @@ add_library(sylva::formats ALIAS sylva_formats)
 # uninstrumented, as Debian's libtinygltf.so was (the fuzzers explore Sylva's checks around it).
 set_source_files_properties(formats/tinygltf_impl.cpp PROPERTIES
   COMPILE_OPTIONS "-w;$<$<BOOL:${SYLVA_BUILD_FUZZ}>:-fno-sanitize=all>")
-target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE sylva::tinygltf sylva::warnings)
+target_link_libraries(sylva_formats PUBLIC sylva::core PRIVATE sylva::tinygltf meshoptimizer::meshoptimizer sylva::warnings)
 
 # ---- sylva::recipe: the recipe schema (one parameter table per section)
 add_library(sylva_recipe STATIC

@@ -1,13 +1,33 @@
 #pragma once
-// Lossless meshes as glTF 2.0 binary (.glb): the format of every intermediate mesh (tree
-// models per species × growth stage × variant × LOD, terrain tiles, ground-cover models).
+// Meshes as glTF 2.0 binary (.glb): the format of every intermediate mesh (tree models per
+// species × growth stage × variant × LOD, terrain tiles, ground-cover models).
 //
-// Float32 POSITION, NORMAL, TANGENT (xyz + handedness w = ±1) and TEXCOORD_0; uint32
-// triangle indices; one glTF primitive per material slot. Units are metres, y is up,
-// right-handed (glTF convention). Only sylva-export quantises or compresses.
+// Written as version 2 (FORMATS.md "Tree meshes"): quantised attributes
+// (KHR_mesh_quantization) compressed with meshoptimizer's codecs (EXT_meshopt_compression):
+//  * POSITION uint16 on a power-of-two grid per mesh, never finer than 2^-11 m (the
+//    dequantisation in the node's translation and uniform scale): error ≤ max(L/65535,
+//    2^-12 m) per axis, L the mesh's largest bounding-box side (≤ 0.46 mm for a 30 m tree,
+//    ≤ 0.25 mm below 16 m). Terrain tiles (extras `bounds`) use a
+//    grid from the tile size (error ≤ 4·side/65535), so neighbouring tiles keep their
+//    shared edge vertices bitwise.
+//  * NORMAL 12-bit octahedral (int16 storage): ≤ 0.07° (0.061° measured; FORMATS.md).
+//  * TEXCOORD_0 uint16 on a power-of-two grid per primitive and axis, never finer than
+//    2^-12 (offset and scale in the accessor's extras): error ≤ max(range/65535, 2^-13).
+//  * TANGENT not stored: the reader derives it (tangents.h) from positions, normals and
+//    uvs, so the Mesh read back has the same fields as the one written.
+//  * indices uint16/uint32, meshopt triangle codec: the same triangles in the same order,
+//    each read back in its lexicographically smallest rotation (winding kept).
+// Version 1 files (lossless float32, tangents stored) are still read. Units are metres, y
+// is up, right-handed (glTF convention). Files open in glTF tools that implement both
+// extensions (three.js GLTFLoader with MeshoptDecoder, glTF-Transform) and pass Khronos'
+// gltf-validator.
 //
-// Files open in any glTF viewer and pass Khronos' gltf-validator: normals and tangents
-// must be unit length, POSITION carries exact min/max bounds.
+// The Mesh read back: normals unit length, tangents (where written) unit, orthogonal to
+// the normal, w = ±1; every coordinate finite with |x| ≤ 1e30 (larger or non-finite
+// values are refused by the reader, and are a bug for the writer). Quantisation is
+// idempotent: writing a mesh that was read back stores the same values again.
+//
+// Thread-safe: every function may run concurrently.
 
 #include <cstdint>
 #include <filesystem>
@@ -21,6 +41,14 @@
 #include <nlohmann/json.hpp>
 
 namespace sylva {
+
+// Mesh file versions (asset.extras.sylva_mesh_format; absent in version 1 files).
+inline constexpr int kMeshFormatV1 = 1;  // lossless float32 attributes, tangents stored
+inline constexpr int kMeshFormatV2 = 2;  // quantised + meshopt-compressed, tangents derived
+inline constexpr int kMeshFormatVersion = kMeshFormatV2;  // what the writer writes
+
+// Precision of version 2 (FORMATS.md): octahedral bits of a normal (and a stored tangent).
+inline constexpr int kNormalOctBits = 12;
 
 struct MeshPrimitive {
   std::string material;  // material slot: "bark", "leaf", "terrain", "grass", ...
@@ -45,6 +73,9 @@ struct Mesh {
 // Deterministic bytes for the same mesh (no timestamps; asset.generator = kGenerator).
 std::string encode_mesh_glb(const Mesh& mesh);
 Mesh decode_mesh_glb(std::string_view bytes, const std::string& name);
+// The format version of a mesh file's bytes (1 or 2); InputError when they are not a
+// glTF binary or name a version this reader does not know.
+int mesh_glb_version(std::string_view bytes, const std::string& name);
 
 // Atomic write / read (IoError when unreadable, InputError when malformed).
 void write_mesh_glb(const std::filesystem::path& path, const Mesh& mesh);

@@ -591,14 +591,19 @@ TEST(export_scene_file, TheDemoThroughTheRealSceneFileIsTheSameForest) {
   ASSERT_EQ(back.models.size(), a.models.size());
   for (size_t m = 0; m < a.models.size(); ++m) {
     ASSERT_EQ(back.models[m].lods.size(), a.models[m].lods.size());
-    for (size_t l = 0; l < a.models[m].lods.size(); ++l)
-      for (size_t p = 0; p < a.models[m].lods[l].primitives.size(); ++p) {
-        const MeshPrimitive& x = a.models[m].lods[l].primitives[p];
-        const MeshPrimitive& y = back.models[m].lods[l].primitives.at(p);
+    for (size_t l = 0; l < a.models[m].lods.size(); ++l) {
+      // The dataset stores meshes as .glb version 2 (quantised, FORMATS.md "Mesh files"): the
+      // scene must hold exactly what that file holds.
+      const Mesh stored = decode_mesh_glb(encode_mesh_glb(a.models[m].lods[l]), "stored.glb");
+      ASSERT_EQ(back.models[m].lods[l].primitives.size(), stored.primitives.size());
+      for (size_t p = 0; p < stored.primitives.size(); ++p) {
+        const MeshPrimitive& x = stored.primitives[p];
+        const MeshPrimitive& y = back.models[m].lods[l].primitives[p];
         EXPECT_TRUE(x.positions == y.positions && x.normals == y.normals && x.uvs == y.uvs &&
-                    x.indices == y.indices)
-            << "model " << m << " LOD " << l << " primitive " << p << " is not lossless";
+                    x.tangents == y.tangents && x.indices == y.indices)
+            << "model " << m << " LOD " << l << " primitive " << p << " differs from its mesh file";
       }
+    }
   }
   std::multiset<uint32_t> ids_a, ids_b;
   for (const InstanceGroup& g : a.groups)

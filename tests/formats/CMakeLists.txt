@@ -18,3 +18,13 @@ foreach(pair "scene;SCENE" "terrain_query;TERRAIN" "materials;MATERIALS")
     endforeach()
   endif()
 endforeach()
+
+# The compact mesh format on real meshes: the shipped species through the real chain
+# (sylva-lsystem executable + mesh library), real terrain tiles, real glTF clients
+# (tests/formats/mesh_clients.mjs; npm install --prefix tests/export).
+if(TARGET sylva::mesh AND TARGET sylva::terrain AND TARGET sylva-lsystem)
+  sylva_add_test(formats_mesh_tests
+    SOURCES mesh_precision_test.cpp
+    LIBS sylva::mesh sylva::terrain sylva::formats TBB::tbb)
+  add_dependencies(formats_mesh_tests sylva-lsystem)
+endif()

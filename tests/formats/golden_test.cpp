@@ -122,6 +122,47 @@ TEST(formats_golden, mesh_v1) {
     EXPECT_EQ(a.uvs, b.uvs);
     EXPECT_EQ(a.indices, b.indices);
   }
+  EXPECT_EQ(mesh_glb_version(golden_bytes("mesh/v1.glb"), "v1.glb"), kMeshFormatV1);
+}
+
+// Version 2 (quantised, meshopt-compressed, tangents derived): values on their grids read
+// back exactly, the bark's tangents derived, the leaf without tangents, extras beyond 32
+// bits kept.
+TEST(formats_golden, mesh_v2) {
+  const Mesh m = read_mesh_glb(kData / "mesh/v2.glb");
+  const Mesh g = golden::mesh_v2();
+  EXPECT_EQ(mesh_glb_version(golden_bytes("mesh/v2.glb"), "v2.glb"), kMeshFormatV2);
+  EXPECT_EQ(m.name, g.name);
+  EXPECT_EQ(m.extras, g.extras);
+  EXPECT_EQ(m.extras["counts"]["beyond_32_bits"].get<int64_t>(), 5000000000LL);
+  ASSERT_EQ(m.primitives.size(), g.primitives.size());
+  for (size_t k = 0; k < g.primitives.size(); ++k) {
+    const MeshPrimitive &a = m.primitives[k], &b = g.primitives[k];
+    SCOPED_TRACE(b.material);
+    EXPECT_EQ(a.material, b.material);
+    EXPECT_EQ(a.double_sided, b.double_sided);
+    EXPECT_EQ(a.alpha_mask, b.alpha_mask);
+    EXPECT_EQ(a.positions, b.positions);  // bit-exact floats: on their grids
+    EXPECT_EQ(a.normals, b.normals);
+    EXPECT_EQ(a.tangents, b.tangents);
+    EXPECT_EQ(a.uvs, b.uvs);
+    EXPECT_EQ(a.indices, b.indices);
+  }
+  // The writer of today still writes these bytes (a change of the writer is a new version).
+  EXPECT_EQ(encode_mesh_glb(g), golden_bytes("mesh/v2.glb"));
+}
+
+// A mesh file of a newer version: refused, naming its version and the ones this reader knows.
+TEST(formats_golden, mesh_next_version_is_refused_naming_both) {
+  std::string b = golden_bytes("mesh/v2.glb");
+  const std::string key = "\"sylva_mesh_format\":2";
+  const size_t at = b.find(key);
+  ASSERT_NE(at, std::string::npos);
+  b[at + key.size() - 1] = '3';
+  const std::string message = input_error_of([&] { decode_mesh_glb(b, "v3.glb"); });
+  expect_names_versions(message, "3");
+  EXPECT_NE(message.find('2'), std::string::npos) << message;
+  EXPECT_THROW(mesh_glb_version(b, "v3.glb"), InputError);
 }
 
 // ---- sizes table ------------------------------------------------------------------------

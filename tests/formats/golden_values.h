@@ -128,6 +128,36 @@ inline Mesh mesh_v1() {
   return m;
 }
 
+// Mesh version 2 (quantised, FORMATS.md "Tree meshes"): every value on the grid the writer
+// picks for it, so that the file reads back exactly: positions multiples of 2^-11 m (the
+// finest position grid), axis-aligned normals (exact in octahedral form), uvs multiples of
+// their grids (2^-12, the finest uv grid). The bark's tangents are what the reader derives from
+// them; the leaf has none. An extra beyond 32 bits (version 1 truncated such integers).
+inline Mesh mesh_v2() {
+  Mesh m;
+  m.name = "oak_s1_v2_lod0";
+  MeshPrimitive bark;
+  bark.material = "bark";
+  bark.positions = {{0, 0, 0}, {0.5f, 0, 0}, {0, 1.5f, 0.0625f}};
+  bark.normals.assign(3, {0, 0, 1});
+  bark.tangents.assign(3, {1, 0, 0, 1});
+  bark.uvs = {{0, 0}, {0.25f, 0}, {0, 0.75f}};
+  bark.indices = {0, 1, 2};
+  MeshPrimitive leaf;
+  leaf.material = "leaf";
+  leaf.double_sided = true;
+  leaf.alpha_mask = true;
+  leaf.positions = {{0, 1, 0}, {0.5f, 1, 0}, {0.5f, 1.5f, 0}, {0, 1.5f, 0}};
+  leaf.normals.assign(4, {0, 0, -1});
+  leaf.uvs = {{0, 1}, {1, 1}, {1, 0}, {0, 0}};
+  leaf.indices = {0, 1, 2, 0, 2, 3};
+  m.primitives = {bark, leaf};
+  m.extras = {{"species", "oak"}, {"growth_stage", 1}, {"iterations", 6}, {"variant", 2},
+              {"lod", 0}, {"units", "metres"}, {"species_scale", 0.01},
+              {"counts", {{"vertices", 7}, {"beyond_32_bits", 5000000000LL}}}};
+  return m;
+}
+
 inline SizesTable sizes_table_v1() {
   return SizesTable{"oak",
                     {{0, 5, 0.05, 0.75, 0.6, 0.75, 2.5, 2.6},

@@ -44,7 +44,9 @@ int main(int argc, char** argv) {
     make("instance_list/v1.inst.txt", [](const fs::path& p) {
       write_instance_file(p, golden::instance_list_v1(), InstanceFormat::kText);
     });
-    make("mesh/v1.glb", [](const fs::path& p) { write_mesh_glb(p, golden::mesh_v1()); });
+    // mesh/v1.glb (lossless float32) was written by the version 1 writer, which is gone:
+    // the file stays as it is and only the reader of version 1 remains.
+    make("mesh/v2.glb", [](const fs::path& p) { write_mesh_glb(p, golden::mesh_v2()); });
     make("sizes_table/v1.csv", [](const fs::path& p) { write_sizes_csv(p, golden::sizes_table_v1()); });
     make("plants/v1.csv", [](const fs::path& p) { write_plants_csv(p, golden::plants_v1()); });
 #ifdef SYLVA_HAVE_SCENE

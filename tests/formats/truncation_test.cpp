@@ -6,6 +6,7 @@
 // single corrupted byte. Never a crash, never success, never another exception type.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +14,8 @@
 #include <string>
 
 #include <unistd.h>
+
+#include <glm/geometric.hpp>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -136,17 +139,19 @@ TEST(formats_truncation, instance_list_text_missing_lines) {
 }
 
 // ---- mesh (.glb) ------------------------------------------------------------------------
+// Version 2 as written today (quantised, meshopt streams) and the version 1 golden file
+// (lossless float32, still read).
 
-TEST(formats_truncation, mesh_glb_every_prefix) {
-  expect_every_prefix_rejected(
-      encode_mesh_glb(golden::mesh_v1()), [](std::string_view b) { decode_mesh_glb(b, "t.glb"); },
-      [](const fs::path& p) { read_mesh_glb(p); }, "t.glb");
+namespace {
+std::string mesh_v1_bytes() {
+  return read_file(fs::path(SYLVA_SOURCE_DIR) / "tests" / "data" / "mesh" / "v1.glb");
 }
 
-// A .glb has no checksum, so a corrupted byte in a float may still decode. What is required:
-// an InputError or a mesh that holds what mesh_glb.h promises, never another exception.
-TEST(formats_truncation, mesh_glb_every_corrupted_byte_is_refused_or_consistent) {
-  const std::string b = encode_mesh_glb(golden::mesh_v1());
+// A .glb has no checksum, so a corrupted byte in a value may still decode. What is
+// required: an InputError or a mesh that holds what mesh_glb.h promises, never another
+// exception.
+// Version 2 also promises unit normals and tangents (version 1 returns them as stored).
+void expect_corrupted_mesh_refused_or_consistent(const std::string& b, const char* what, bool unit) {
   size_t accepted = 0, refused = 0, bad = 0;
   for (size_t i = 0; i < b.size(); ++i)
     for (unsigned mask : {0x01u, 0x80u, 0xffu}) {
@@ -160,7 +165,7 @@ TEST(formats_truncation, mesh_glb_every_corrupted_byte_is_refused_or_consistent)
         continue;
       }
       if (o != Outcome::kAccepted) {
-        if (++bad <= 5) ADD_FAILURE() << "byte " << i << " ^ " << mask << ": " << msg;
+        if (++bad <= 5) ADD_FAILURE() << what << " byte " << i << " ^ " << mask << ": " << msg;
         continue;
       }
       ++accepted;
@@ -170,13 +175,38 @@ TEST(formats_truncation, mesh_glb_every_corrupted_byte_is_refused_or_consistent)
                   (p.tangents.empty() || p.tangents.size() == n) && (p.uvs.empty() || p.uvs.size() == n) &&
                   p.indices.size() % 3 == 0;
         for (uint32_t k : p.indices) ok = ok && k < n;
+        for (const auto& v : p.positions) ok = ok && std::isfinite(v.x + v.y + v.z);
+        for (const auto& v : p.normals) ok = ok && (!unit || std::abs(glm::length(v) - 1) < 1e-5f);
+        for (const auto& v : p.tangents)
+          ok = ok && (!unit || (std::abs(glm::length(glm::vec3(v)) - 1) < 1e-5f && std::abs(v.w) == 1));
         if (!ok && ++bad <= 5)
-          ADD_FAILURE() << "byte " << i << " ^ " << mask << ": accepted an inconsistent primitive '"
+          ADD_FAILURE() << what << " byte " << i << " ^ " << mask << ": accepted an inconsistent primitive '"
                         << p.material << "'";
       }
     }
   EXPECT_EQ(bad, 0u);
-  std::printf("mesh .glb: %zu corruptions refused, %zu decoded consistently\n", refused, accepted);
+  std::printf("mesh .glb %s: %zu corruptions refused, %zu decoded consistently\n", what, refused, accepted);
+}
+}  // namespace
+
+TEST(formats_truncation, mesh_glb_every_prefix) {
+  expect_every_prefix_rejected(
+      encode_mesh_glb(golden::mesh_v1()), [](std::string_view b) { decode_mesh_glb(b, "t.glb"); },
+      [](const fs::path& p) { read_mesh_glb(p); }, "t.glb");
+}
+
+TEST(formats_truncation, mesh_glb_v1_every_prefix) {
+  expect_every_prefix_rejected(
+      mesh_v1_bytes(), [](std::string_view b) { decode_mesh_glb(b, "t1.glb"); },
+      [](const fs::path& p) { read_mesh_glb(p); }, "t1.glb");
+}
+
+TEST(formats_truncation, mesh_glb_every_corrupted_byte_is_refused_or_consistent) {
+  expect_corrupted_mesh_refused_or_consistent(encode_mesh_glb(golden::mesh_v1()), "v2", true);
+}
+
+TEST(formats_truncation, mesh_glb_v1_every_corrupted_byte_is_refused_or_consistent) {
+  expect_corrupted_mesh_refused_or_consistent(mesh_v1_bytes(), "v1", false);
 }
 
 // ---- scene (.sylvascene) ----------------------------------------------------------------

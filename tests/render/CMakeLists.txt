@@ -34,6 +34,6 @@ sylva_add_test(render_gl_tests
   SOURCES gl_hygiene_test.cpp
   LIBS sylva::render sylva_test_scenes)
 sylva_add_test(render_scene_tests
-  SOURCES render_helpers.cpp scene_adapter_test.cpp
+  SOURCES render_helpers.cpp scene_adapter_test.cpp mesh_format_image_test.cpp
   LIBS sylva::render sylva::scene sylva::formats sylva_test_scenes OpenImageIO::OpenImageIO)
 add_dependencies(render_scene_tests sylva-render)

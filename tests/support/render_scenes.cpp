@@ -99,7 +99,11 @@ Mesh terrain_tile(double x0, double z0, double w, int nv, const std::string& nam
       // CCW seen from above (+y): a(x,z) → c(x,z+1) → b(x+1,z)
       p.indices.insert(p.indices.end(), {a, c, b, b, c, d});
     }
-  return single(name, std::move(p));
+  Mesh m = single(name, std::move(p));
+  // As the terrain stage writes its tiles: the bounds give every tile of a level the same
+  // quantisation grid (mesh .glb version 2), so neighbours keep their shared edges bitwise.
+  m.extras["bounds"] = {x0, z0, x0 + w, z0 + w};
+  return m;
 }
 
 // A synthetic tree: tapered trunk, a few branches, leaf cards in an ellipsoidal crown.
