@@ -12,6 +12,33 @@
 
 namespace sylva {
 
+namespace {
+
+// The pixels a header declares must fit the file: OpenEXR allocates line buffers of the
+// data window's width (times up to 256 lines) when it opens a file, before reading any, so
+// a few bytes naming a window of 16 M × 1 pixels asked for 1 GiB (fuzz_heightmap_exr).
+void check_image_size(const std::filesystem::path& file, uint64_t file_size, bool have_window,
+                      const int32_t* w, double bytes_per_pixel) {
+  if (!have_window) return;  // OpenEXR refuses a header without a data window
+  const int64_t width = int64_t{w[2]} - w[0] + 1, height = int64_t{w[3]} - w[1] + 1;
+  if (width <= 0 || height <= 0) return;  // OpenEXR refuses an empty window
+  auto refuse = [&](const std::string& what) {
+    throw InputError(SourceLoc{file.string()}, "not a readable OpenEXR file: " + what);
+  };
+  if (width > kMaxExrSide || height > kMaxExrSide)
+    refuse("a data window of " + std::to_string(width) + "×" + std::to_string(height) +
+           " pixels, larger than " + std::to_string(kMaxExrSide) + " per side");
+  const double raw = double(width) * double(height) * bytes_per_pixel;
+  if (raw > double(file_size) * kMaxExrCompression)
+    refuse("its header declares " + std::to_string(width) + "×" + std::to_string(height) + " pixels (" +
+           std::to_string(static_cast<uint64_t>(raw)) + " bytes), more than a file of " +
+           std::to_string(file_size) + " bytes holds even compressed " +
+           std::to_string(static_cast<int>(kMaxExrCompression)) + ":1 (truncated or corrupted; a "
+           "near-constant image compressed further is refused too: save it with ZIP)");
+}
+
+}  // namespace
+
 void check_exr_header(const std::filesystem::path& file) {
   require_regular_file(file);
   std::error_code ec;
@@ -35,6 +62,10 @@ void check_exr_header(const std::filesystem::path& file) {
   if (version & 0x1000) fail(4, "a multi-part file (one part expected)");
   if (version & 0x800) fail(4, "deep data (flat images expected)");
   size_t at = 8;
+  // What the image-size check at the end of the header needs.
+  bool have_window = false;
+  int32_t window[4] = {0, 0, 0, 0};  // xMin, yMin, xMax, yMax
+  double bytes_per_pixel = 0;        // Σ channels: bytes / (xSampling·ySampling)
   // A null-terminated name of 1..255 bytes (long names: EXR version flag 0x400) at `at`.
   auto name_at = [&](size_t& p) {
     size_t start = p;
@@ -45,7 +76,10 @@ void check_exr_header(const std::filesystem::path& file) {
   };
   for (int attributes = 0;; ++attributes) {
     if (at >= head.size()) fail(at, "the header is cut short");
-    if (head[at] == '\0') return;  // end of the header
+    if (head[at] == '\0') {  // end of the header
+      check_image_size(file, file_size, have_window, window, bytes_per_pixel);
+      return;
+    }
     if (attributes == 4096) fail(at, "more than 4096 attributes");
     const std::string name = name_at(at);
     const std::string type = name_at(at);
@@ -84,9 +118,20 @@ void check_exr_header(const std::filesystem::path& file) {
       size_t p = at;
       while (p < end && head[p] != '\0') {
         while (p < end && head[p] != '\0') ++p;  // channel name
+        if (p + 1 + 16 <= end) {  // int32 type (0 uint, 1 half, 2 float), 4 bytes, 2 × int32 sampling
+          int32_t type_code = 0, xs = 0, ys = 0;
+          std::memcpy(&type_code, head.data() + p + 1, 4);
+          std::memcpy(&xs, head.data() + p + 9, 4);
+          std::memcpy(&ys, head.data() + p + 13, 4);
+          if (xs >= 1 && ys >= 1) bytes_per_pixel += (type_code == 1 ? 2.0 : 4.0) / (double(xs) * double(ys));
+        }
         p += 1 + 16;
       }
       if (p + 1 != end) fail(at, "a channel list whose entries do not fill its declared size");
+    }
+    if (name == "dataWindow" && type == "box2i") {
+      have_window = true;
+      std::memcpy(window, head.data() + at, 16);
     }
     at += static_cast<size_t>(size);
   }

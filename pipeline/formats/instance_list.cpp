@@ -43,6 +43,17 @@ void check_consistent(const InstanceList& l) {
 
 // Problems a reader finds in a decoded list (indices, finiteness).
 template <class Fail> void validate_decoded(const InstanceList& l, Fail fail) {
+  // Names are single tokens, as the writers require (the text form separates by whitespace):
+  // a binary list whose names hold a tab would read back as another list.
+  auto token = [&](const std::string& s, const std::string& what) {
+    if (!plain_token(s)) fail(what + " '" + s + "' is empty or contains whitespace");
+  };
+  for (const auto& k : l.kinds) token(k, "kind name");
+  for (const auto& a : l.attribute_names) token(a, "attribute name");
+  for (const auto& m : l.models) {
+    token(m.name, "model name");
+    for (const auto& p : m.lods) token(p, "mesh path");
+  }
   for (size_t k = 0; k < l.models.size(); ++k)
     if (l.models[k].kind >= l.kinds.size())
       fail("model " + std::to_string(k) + " has kind " + std::to_string(l.models[k].kind) +

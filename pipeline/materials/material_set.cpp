@@ -1,6 +1,7 @@
 #include "pipeline/materials/material_set.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <functional>
 #include <set>
 
@@ -291,7 +292,17 @@ MaterialSet read_material_set(const std::filesystem::path& file) {
     throw InputError(loc, std::string("not valid JSON: ") + e.what());
   }
   try {
-    const int version = root.at("sylva_materials").get<int>();
+    // nlohmann's get<int>() of 1e300 or 2.5 converts out of range (UB) or truncates: an
+    // integer field must be a JSON integer inside [lo, hi].
+    auto integer = [&](const nlohmann::json& j, const char* key, int64_t lo, int64_t hi) {
+      const auto& v = j.at(key);
+      if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<uint64_t>() > static_cast<uint64_t>(hi)) ||
+          v.get<int64_t>() < lo || v.get<int64_t>() > hi)
+        throw InputError(loc, std::string("'") + key + "' is " + v.dump() + ", not an integer in " +
+                                  std::to_string(lo) + ".." + std::to_string(hi));
+      return static_cast<int>(v.get<int64_t>());
+    };
+    const int version = integer(root, "sylva_materials", INT32_MIN, INT32_MAX);
     if (version != kMaterialSetVersion)
       throw InputError(loc, "material set version " + std::to_string(version) +
                                 " is not supported (this build reads version " +
@@ -303,8 +314,8 @@ MaterialSet read_material_set(const std::filesystem::path& file) {
       e.name = m.at("name").get<std::string>();
       e.kind = m.at("kind").get<std::string>();
       e.style = m.value("style", "");
-      e.width = m.at("width").get<int>();
-      e.height = m.at("height").get<int>();
+      e.width = integer(m, "width", 1, kMaxMapSide);
+      e.height = integer(m, "height", 1, kMaxMapSide);
       e.tileable = m.at("tileable").get<bool>();
       for (const auto& [k, v] : m.at("maps").items()) {
         const std::string path = v.get<std::string>();

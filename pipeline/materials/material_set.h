@@ -48,6 +48,9 @@ inline constexpr int kMaterialSetVersion1 = 1;
 inline constexpr int kMaterialSetVersion = kMaterialSetVersion1;
 inline constexpr const char* kMaterialSetFile = dataset::kMaterialSetName;
 
+// The largest width or height a material set may declare (texels; user maps included).
+inline constexpr int kMaxMapSide = 1 << 16;
+
 struct MaterialEntry {
   std::string name, kind, style;
   int width = 0, height = 0;

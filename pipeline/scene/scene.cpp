@@ -133,8 +133,20 @@ void validate(const Scene& s, const std::string& name) {
   if (static_cast<int64_t>(s.nodes.size()) != Scene::node_count(s.depth))
     bad(std::to_string(s.nodes.size()) + " nodes, a complete quadtree of depth " +
         std::to_string(s.depth) + " has " + std::to_string(Scene::node_count(s.depth)));
-  for (size_t m = 0; m < s.models.size(); ++m)
+  // Names and paths are single words (the text form separates by whitespace, '-' stands for
+  // an empty one): a binary scene holding a tab in a name would read back as another scene.
+  auto word = [&](const std::string& w, const std::string& what) {
+    for (char c : w)
+      if (c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\0') bad(what + " '" + w + "' contains whitespace");
+    if (w == "-") bad(what + " is '-', which the text form reserves for an empty one");
+  };
+  for (size_t m = 0; m < s.models.size(); ++m) {
     if (s.models[m].lods.empty()) bad("model " + std::to_string(m) + " has no LOD file");
+    word(s.models[m].name, "model " + std::to_string(m) + "'s name");
+    word(s.models[m].species, "model " + std::to_string(m) + "'s species");
+    for (const auto& l : s.models[m].lods) word(l, "model " + std::to_string(m) + "'s mesh path");
+  }
+  for (size_t n = 0; n < s.nodes.size(); ++n) word(s.nodes[n].tile, "node " + std::to_string(n) + "'s tile path");
   for (size_t t = 0; t < s.trees.size(); ++t) {
     uint32_t m = s.trees[t].model;
     if (m >= s.models.size() || s.models[m].kind != ModelKind::kTree)
@@ -155,7 +167,7 @@ void validate(const Scene& s, const std::string& name) {
   for (int64_t n = 0; n < Scene::node_count(s.depth - 1 < 0 ? -1 : s.depth - 1) && s.depth > 0; ++n) {
     terrain::TileKey k = grid.key(n);
     const QuadNode& q = s.nodes[static_cast<size_t>(n)];
-    uint32_t t = q.first_tree, c = q.first_cover;
+    uint64_t t = q.first_tree, c = q.first_cover;  // 64-bit: 32-bit sums wrapped past 2^32
     // Children in Z-order: (0,0), (1,0), (0,1), (1,1).
     for (int b = 0; b < 2; ++b)
       for (int a = 0; a < 2; ++a) {
@@ -165,7 +177,7 @@ void validate(const Scene& s, const std::string& name) {
         t += ch.tree_count;
         c += ch.cover_count;
       }
-    if (t != q.first_tree + q.tree_count || c != q.first_cover + q.cover_count)
+    if (t != uint64_t{q.first_tree} + q.tree_count || c != uint64_t{q.first_cover} + q.cover_count)
       bad("node " + std::to_string(n) + "'s instance counts differ from its children's sum");
   }
 }

@@ -102,6 +102,16 @@ Heightfield read_heightmap_exr(const std::filesystem::path& path) {
     if (w != hgt || w < 2)
       throw InputError(SourceLoc{name}, "a heightmap is square with at least 2×2 samples; found " +
                                             std::to_string(w) + "×" + std::to_string(hgt));
+    if (w > kMaxHeightmapSide)
+      throw InputError(SourceLoc{name}, "a heightmap of " + std::to_string(w) + "×" + std::to_string(w) +
+                                            " samples is larger than the limit of " +
+                                            std::to_string(kMaxHeightmapSide) + " per side");
+    const Imf::Compression comp = h.compression();
+    if (comp != Imf::NO_COMPRESSION && comp != Imf::RLE_COMPRESSION && comp != Imf::ZIPS_COMPRESSION &&
+        comp != Imf::ZIP_COMPRESSION && comp != Imf::PIZ_COMPRESSION)
+      throw InputError(SourceLoc{name}, "heights must be stored losslessly (NONE, RLE, ZIPS, ZIP or PIZ "
+                                        "compression; Sylva writes ZIP); this file uses compression " +
+                                            std::to_string(static_cast<int>(comp)));
     const auto* wa = h.findTypedAttribute<Imf::DoubleAttribute>("sylva:width");
     if (!wa || !(wa->value() > 0))
       throw InputError(SourceLoc{name}, "missing or invalid 'sylva:width' attribute (not a "

@@ -28,6 +28,12 @@
 
 namespace sylva::terrain {
 
+// Reading a heightmap (read_heightmap_exr): at most this many samples per side (2^15 + 1:
+// depth 10 with 33-vertex leaf tiles; 4 GiB of floats), stored losslessly (NONE, RLE,
+// ZIPS, ZIP or PIZ compression). A small file whose header claims a large data window is
+// refused before anything is allocated (check_exr_header: pixels the file cannot hold).
+inline constexpr int kMaxHeightmapSide = (1 << 15) + 1;
+
 class Heightfield {
  public:
   Heightfield() = default;

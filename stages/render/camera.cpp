@@ -88,9 +88,10 @@ struct KeyframeSpec {
     v.field("frame", frame, "frame number (1-based), instead of time", params::at_least(1));
     v.field("position", position, "camera position [x, y, z] (m)");
     v.field("look_at", look_at, "point looked at [x, y, z]; else yaw/pitch/roll");
-    v.field("yaw", yaw, "degrees; 0 = +z, 90 = +x");
+    // Bounded so that unwrapping (multiples of 360) stays exact; any heading is within it.
+    v.field("yaw", yaw, "degrees; 0 = +z, 90 = +x", params::between(-1e6, 1e6));
     v.field("pitch", pitch, "degrees, up positive", params::between(-89.9, 89.9));
-    v.field("roll", roll, "degrees");
+    v.field("roll", roll, "degrees", params::between(-1e6, 1e6));
     v.field("fov", fov, "vertical field of view (deg); 0 = render.fov", params::between(0, 170));
   }
 };
@@ -157,8 +158,8 @@ CameraPath read_camera_path(const std::filesystem::path& file, double default_fp
     // unwrap yaw so interpolation takes the shorter way
     if (!path.poses.empty()) {
       double prev = path.poses.back().yaw;
-      while (p.yaw - prev > 180) p.yaw -= 360;
-      while (p.yaw - prev < -180) p.yaw += 360;
+      // One step, not a loop of ±360 (a loop ran for ever on a yaw of 1e300 or inf).
+      p.yaw = prev + std::remainder(p.yaw - prev, 360.0);
     }
     path.times.push_back(t);
     path.poses.push_back(p);

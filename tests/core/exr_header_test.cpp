@@ -5,9 +5,15 @@
 
 #include <unistd.h>
 
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <string>
+#include <vector>
+
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -45,6 +51,40 @@ TEST(exr_header, the_soaks_reproducers_are_refused) {
     std::string msg = problem(dir / f);
     EXPECT_NE(msg.find("not a readable OpenEXR file"), std::string::npos) << f << ": " << msg;
   }
+  // data windows the file cannot hold: OpenEXR allocated 1.6 GB (20001²) and 1 GiB of line
+  // buffers (16777216 × 1) on opening them
+  for (const char* f : {"data_window_20001.exr", "data_window_16777216x1.exr", "data_window_20001_oom2.exr"}) {
+    std::string msg = problem(dir / f);
+    EXPECT_TRUE(msg.find("holds even compressed") != std::string::npos ||
+                msg.find("larger than") != std::string::npos)
+        << f << ": " << msg;
+  }
+}
+
+// The image-size bound is sound for what real files do: a constant image, which ZIP
+// compresses the most, passes; the same header on a file cut to its header does not.
+TEST(exr_header, a_constant_zip_image_passes_and_its_header_alone_does_not) {
+  const fs::path dir = fs::temp_directory_path() / ("sylva_exr_const_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const int w = 2048, h = 1024;
+  {
+    std::vector<float> zeros(size_t(w) * h * 4, 0.f);
+    Imf::Header header(w, h);
+    header.compression() = Imf::ZIP_COMPRESSION;
+    for (const char* c : {"R", "G", "B", "A"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
+    Imf::OutputFile out((dir / "zero.exr").c_str(), header, 1);
+    Imf::FrameBuffer fb;
+    const char* names[] = {"R", "G", "B", "A"};
+    for (int c = 0; c < 4; ++c)
+      fb.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(zeros.data() + c), 16, 16 * size_t(w)));
+    out.setFrameBuffer(fb);
+    out.writePixels(h);
+  }
+  EXPECT_EQ(problem(dir / "zero.exr"), "") << fs::file_size(dir / "zero.exr") << " bytes";
+  const std::string bytes = read_file(dir / "zero.exr");
+  write_file_atomic(dir / "cut.exr", bytes.substr(0, 400));
+  EXPECT_NE(problem(dir / "cut.exr"), "");
+  fs::remove_all(dir);
 }
 
 TEST(exr_header, every_prefix_of_the_header_is_refused_and_other_files_are_left_alone) {

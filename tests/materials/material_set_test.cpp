@@ -171,6 +171,24 @@ TEST(materials_set, rejects_malformed_json_and_unknown_versions) {
   // a number beyond double is invalid input, not nlohmann's out_of_range escaping (soak)
   sylva::write_file_atomic(dir / "d.json", "{\"sylva_materials\": 1, \"materials\": [], \"x\": 1e500}");
   EXPECT_THROW(read_material_set(dir / "d.json"), sylva::InputError);
+  // integers that are not: 1e300 was converted to int (UBSan, soak), 2.5 truncated, and
+  // sizes outside 1..kMaxMapSide; the regression files of the soak name them
+  const fs::path regressions = fs::path(SYLVA_SOURCE_DIR) / "tests/fuzz/regressions/fuzz_materials";
+  for (const char* f : {"version_1e300.json", "width_1e300.json"}) {
+    fs::copy_file(regressions / f, dir / f);
+    try {
+      read_material_set(dir / f);
+      ADD_FAILURE() << f << " accepted";
+    } catch (const sylva::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("not an integer in"), std::string::npos) << e.what();
+    }
+  }
+  for (const char* v : {"2.5", "0", "-3", "65537", "true"}) {
+    std::string text = sylva::read_file(regressions / "width_1e300.json");
+    text.replace(text.find("1e300"), 5, v);
+    sylva::write_file_atomic(dir / "w.json", text);
+    EXPECT_THROW(read_material_set(dir / "w.json"), sylva::InputError) << v;
+  }
   fs::remove_all(dir);
 }
 

@@ -13,6 +13,7 @@
 
 using namespace sylva;
 using namespace sylva::scene;
+using fs_path_t = std::filesystem::path;
 
 // A random scene of depth `depth`: flat terrain bounds, `trees` trees and `cover` cover.
 static Scene make_scene(int depth, int trees, int cover, uint64_t seed = 7) {
@@ -140,6 +141,18 @@ TEST(quadtree_format, inconsistent_scenes_are_rejected) {
   bad = s;
   bad.nodes[1].tree_count += 1;
   EXPECT_THROW(validate(bad, "x"), InputError);
+  // soak findings: a tab in a name made a binary scene that reads back as another scene in
+  // text form; ranges whose 32-bit sums wrapped past 2^32 passed the index check
+  bad = s;
+  bad.models[0].species = "o\tak";
+  EXPECT_THROW(validate(bad, "x"), InputError);
+  bad = s;
+  bad.nodes[3].tile = "-";
+  EXPECT_THROW(validate(bad, "x"), InputError);
+  // (the wrapped ranges: tests/fuzz/regressions/fuzz_scene/text_ranges_wrap_2_32.sylvascene.txt)
+  const fs_path_t wrap = fs_path_t(SYLVA_SOURCE_DIR) / "tests/fuzz/regressions/fuzz_scene/text_ranges_wrap_2_32.sylvascene.txt";
+  EXPECT_THROW(read_scene_file(wrap), InputError);
+  EXPECT_THROW(read_scene_file(fs_path_t(SYLVA_SOURCE_DIR) / "tests/fuzz/regressions/fuzz_scene/text_tab_in_species.sylvascene.txt"), InputError);
 }
 
 TEST(quadtree_format, summary_counts_levels_meshes_and_instances) {

@@ -82,6 +82,34 @@ TEST(render_camera, keyframe_file_interpolates_and_reports_errors) {
   }
 }
 
+// Soak finding: a yaw of 1e300 or .inf hung the reader (unwrapping by ±360 in a loop). Such
+// angles are refused at their location; large finite ones unwrap in one step.
+TEST(render_camera, huge_or_infinite_angles_are_refused_and_large_yaws_unwrap) {
+  auto dir = std::filesystem::temp_directory_path() / "sylva_render_camera_angles";
+  std::filesystem::create_directories(dir);
+  for (const char* yaw : {"1e300", ".inf", "-.inf", "1e7"}) {
+    {
+      std::ofstream f(dir / "cams.yaml");
+      f << "keyframes:\n  - {time: 0, position: [0, 2, 0], yaw: 0}\n"
+           "  - {time: 1, position: [0, 2, 1], yaw: " << yaw << "}\n";
+    }
+    try {
+      read_camera_path(dir / "cams.yaml", 30, 45);
+      ADD_FAILURE() << yaw << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("cams.yaml:3:"), std::string::npos) << e.what();
+    }
+  }
+  {
+    std::ofstream f(dir / "cams.yaml");
+    f << "keyframes:\n  - {time: 0, position: [0, 2, 0], yaw: 10}\n"
+         "  - {time: 1, position: [0, 2, 1], yaw: 720350}\n";  // 2001 turns and -20°
+  }
+  CameraPath path = read_camera_path(dir / "cams.yaml", 30, 45);
+  EXPECT_DOUBLE_EQ(path.poses[1].yaw, -10);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
   RenderScene scene = load_test_scene("forest-small", 7);
   RandomCameraSpec spec;

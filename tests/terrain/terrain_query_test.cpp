@@ -137,4 +137,18 @@ TEST(terrain_heightfield, exr_round_trip_is_bitwise_with_extent) {
   write_text(d / "junk.exr", "not an exr");
   EXPECT_THROW(read_heightmap_exr(d / "junk.exr"), InputError);
   EXPECT_THROW(read_heightmap_exr(d / "missing.exr"), IoError);
+  // A flat heightmap (ZIP compresses it most) of 1025² samples still reads.
+  Heightfield flat(100, 1025);
+  write_heightmap_exr(d / "flat.exr", flat);
+  EXPECT_EQ(read_heightmap_exr(d / "flat.exr").samples(), flat.samples());
+  // Soak finding: a 10 KB file whose header declares a 20001² window made the reader
+  // allocate 1.6 GB: it cannot hold the samples, and is refused before any allocation.
+  const fs::path regression =
+      fs::path(SYLVA_SOURCE_DIR) / "tests/fuzz/regressions/fuzz_heightmap_exr/data_window_20001.exr";
+  try {
+    read_heightmap_exr(regression);
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("holds even compressed"), std::string::npos) << e.what();
+  }
 }
