@@ -13,6 +13,9 @@ terrain:
   width: 100
   depth: 4
   ground_cover:
+    # The scene builder regenerates each tile's cover from the recipe (bit-identical; FORMATS.md
+    # "Instance list"): no per-tile instance lists on disk (9 MiB less here, 0.8 GiB at 1 km²).
+    store_instances: false
     # The reference's Rock1.obj cannot be redistributed: a CC0 procedural boulder
     # (scripts/make_rock.py) at the reference's external-model settings.
     models:

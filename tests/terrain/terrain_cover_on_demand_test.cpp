@@ -87,6 +87,7 @@ void expect_stage_lists_generated(const fs::path& recipe, const std::vector<fs::
   const LoadedRecipe lr = load_recipe(recipe);
   TerrainOptions o;
   o.recipe = recipe;
+  o.sets = {"terrain.ground_cover.store_instances=true"};  // the lists to compare against
   o.twig_models = twigs;
   o.plants = plants;
   for (int threads : {1, 2}) {
