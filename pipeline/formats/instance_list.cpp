@@ -1,6 +1,8 @@
 #include "pipeline/formats/instance_list.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -274,7 +276,9 @@ InstanceList parse_instance_text(std::string_view text, const std::string& name)
         if (t.size() != 2) fail("expected 'instances <count>'");
         expected = to_uint(t[1], UINT32_MAX, "an instance count");
         have_count = true;
-        l.instances.reserve(expected);
+        // An instance line has 13 fields and 13 separators: never reserve more lines than
+        // the text can hold (a count of 956297023 in a 300-byte file asked for 49 GB).
+        l.instances.reserve(std::min<uint64_t>(expected, text.size() / 26 + 1));
       } else {
         fail("unknown line '" + t[0] + "' (expected tile, kind, model, attribute or instances)");
       }

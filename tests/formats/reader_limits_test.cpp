@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pipeline/core/error.h"
+#include "pipeline/formats/instance_list.h"
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/formats/sizes_table.h"
 #include "tests/formats/golden_values.h"
@@ -33,6 +34,22 @@ TEST(formats_limits, sizes_table_stage_beyond_int_is_refused) {
   EXPECT_THROW(decode_sizes_csv(kSizesHeader + "2147483647,5,0.05,0.75,0.6,0.75,2.5,2.6\n"
                                                "0,5,0.05,0.75,0.6,0.75,2.5,2.6\n", "s.csv", "oak"),
                InputError);
+}
+
+// A count the text cannot hold: "instances 956297023" in a few hundred bytes made the text
+// reader reserve 49 GB (fuzz_instance_list soak). It is refused as a count mismatch, having
+// reserved at most what the text could hold.
+TEST(formats_limits, instance_text_count_beyond_the_text_is_refused_without_reserving_it) {
+  const std::string text =
+      "sylva-instances 1\nproducer sylva 0.1.0\ntile 0 0 0\nkind billboard\n"
+      "model 0 grass g.glb\ninstances 956297023\n"
+      "0 0 1073741824 -4.5 0.25 2.75 0 0.6 0 0.8 0.7 0.7 0.7\n";
+  try {
+    parse_instance_text(text, "i.inst.txt");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("announces 956297023 instances but 1 follow"), std::string::npos) << e.what();
+  }
 }
 
 // A Sylva mesh is self-contained (FORMATS.md: lossless .glb, buffer in the GLB's BIN chunk).
