@@ -208,21 +208,11 @@ TEST(mesh_glb, wide_meshes_keep_every_index) {
 // A billboard (ground cover): four vertices, u along +x, v along +z; the derived tangents
 // are the stored ones.
 TEST(mesh_glb, billboard_tangents_are_derived_exactly) {
-  Mesh m;
-  m.name = "grass_lod1";
-  MeshPrimitive p;
-  p.material = "grass";
-  p.double_sided = p.alpha_mask = true;
-  p.positions = {{-0.5f, 0, 0}, {0.5f, 0, 0}, {0.5f, 0.6f, 0}, {-0.5f, 0.6f, 0}};
-  p.normals.assign(4, {0, 0, 1});
-  p.tangents.assign(4, {1, 0, 0, 1});
-  p.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  p.indices = {0, 1, 2, 0, 2, 3};
-  m.primitives.push_back(p);
+  const Mesh m = billboard_mesh();
   const Mesh back = round_trip(m);
   const RoundTripErrors e = expect_within_bounds(m, back, "billboard");
   EXPECT_EQ(quantile(e.tangent_deg, 1.0), 0.0);
-  EXPECT_EQ(back.primitives[0].tangents, p.tangents);
+  EXPECT_EQ(back.primitives[0].tangents, m.primitives[0].tangents);
 }
 
 // Two neighbouring tiles of one level (same size, heights evaluated at global coordinates)

@@ -134,4 +134,21 @@ inline double quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
 }
 
+// A ground-cover billboard ("grass_lod1"): one double-sided, alpha-masked quad facing +z,
+// u along +x and v along +y, with the tangents the reader must derive from them.
+inline Mesh billboard_mesh() {
+  Mesh m;
+  m.name = "grass_lod1";
+  MeshPrimitive p;
+  p.material = "grass";
+  p.double_sided = p.alpha_mask = true;
+  p.positions = {{-0.5f, 0, 0}, {0.5f, 0, 0}, {0.5f, 0.6f, 0}, {-0.5f, 0.6f, 0}};
+  p.normals.assign(4, {0, 0, 1});
+  p.tangents.assign(4, {1, 0, 0, 1});
+  p.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  p.indices = {0, 1, 2, 0, 2, 3};
+  m.primitives.push_back(p);
+  return m;
+}
+
 }  // namespace sylva::test

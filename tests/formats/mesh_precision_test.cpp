@@ -249,18 +249,7 @@ TEST(formats_mesh_clients, three_js_gltf_transform_and_validator_read_v2) {
   }
   const Terrain terrain(100, 4, 0, 0);
   files.emplace_back(dir / "L2_1_2.glb", terrain.tiles->build({2, 1, 2}));
-  Mesh billboard;
-  billboard.name = "grass_lod1";
-  MeshPrimitive p;
-  p.material = "grass";
-  p.double_sided = p.alpha_mask = true;
-  p.positions = {{-0.5f, 0, 0}, {0.5f, 0, 0}, {0.5f, 0.6f, 0}, {-0.5f, 0.6f, 0}};
-  p.normals.assign(4, {0, 0, 1});
-  p.tangents.assign(4, {1, 0, 0, 1});
-  p.uvs = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-  p.indices = {0, 1, 2, 0, 2, 3};
-  billboard.primitives.push_back(p);
-  files.emplace_back(dir / "grass_lod1.glb", billboard);
+  files.emplace_back(dir / "grass_lod1.glb", billboard_mesh());
 
   nlohmann::json expected = nlohmann::json::array();
   for (const auto& [path, m] : files) {

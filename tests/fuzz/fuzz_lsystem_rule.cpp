@@ -15,31 +15,13 @@
 #include "pipeline/core/yaml.h"
 #include "stages/lsystem/expand.h"
 #include "stages/lsystem/grammar.h"
+#include "tests/fuzz/fuzz_support.h"
 
-namespace {
-std::string expand_repeats(std::string_view in) {
-  constexpr size_t kMaxExpanded = (size_t{5} << 20) / 4;  // 1.25 MiB
-  std::string out;
-  size_t i = 0;
-  while (i < in.size()) {
-    const size_t a = in.find('\x01', i);
-    const size_t b = a == std::string_view::npos ? a : in.find('\x01', a + 1);
-    if (b == std::string_view::npos || b + 1 >= in.size()) {
-      out.append(in.substr(i));
-      break;
-    }
-    out.append(in.substr(i, a - i));
-    const std::string_view piece = in.substr(a + 1, b - a - 1);
-    const auto c = static_cast<size_t>(static_cast<unsigned char>(in[b + 1]));
-    for (size_t k = 0; k < 1 + c * c && out.size() < kMaxExpanded; ++k) out.append(piece);
-    i = b + 2;
-  }
-  return out;
-}
-}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  std::string rule = expand_repeats(std::string_view(reinterpret_cast<const char*>(data), size));
+  constexpr size_t kMaxExpanded = (size_t{5} << 20) / 4;  // 1.25 MiB, past the 1 MiB text limit
+  std::string rule =
+      sylva::fuzz::expand_repeats(std::string_view(reinterpret_cast<const char*>(data), size), kMaxExpanded);
   if (rule.find('\0') != std::string::npos) return 0;
   sylva::YamlFile f;
   f.name = "fuzz.yaml";

@@ -1,6 +1,7 @@
 #pragma once
-// Helpers shared by the fuzz targets whose readers take a file rather than bytes: a private
-// scratch folder for the process (removed at exit) and a plain file write.
+// Helpers shared by the fuzz targets: for readers that take a file rather than bytes, a
+// private scratch folder for the process (removed at exit) and a plain file write; for the
+// text parsers, the repeat notation that lets short inputs reach the length and depth limits.
 //
 // Every target follows one rule: an input ends in a value or in a typed user-facing error
 // (InputError, IoError, LimitError). Anything else is a finding and crashes the target so
@@ -46,6 +47,28 @@ inline void write_bytes(const std::filesystem::path& p, std::string_view bytes) 
 [[noreturn]] inline void finding(const char* what) {
   std::fprintf(stderr, "FUZZ FINDING: %s\n", what);
   std::abort();
+}
+
+// "\x01PIECE\x01C" stands for PIECE written 1 + C² times (C one byte: up to 65,026 times),
+// so that short inputs reach deep nesting and long expressions; the result stops growing at
+// `max_bytes`.
+inline std::string expand_repeats(std::string_view in, size_t max_bytes) {
+  std::string out;
+  size_t i = 0;
+  while (i < in.size()) {
+    const size_t a = in.find('\x01', i);
+    const size_t b = a == std::string_view::npos ? a : in.find('\x01', a + 1);
+    if (b == std::string_view::npos || b + 1 >= in.size()) {
+      out.append(in.substr(i));
+      break;
+    }
+    out.append(in.substr(i, a - i));
+    const std::string_view piece = in.substr(a + 1, b - a - 1);
+    const auto c = static_cast<size_t>(static_cast<unsigned char>(in[b + 1]));
+    for (size_t k = 0; k < 1 + c * c && out.size() < max_bytes; ++k) out.append(piece);
+    i = b + 2;
+  }
+  return out;
 }
 
 }  // namespace sylva::fuzz
