@@ -11,7 +11,7 @@
 //             instances/L<d>_<i>_<j>.inst (only with terrain.ground_cover.store_instances;
 //             otherwise readers regenerate each leaf's cover), ground_cover/<model>_lod<l>.glb
 //     ecosystem/plants.csv, map.png, map_initial.png, stats.json
-//     quadtree/scene.sylvascene
+//     quadtree/scene.sylvascene (the index), pages-<16 hex>/L<l>_<i>_<j>.sylvapage
 //     materials/materials.json (+ maps)
 //     export/forest.glb (+ tiles)
 //     render/<shot>/frame.####.exr, frame.####.png, cameras.json, classes.json,
@@ -105,6 +105,12 @@ std::string plants_path();                                            // "ecosys
 // ---- quadtree --------------------------------------------------------------------------
 inline constexpr const char* kQuadtreeDir = "quadtree";
 std::string scene_path();                                             // "quadtree/scene.sylvascene"
+// The paged scene's pages beside the index: "pages-<16 hex digits>/L<l>_<i>_<j>.sylvapage"
+// (pipeline/scene/paged.h spells them with these constants; a writer's temporary folder is
+// "pages.tmp-<pid>-<n>"). The driver declares the whole quadtree folder as the stage's output.
+inline constexpr const char* kScenePagesPrefix = "pages-";
+inline constexpr const char* kScenePagesTempPrefix = "pages.tmp-";
+inline constexpr const char* kScenePageExtension = ".sylvapage";
 
 // ---- materials -------------------------------------------------------------------------
 inline constexpr const char* kMaterialsDir = "materials";

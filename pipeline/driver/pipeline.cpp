@@ -43,7 +43,7 @@ const std::vector<StageInfo>& stage_table() {
       {"terrain", "sylva-terrain", "recipe terrain section",
        "terrain/ (heightmap.exr, tiles, ground cover)"},
       {"ecosystem", "sylva-ecosystem", "sizes tables, heightmap", "ecosystem/plants.csv, maps, stats"},
-      {"quadtree", "sylva-quadtree", "terrain, plants, meshes", "quadtree/scene.sylvascene"},
+      {"quadtree", "sylva-quadtree", "terrain, plants, meshes", "quadtree/scene.sylvascene + pages-<hash>/"},
       {"materials", "sylva-materials", "recipe materials section, species names",
        "materials/materials.json (+ PNG maps)"},
       {"export", "sylva-export", "scene, meshes", "export/forest.glb"},
@@ -331,7 +331,10 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
                "\nterrain.depth = " + std::to_string(r.terrain.depth) + "\n";
     n.inputs = {dataset::kTerrainDir, dataset::plants_path()};
     n.deps = {"terrain", "ecosystem"};
-    n.outputs = {dataset::scene_path()};
+    // The scene index and its pages folder beside it (quadtree/pages-<hash>/): the whole
+    // folder, so that a damaged or removed page makes the node stale and a rerun clears
+    // the old pages. Its consumers read the index, which holds every page's XXH3-64.
+    n.outputs = {dataset::kQuadtreeDir};
     nodes.push_back(std::move(n));
   }
   // Materials read only the recipe: they run beside the whole tree/terrain branch. The

@@ -14,6 +14,9 @@ struct QuadtreeParams {
   double threshold = 1.5;          // τ_d: a node stops splitting beyond τ_d × its width
   bool frustum_culling = true;     // cull nodes whose two bounding spheres leave the frustum
   double max_instances = 50e6;     // limit on tree + ground-cover instances in one scene
+  // Paged scene (FORMATS.md "Scene", version 2): instances are stored in one page per node
+  // of the level whose width is nearest to page_width (at most the leaves, at least the root).
+  double page_width = 64;          // metres
 
   template <class V> void visit(V& v) {
     v.field("threshold", threshold,
@@ -26,6 +29,10 @@ struct QuadtreeParams {
             "limit on all instances (trees + ground cover) of the scene; beyond it "
             "sylva-quadtree stops with exit code 4",
             params::between(1, 4e9));
+    v.field("page_width", page_width,
+            "width of a scene page (m): instances are stored per quadtree node of the level "
+            "nearest to it, which readers load only when a view needs them",
+            params::greater_than(0));
   }
 };
 

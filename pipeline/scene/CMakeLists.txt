@@ -2,9 +2,10 @@
 #      format, and LOD selection / frustum culling for sylva-render and sylva-export.
 add_library(sylva_scene STATIC
   scene.cpp
+  paged.cpp
   lod.cpp
 )
 add_library(sylva::scene ALIAS sylva_scene)
 target_link_libraries(sylva_scene
   PUBLIC sylva::core sylva::formats sylva::terrain_query
-  PRIVATE sylva::warnings)
+  PRIVATE meshoptimizer::meshoptimizer sylva::warnings)

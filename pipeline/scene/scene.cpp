@@ -12,6 +12,8 @@
 #include "pipeline/core/path_names.h"
 #include "pipeline/core/text.h"
 #include "pipeline/formats/binary_io.h"
+#include "pipeline/scene/paged.h"
+#include "pipeline/scene/records.h"
 #include "pipeline/terrain/quadtree_grid.h"
 
 namespace sylva::scene {
@@ -107,10 +109,23 @@ void build_index(Scene& s, const std::vector<Aabb>& tree_bounds,
     };
     range(tcode, q.first_tree, q.tree_count);
     range(ccode, q.first_cover, q.cover_count);
-    if (k.level == s.depth) {
-      for (uint32_t t = q.first_tree; t < q.first_tree + q.tree_count; ++t) q.bounds.extend(tb[t]);
-      for (uint32_t c = q.first_cover; c < q.first_cover + q.cover_count; ++c) q.bounds.extend(cb[c]);
-    }
+  }
+  std::vector<Aabb> base(s.nodes.size());
+  for (size_t n = 0; n < s.nodes.size(); ++n) base[n] = s.nodes[n].bounds;
+  update_bounds(s, base, tb, cb);
+}
+
+void update_bounds(Scene& s, const std::vector<Aabb>& base, const std::vector<Aabb>& tb,
+                   const std::vector<Aabb>& cb) {
+  SYLVA_CHECK_EQ(base.size(), s.nodes.size());
+  SYLVA_CHECK_EQ(tb.size(), s.trees.size());
+  SYLVA_CHECK_EQ(cb.size(), s.cover.size());
+  terrain::QuadtreeGrid grid(s.width, s.depth);
+  for (size_t n = 0; n < s.nodes.size(); ++n) s.nodes[n].bounds = base[n];
+  for (int64_t n = Scene::node_count(s.depth - 1); n < static_cast<int64_t>(s.nodes.size()); ++n) {
+    QuadNode& q = s.nodes[static_cast<size_t>(n)];
+    for (uint32_t t = q.first_tree; t < q.first_tree + q.tree_count; ++t) q.bounds.extend(tb[t]);
+    for (uint32_t c = q.first_cover; c < q.first_cover + q.cover_count; ++c) q.bounds.extend(cb[c]);
   }
   // Bottom-up: a node's bounds cover its children's.
   for (int level = s.depth - 1; level >= 0; --level) {
@@ -126,6 +141,23 @@ void build_index(Scene& s, const std::vector<Aabb>& tree_bounds,
 }
 
 void validate(const Scene& s, const std::string& name) {
+  validate_index(s, s.trees.size(), s.cover.size(), name);
+  auto bad = [&](const std::string& what) { throw InputError(SourceLoc{name}, "invalid scene: " + what); };
+  for (size_t t = 0; t < s.trees.size(); ++t) {
+    uint32_t m = s.trees[t].model;
+    if (m >= s.models.size() || s.models[m].kind != ModelKind::kTree)
+      bad("tree instance " + std::to_string(t) + " refers to model " + std::to_string(m) +
+          ", which is not a tree model");
+  }
+  for (size_t c = 0; c < s.cover.size(); ++c) {
+    uint32_t m = s.cover[c].model;
+    if (m >= s.models.size() || s.models[m].kind != ModelKind::kGroundCover)
+      bad("cover instance " + std::to_string(c) + " refers to model " + std::to_string(m) +
+          ", which is not a ground-cover model");
+  }
+}
+
+void validate_index(const Scene& s, uint64_t trees, uint64_t cover, const std::string& name) {
   auto bad = [&](const std::string& what) { throw InputError(SourceLoc{name}, "invalid scene: " + what); };
   if (s.depth < 0 || s.depth > kMaxSceneDepth)
     bad("depth " + std::to_string(s.depth) + " outside 0.." + std::to_string(kMaxSceneDepth));
@@ -147,21 +179,9 @@ void validate(const Scene& s, const std::string& name) {
     for (const auto& l : s.models[m].lods) word(l, "model " + std::to_string(m) + "'s mesh path");
   }
   for (size_t n = 0; n < s.nodes.size(); ++n) word(s.nodes[n].tile, "node " + std::to_string(n) + "'s tile path");
-  for (size_t t = 0; t < s.trees.size(); ++t) {
-    uint32_t m = s.trees[t].model;
-    if (m >= s.models.size() || s.models[m].kind != ModelKind::kTree)
-      bad("tree instance " + std::to_string(t) + " refers to model " + std::to_string(m) +
-          ", which is not a tree model");
-  }
-  for (size_t c = 0; c < s.cover.size(); ++c) {
-    uint32_t m = s.cover[c].model;
-    if (m >= s.models.size() || s.models[m].kind != ModelKind::kGroundCover)
-      bad("cover instance " + std::to_string(c) + " refers to model " + std::to_string(m) +
-          ", which is not a ground-cover model");
-  }
   const QuadNode& root = s.nodes[0];
-  if (root.first_tree != 0 || root.tree_count != s.trees.size() || root.first_cover != 0 ||
-      root.cover_count != s.cover.size())
+  if (root.first_tree != 0 || root.tree_count != trees || root.first_cover != 0 ||
+      root.cover_count != cover)
     bad("the root's instance ranges do not cover every instance");
   terrain::QuadtreeGrid grid(s.width, s.depth);
   for (int64_t n = 0; n < Scene::node_count(s.depth - 1 < 0 ? -1 : s.depth - 1) && s.depth > 0; ++n) {
@@ -184,31 +204,19 @@ void validate(const Scene& s, const std::string& name) {
 
 // ---- binary ---------------------------------------------------------------------------
 
-static void put_aabb(bin::Writer& w, const Aabb& b) {
-  for (int a = 0; a < 3; ++a) w.f64(b.min[a]);
-  for (int a = 0; a < 3; ++a) w.f64(b.max[a]);
-}
-static Aabb get_aabb(bin::Reader& r) {
-  Aabb b;
-  for (int a = 0; a < 3; ++a) b.min[a] = r.f64();
-  for (int a = 0; a < 3; ++a) b.max[a] = r.f64();
-  return b;
-}
+using records::get_aabb;
+using records::put_aabb;
 
 std::string encode_scene_binary(const Scene& s) {
   validate(s, "scene being written");
   bin::Writer w;
   w.reserve(256 + s.trees.size() * 88 + s.cover.size() * 48 + s.nodes.size() * 80);
-  bin::write_header(w, kSceneMagic, kSceneVersion);
+  bin::write_header(w, kSceneMagic, kSceneVersion1);
   w.f64(s.width);
   w.u32(static_cast<uint32_t>(s.depth));
   w.u32(static_cast<uint32_t>(s.models.size()));
   for (const auto& m : s.models) {
-    w.u8(static_cast<uint8_t>(m.kind));
-    w.str(m.name);
-    w.str(m.species);
-    w.u32(static_cast<uint32_t>(m.growth_stage));
-    w.u32(static_cast<uint32_t>(m.variant));
+    records::put_model_head(w, m);
     w.u32(static_cast<uint32_t>(m.lods.size()));
     for (const auto& l : m.lods) w.str(l);
   }
@@ -219,20 +227,9 @@ std::string encode_scene_binary(const Scene& s) {
     w.u32(q.first_tree), w.u32(q.tree_count), w.u32(q.first_cover), w.u32(q.cover_count);
   }
   w.u64(s.trees.size());
-  for (const auto& t : s.trees) {
-    w.u32(t.model), w.u32(t.plant_id);
-    for (int a = 0; a < 3; ++a) w.f64(t.position[a]);
-    w.f64(t.rotation.w), w.f64(t.rotation.x), w.f64(t.rotation.y), w.f64(t.rotation.z);
-    w.f64(t.scale);
-    w.f32(t.age), w.f32(t.height), w.f32(t.crown_radius);
-  }
+  for (const auto& t : s.trees) records::put_tree(w, t);
   w.u64(s.cover.size());
-  for (const auto& c : s.cover) {
-    w.u32(c.model), w.u32(c.id);
-    for (int a = 0; a < 3; ++a) w.f32(c.position[a]);
-    for (int a = 0; a < 4; ++a) w.f32(c.rotation[a]);
-    for (int a = 0; a < 3; ++a) w.f32(c.scale[a]);
-  }
+  for (const auto& c : s.cover) records::put_cover(w, c);
   bin::append_checksum(w);
   return w.take();
 }
@@ -240,7 +237,10 @@ std::string encode_scene_binary(const Scene& s) {
 Scene decode_scene_binary(std::string_view bytes, const std::string& name) {
   std::string_view payload = bin::verify_checksum(bytes, name);
   bin::Reader r(payload, name);
-  bin::read_header(r, kSceneMagic, "scene", kSceneVersion);
+  const bin::Header h = bin::read_header(r, kSceneMagic, "scene", kSceneVersion);
+  if (h.version != kSceneVersion1)
+    r.fail("scene format version " + std::to_string(h.version) + " is a paged scene index, not a "
+           "version-1 single-file scene: read it with read_scene_file or read_scene_index");
   Scene s;
   s.width = r.f64();
   uint32_t depth = r.u32();
@@ -251,13 +251,7 @@ Scene decode_scene_binary(std::string_view bytes, const std::string& name) {
   r.need(static_cast<size_t>(nm) * 21);
   s.models.resize(nm);
   for (auto& m : s.models) {
-    uint8_t kind = r.u8();
-    if (kind > 1) r.fail("unknown model kind " + std::to_string(kind));
-    m.kind = static_cast<ModelKind>(kind);
-    m.name = r.str();
-    m.species = r.str();
-    m.growth_stage = static_cast<int32_t>(r.u32());
-    m.variant = static_cast<int32_t>(r.u32());
+    records::get_model_head(r, m);
     uint32_t nl = r.u32();
     r.need(static_cast<size_t>(nl) * 4);
     for (uint32_t l = 0; l < nl; ++l) m.lods.push_back(r.str());
@@ -273,24 +267,15 @@ Scene decode_scene_binary(std::string_view bytes, const std::string& name) {
     q.first_tree = r.u32(), q.tree_count = r.u32(), q.first_cover = r.u32(), q.cover_count = r.u32();
   }
   uint64_t nt = r.u64();
-  r.need(nt * 84);
+  if (nt > r.remaining() / records::kTreeBytes)
+    r.fail("truncated: " + std::to_string(nt) + " trees do not fit in the " + std::to_string(r.remaining()) + " bytes left");
   s.trees.resize(nt);
-  for (auto& t : s.trees) {
-    t.model = r.u32(), t.plant_id = r.u32();
-    for (int a = 0; a < 3; ++a) t.position[a] = r.f64();
-    t.rotation.w = r.f64(), t.rotation.x = r.f64(), t.rotation.y = r.f64(), t.rotation.z = r.f64();
-    t.scale = r.f64();
-    t.age = r.f32(), t.height = r.f32(), t.crown_radius = r.f32();
-  }
+  for (auto& t : s.trees) t = records::get_tree(r);
   uint64_t nc = r.u64();
-  r.need(nc * 48);
+  if (nc > r.remaining() / records::kCoverBytes)
+    r.fail("truncated: " + std::to_string(nc) + " cover instances do not fit in the " + std::to_string(r.remaining()) + " bytes left");
   s.cover.resize(nc);
-  for (auto& c : s.cover) {
-    c.model = r.u32(), c.id = r.u32();
-    for (int a = 0; a < 3; ++a) c.position[a] = r.f32();
-    for (int a = 0; a < 4; ++a) c.rotation[a] = r.f32();
-    for (int a = 0; a < 3; ++a) c.scale[a] = r.f32();
-  }
+  for (auto& c : s.cover) c = records::get_cover(r);
   if (r.remaining() != 0) r.fail(std::to_string(r.remaining()) + " unexpected trailing bytes");
   validate(s, name);
   return s;
@@ -316,7 +301,7 @@ void num(std::string& out, double v) {
 
 std::string encode_scene_text(const Scene& s) {
   validate(s, "scene being written");
-  std::string o = std::string(kSceneTextTag) + " " + std::to_string(kSceneVersion) + "\n";
+  std::string o = std::string(kSceneTextTag) + " " + std::to_string(kSceneTextVersion) + "\n";
   o += "width";
   num(o, s.width);
   o += "\ndepth " + std::to_string(s.depth) + "\n";
@@ -423,9 +408,9 @@ Scene parse_scene_text(std::string_view text, const std::string& name) {
   TextReader r(text, name);
   auto head = r.line(kSceneTextTag, 2);
   uint64_t version = r.u(head[1]);
-  if (version < 1 || version > kSceneVersion)
+  if (version < 1 || version > kSceneTextVersion)
     r.fail("scene text version " + std::to_string(version) + " is not supported (this build reads 1.." +
-           std::to_string(kSceneVersion) + ")");
+           std::to_string(kSceneTextVersion) + ")");
   Scene s;
   s.width = r.d(r.line("width", 2)[1]);
   s.depth = static_cast<int>(r.u(r.line("depth", 2)[1], kMaxSceneDepth));
@@ -491,8 +476,15 @@ Scene parse_scene_text(std::string_view text, const std::string& name) {
   return s;
 }
 
-void write_scene_file(const std::filesystem::path& path, const Scene& s, SceneFormat f) {
-  write_file_atomic(path, f == SceneFormat::kBinary ? encode_scene_binary(s) : encode_scene_text(s));
+void write_scene_file(const std::filesystem::path& path, const Scene& s, SceneFormat f,
+                      const PagedSceneOptions& paged) {
+  if (f == SceneFormat::kBinary) {
+    write_paged_scene(path, s, paged);
+    return;
+  }
+  write_file_atomic(path, encode_scene_text(s));
+  // The text twin holds every instance: pages folders of an index it replaced are orphans.
+  remove_pages_folders(path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path(), "");
 }
 
 void check_files_inside(const Scene& s, const std::filesystem::path& scene_dir, const std::string& name) {
@@ -514,6 +506,9 @@ void check_files_inside(const Scene& s, const std::filesystem::path& scene_dir, 
 Scene read_scene_file(const std::filesystem::path& path) {
   std::string bytes = read_file(path);
   Scene s;
+  if (bin::has_magic(bytes, kSceneMagic) && bytes.size() >= 12 && bytes[8] == char(kSceneVersion2) &&
+      bytes[9] == 0 && bytes[10] == 0 && bytes[11] == 0)
+    return read_paged_scene(path, bytes);  // checks its files itself
   if (bin::has_magic(bytes, kSceneMagic)) s = decode_scene_binary(bytes, path.string());
   else if (bytes.rfind(kSceneTextTag, 0) == 0) s = parse_scene_text(bytes, path.string());
   else throw InputError(SourceLoc{path.string()}, "not a Sylva scene (no 'SYLVASCN' magic or 'sylva-scene' line)");

@@ -15,6 +15,14 @@
 //
 // File format (FORMATS.md "Scene"): magic "SYLVASCN", a version with a named constant per
 // change, the producer, payload, XXH3-64; a line-oriented text twin for debugging and tests.
+// Version 2 (what write_scene_file writes) is paged: the file is an index (models with the
+// size and hash of every LOD file, the nodes, a ground grid, the page table) and the
+// instances live in one page file per node of the page level, in a content-named folder
+// beside it ("pages-<hash>/L<l>_<i>_<j>.sylvapage"), so that a reader loads only the pages
+// a view needs (pipeline/scene/paged.h). Ground cover is stored quantised in the pages;
+// quantise_cover() (paged.h) makes an in-memory scene equal to what readers will see.
+// Version 1 (one file holding every instance) and the text twin (`sylva-scene 1`) stay
+// readable; read_scene_file() returns the whole scene for any of them.
 // Thread-safety: a Scene is a plain value; const use from many threads is safe.
 
 #include <cstdint>
@@ -31,11 +39,15 @@
 namespace sylva::scene {
 
 inline constexpr char kSceneMagic[] = "SYLVASCN";
-// Version 1: first release.
+// Version 1: first release, one file holding every instance (encode_scene_binary).
 inline constexpr uint32_t kSceneVersion1 = 1;
-inline constexpr uint32_t kSceneVersion = kSceneVersion1;
-// First line of the text twin: "sylva-scene <version>".
+// Version 2: the paged scene, an index file plus one page file per node of the page level.
+inline constexpr uint32_t kSceneVersion2 = 2;
+inline constexpr uint32_t kSceneVersion = kSceneVersion2;  // what write_scene_file writes
+// First line of the text twin: "sylva-scene <version>". The twin is the single-file form
+// and keeps version 1.
 inline constexpr char kSceneTextTag[] = "sylva-scene";
+inline constexpr uint32_t kSceneTextVersion = kSceneVersion1;
 // Deepest quadtree a scene file may hold (4^12 ≈ 16.8 M leaves).
 inline constexpr int kMaxSceneDepth = 12;
 
@@ -121,24 +133,70 @@ uint64_t morton(uint32_t i, uint32_t j);
 // must already be in nodes[*].bounds. Stable: instances of one leaf keep their order.
 void build_index(Scene& scene, const std::vector<Aabb>& tree_bounds,
                  const std::vector<Aabb>& cover_bounds);
+// Recomputes every node's bounds: `base[n]` (the terrain tile's bounds of node n) ∪ the
+// bounds of every instance below it; `tree_bounds[k]` / `cover_bounds[k]` are the world
+// bounds of trees[k] / cover[k] in the scene's (Z-)order. build_index() ends with it; the
+// quadtree stage calls it again after quantise_cover() moved the cover by < 1 mm.
+void update_bounds(Scene& scene, const std::vector<Aabb>& base, const std::vector<Aabb>& tree_bounds,
+                   const std::vector<Aabb>& cover_bounds);
 // Leaf (i, j) containing (x, z) (clamped into the square).
 void leaf_of(const Scene& scene, double x, double z, int& i, int& j);
 
 // Checks internal consistency (node count, ranges, model indices and kinds); throws
 // InputError naming `name`.
 void validate(const Scene& scene, const std::string& name);
+// The same checks for a scene whose instances are stored elsewhere (a paged index): the
+// root's ranges must hold `trees` trees and `cover` cover instances.
+void validate_index(const Scene& scene, uint64_t trees, uint64_t cover, const std::string& name);
 
+// The single-file binary form, version 1 (every instance in one buffer): kept for the v1
+// golden file, in-memory comparisons and the fuzz target. Files are written as version 2.
 std::string encode_scene_binary(const Scene& scene);
 std::string encode_scene_text(const Scene& scene);
+// Version 1 only; a version-2 index is refused naming read_scene_file / read_scene_index.
 Scene decode_scene_binary(std::string_view bytes, const std::string& name);
 Scene parse_scene_text(std::string_view text, const std::string& name);
 
+// Size and XXH3-64 of a file a scene references (LOD mesh, terrain tile); {0, 0} = not
+// recorded (the file did not exist when the scene was written).
+struct FileStamp {
+  uint64_t bytes = 0;
+  uint64_t hash = 0;
+  bool operator==(const FileStamp&) const = default;
+};
+
+// Heights of the terrain on a regular grid over [-w/2, w/2]², `side` samples per side
+// (2 ≤ side ≤ kMaxGroundSide, or 0 = none), row-major: heights[j·side + i] at
+// x = -w/2 + i·w/(side−1), z = -w/2 + j·w/(side−1). ground_grid() (paged.h) builds it.
+inline constexpr int kMaxGroundSide = 1025;
+struct GroundGrid {
+  int side = 0;
+  std::vector<float> heights;  // m
+  bool operator==(const GroundGrid&) const = default;
+};
+
+// What a version-2 file holds besides the Scene.
+struct PagedSceneOptions {
+  double page_width = 64;                    // m (quadtree.page_width): picks the page level
+  GroundGrid ground;                         // side 0: the index holds no ground grid
+  // Per model, per LOD / per node (the node's tile; {0,0} where it has none). Empty: the
+  // writer stamps the files that exist relative to the scene's folder (stamp_files, paged.h).
+  std::vector<std::vector<FileStamp>> lods;
+  std::vector<FileStamp> tiles;
+};
+
 enum class SceneFormat { kBinary, kText };
-// Atomic write (IoError on failure).
-void write_scene_file(const std::filesystem::path& path, const Scene& scene, SceneFormat format);
-// Either form; IoError when unreadable, InputError when malformed or when a mesh or tile
-// it names (relative to the scene's folder) lies outside the dataset, the folder above the
-// scene's (check_files_inside: a scene file cannot make its readers open other files).
+// kBinary: the paged scene, version 2 (write_paged_scene, paged.h: pages into a fresh
+// content-named folder, then the index atomically, then older pages folders removed).
+// kText: the single-file text twin (atomic; pages folders beside it are removed).
+// IoError on failure.
+void write_scene_file(const std::filesystem::path& path, const Scene& scene, SceneFormat format,
+                      const PagedSceneOptions& paged = {});
+// Any form (v1 file, v2 index + its pages, text twin), the whole scene; IoError when
+// unreadable (for v2: a page missing or differing from the index, naming the page file),
+// InputError when malformed or when a mesh or tile it names (relative to the scene's
+// folder) lies outside the dataset, the folder above the scene's (check_files_inside: a
+// scene file cannot make its readers open other files).
 Scene read_scene_file(const std::filesystem::path& path);
 // InputError naming `name` unless every model LOD and node tile of `s`, relative to
 // `scene_dir`, is a file path inside scene_dir's parent folder.

@@ -1,12 +1,14 @@
 // sylva-quadtree: assembles the scene quadtree. Thin main over quadtree_stage.h.
 //
 //   sylva-quadtree --recipe R --terrain DIR [--plants FILE] [--mesh DIR] -o SCENE [--format F]
-//   sylva-quadtree --summary SCENE      counts per level, unique meshes, instances, memory
+//   sylva-quadtree --summary SCENE      counts per level, unique meshes, instances, memory,
+//                                       pages and the cover's bytes per instance
 //   sylva-quadtree --text SCENE         the scene's text twin on standard output
 #include <cstdio>
 #include <iostream>
 
 #include "pipeline/core/cli.h"
+#include "pipeline/scene/paged.h"
 #include "stages/quadtree/quadtree_stage.h"
 
 int main(int argc, char** argv) {
@@ -26,10 +28,13 @@ int main(int argc, char** argv) {
   app.add_option("--text", text, "print a scene file's text twin and exit");
   return sylva::cli::run(app, argc, argv, common, [&] {
     if (!summary.empty()) {
+      const sylva::scene::SceneIndex x = sylva::scene::read_scene_index(summary);
       sylva::scene::Scene s = sylva::scene::read_scene_file(summary);
       std::error_code ec;
       uint64_t bytes = std::filesystem::file_size(summary, ec);
+      for (const auto& p : x.pages) bytes += x.paged ? p.bytes : 0;  // on disk: index + pages
       std::fputs(sylva::scene::summary(s, bytes).c_str(), stdout);
+      std::fputs(sylva::scene::paged_summary(x, summary).c_str(), stdout);
       return;
     }
     if (!text.empty()) {

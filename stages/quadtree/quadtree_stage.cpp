@@ -17,6 +17,7 @@
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/formats/plants_csv.h"
 #include "pipeline/recipe/recipe.h"
+#include "pipeline/scene/paged.h"
 #include "pipeline/terrain/ground_cover.h"
 #include "pipeline/terrain/heightfield.h"
 #include "pipeline/terrain/quadtree_grid.h"
@@ -75,7 +76,9 @@ std::string rel_to(const fs::path& file, const fs::path& base_dir) {
 
 }  // namespace
 
-scene::Scene build(const Options& o) {
+scene::Scene build(const Options& o) { return build(o, nullptr); }
+
+scene::Scene build(const Options& o, scene::PagedSceneOptions* paged) {
   if (o.out.empty()) throw InputError(SourceLoc{"-o"}, "missing the output scene file (-o FILE)");
   if (o.terrain.empty()) throw InputError(SourceLoc{"--terrain"}, "missing --terrain DIR");
   LoadedRecipe lr = load_recipe(o.recipe, o.sets);
@@ -250,19 +253,47 @@ scene::Scene build(const Options& o) {
                      " instances, more than quadtree.max_instances = " +
                      format_double(r.quadtree.max_instances) +
                      "; raise it (--set quadtree.max_instances=N) or lower the densities");
+  std::vector<Aabb> terrain_bounds(s.nodes.size());
+  for (size_t k = 0; k < s.nodes.size(); ++k) terrain_bounds[k] = s.nodes[k].bounds;
   scene::build_index(s, tree_bounds, cover_bounds);
+  // ---- cover quantised as the pages store it, then the bounds of what readers will see
+  const int page_level = scene::page_level_for(s.width, s.depth, r.quadtree.page_width);
+  scene::quantise_cover(s, page_level);
+  tree_bounds.clear();
+  for (const auto& t : s.trees)
+    tree_bounds.push_back(transform_bounds(model_local[t.model], t.position, t.rotation, glm::dvec3(t.scale)));
+  cover_bounds.clear();
+  for (const auto& c : s.cover) {
+    glm::dquat q(c.rotation.w, c.rotation.x, c.rotation.y, c.rotation.z);
+    cover_bounds.push_back(transform_bounds(model_local[c.model], glm::dvec3(c.position), q, glm::dvec3(c.scale)));
+  }
+  scene::update_bounds(s, terrain_bounds, tree_bounds, cover_bounds);
   scene::validate(s, o.out.string());
+  if (paged) {
+    paged->page_width = r.quadtree.page_width;
+    paged->ground = scene::ground_grid(hf);
+    scene::stamp_files(s, scene_dir.empty() ? fs::path(".") : scene_dir, *paged, true);
+  }
   return s;
 }
 
 void run(const Options& o) {
-  scene::Scene s = build(o);
-  scene::write_scene_file(o.out, s, o.format);
+  scene::PagedSceneOptions paged;
+  scene::Scene s = build(o, &paged);
+  scene::write_scene_file(o.out, s, o.format, paged);
   std::error_code ec;
   uint64_t bytes = fs::file_size(o.out, ec);
+  std::string pages;
+  if (o.format == scene::SceneFormat::kBinary) {
+    const scene::SceneIndex x = scene::read_scene_index(o.out);
+    uint64_t page_bytes = 0;
+    for (const auto& p : x.pages) page_bytes += p.bytes;
+    pages = ", " + std::to_string(x.pages.size()) + " pages (level " + std::to_string(x.page_level) + ") of " +
+            std::to_string(page_bytes) + " bytes in " + x.pages_dir + "/";
+  }
   log::info("wrote ", o.out.string(), ": ", s.nodes.size(), " nodes, ", s.models.size(),
             " pooled models, ", s.trees.size(), " trees, ", s.cover.size(),
-            " ground-cover instances, ", bytes, " bytes");
+            " ground-cover instances, ", bytes, " bytes", pages);
 }
 
 }  // namespace sylva::quadtree

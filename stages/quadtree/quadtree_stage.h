@@ -12,7 +12,12 @@
 //   --plants FILE   ecosystem/plants.csv (id, species, x, y, z, age, growth_stage, variant,
 //                   scale, yaw, height, crown_radius, ...)
 //   --mesh DIR      <species>/s<g>_v<v>_lod{0,1,2}.glb for every placed model
-// Output: the scene file; every path inside it is relative to the scene file's folder.
+// Output: the scene (pipeline/scene/paged.h): the index file -o and, beside it, its pages
+// folder pages-<hash>/ (one page per node of the level nearest to quadtree.page_width);
+// every path inside is relative to the index's folder. `--format text` writes the
+// single-file text twin instead. The ground cover is quantised to the pages' compact
+// encoding (scene::quantise_cover) before the node bounds are taken, so the scene in
+// memory, its bounds and what readers load are the same.
 //
 // Node bounds: the heightmap samples under the node (minus the tile skirt) ∪ the world
 // bounds of every instance below it, each computed from its model's coarsest LOD mesh.
@@ -40,6 +45,9 @@ struct Options {
 
 // Builds the scene in memory (no output written). InputError / IoError / LimitError.
 scene::Scene build(const Options& options);
+// The same, also filling what the paged file needs besides the scene (page width, the
+// ground grid from the heightmap, the stamps of every LOD file and tile referenced).
+scene::Scene build(const Options& options, scene::PagedSceneOptions* paged);
 // build() + atomic write; logs the summary.
 void run(const Options& options);
 

@@ -217,8 +217,9 @@ TEST(formats_golden, scene_v1_text) {
 }
 
 TEST(formats_golden, scene_next_version_is_refused_naming_both) {
-  const std::string b = with_binary_version(golden_bytes("scene/v1.sylvascene"), 2);
-  expect_names_versions(input_error_of([&] { scene::decode_scene_binary(b, "v2.sylvascene"); }), "2");
+  // Version 2 is the paged scene (tests/quadtree/paged_scene_test.cpp): the next is 3.
+  const std::string b = with_binary_version(golden_bytes("scene/v1.sylvascene"), 3);
+  expect_names_versions(input_error_of([&] { scene::decode_scene_binary(b, "v3.sylvascene"); }), "3");
   std::string t = golden_bytes("scene/v1.sylvascene.txt");
   t.replace(0, t.find('\n'), "sylva-scene 2");
   expect_names_versions(input_error_of([&] { scene::parse_scene_text(t, "v2.txt"); }), "2");

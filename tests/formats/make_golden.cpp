@@ -50,8 +50,10 @@ int main(int argc, char** argv) {
     make("sizes_table/v1.csv", [](const fs::path& p) { write_sizes_csv(p, golden::sizes_table_v1()); });
     make("plants/v1.csv", [](const fs::path& p) { write_plants_csv(p, golden::plants_v1()); });
 #ifdef SYLVA_HAVE_SCENE
+    // Version 1, the single-file form that encode_scene_binary still writes (files are
+    // written as version 2, the paged scene).
     make("scene/v1.sylvascene", [](const fs::path& p) {
-      scene::write_scene_file(p, golden::scene_v1(), scene::SceneFormat::kBinary);
+      write_file_atomic(p, scene::encode_scene_binary(golden::scene_v1()));
     });
     make("scene/v1.sylvascene.txt", [](const fs::path& p) {
       scene::write_scene_file(p, golden::scene_v1(), scene::SceneFormat::kText);

@@ -80,8 +80,9 @@ endif()
 # kernels (pipeline/terrain/noise.cpp), which are not needed here and are slow to build.
 sylva_add_fuzzer(fuzz_scene
   SOURCES fuzz_scene.cpp ${PROJECT_SOURCE_DIR}/pipeline/scene/scene.cpp
+          ${PROJECT_SOURCE_DIR}/pipeline/scene/paged.cpp
           ${PROJECT_SOURCE_DIR}/pipeline/terrain/quadtree_grid.cpp
-  LIBS sylva::formats)
+  LIBS sylva::formats meshoptimizer::meshoptimizer)
 sylva_add_fuzzer(fuzz_heightmap_exr
   SOURCES fuzz_heightmap_exr.cpp ${PROJECT_SOURCE_DIR}/pipeline/terrain/heightfield.cpp
   LIBS sylva::core OpenEXR::OpenEXR)
