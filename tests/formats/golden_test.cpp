@@ -216,6 +216,34 @@ TEST(formats_golden, scene_v1_text) {
   EXPECT_EQ(scene::read_scene_file(kData / "scene/v1.sylvascene.txt"), golden::scene_v1());
 }
 
+TEST(formats_golden, scene_v2_paged) {
+  const fs::path index = kData / "scene/v2/quadtree/scene.sylvascene";
+  ASSERT_EQ(binary_version(golden_bytes("scene/v2/quadtree/scene.sylvascene")), scene::kSceneVersion2);
+  const scene::Scene expected = golden::scene_v2();
+  EXPECT_EQ(scene::read_scene_file(index), expected);
+  const scene::SceneIndex x = scene::read_scene_index(index);
+  const scene::PagedSceneOptions o = golden::scene_v2_options();
+  EXPECT_EQ(x.page_level, 1);
+  ASSERT_EQ(x.pages.size(), 4u);
+  EXPECT_EQ(x.pages[3].file, "L1_1_1.sylvapage");
+  EXPECT_EQ(x.ground_side, 3);
+  EXPECT_EQ(x.ground, o.ground.heights);
+  EXPECT_EQ(x.lod_hashes, (std::vector<std::vector<uint64_t>>{{0x0123456789abcdefull, 0xfedcba9876543210ull}, {42}}));
+  EXPECT_EQ(x.lod_bytes, (std::vector<std::vector<uint64_t>>{{1234, 567}, {89}}));
+  EXPECT_EQ(x.tile_hashes, (std::vector<uint64_t>{1, 2, 3, 0, 5}));
+  EXPECT_EQ(x.trees_total, 2u);
+  EXPECT_EQ(x.cover_total, 1u);
+  // Written today, the same bytes: index and every page.
+  const fs::path d = scratch("scene_v2") / "quadtree/scene.sylvascene";
+  scene::write_scene_file(d, expected, scene::SceneFormat::kBinary, o);
+  EXPECT_EQ(read_file(d), golden_bytes("scene/v2/quadtree/scene.sylvascene"));
+  const scene::SceneIndex y = scene::read_scene_index(d);
+  EXPECT_EQ(y.pages_dir, x.pages_dir);
+  for (size_t k = 0; k < x.pages.size(); ++k)
+    EXPECT_EQ(read_file(d.parent_path() / y.pages_dir / y.pages[k].file),
+              read_file(index.parent_path() / x.pages_dir / x.pages[k].file)) << k;
+}
+
 TEST(formats_golden, scene_next_version_is_refused_naming_both) {
   // Version 2 is the paged scene (tests/quadtree/paged_scene_test.cpp): the next is 3.
   const std::string b = with_binary_version(golden_bytes("scene/v1.sylvascene"), 3);

@@ -15,6 +15,7 @@
 #include "pipeline/formats/plants_csv.h"
 #include "pipeline/formats/sizes_table.h"
 #include "pipeline/materials/material_set.h"
+#include "pipeline/scene/paged.h"
 #include "pipeline/scene/scene.h"
 #include "pipeline/terrain/heightfield.h"
 
@@ -99,6 +100,24 @@ inline scene::Scene scene_v1() {
   c.rotation = {0, 0.6f, 0, 0.8f};
   c.scale = {0.5f, 0.75f, 0.5f};
   s.cover = {c};
+  return s;
+}
+
+// Version 2 (the paged scene, tests/data/scene/v2/quadtree/): scene_v1 with its cover
+// quantised for page level 1 (10 m pages: 4 pages, one of them empty), explicit stamps (the
+// meshes do not exist) and a 3 × 3 ground grid.
+inline scene::PagedSceneOptions scene_v2_options() {
+  scene::PagedSceneOptions o;
+  o.page_width = 10;
+  o.ground.side = 3;
+  o.ground.heights = {-1.5f, -0.5f, 0.25f, 0.0f, 0.1f, 0.2f, 1.0f, 2.5f, 3.75f};
+  o.lods = {{{1234, 0x0123456789abcdefull}, {567, 0xfedcba9876543210ull}}, {{89, 42}}};
+  o.tiles = {{100, 1}, {101, 2}, {102, 3}, {0, 0}, {104, 5}};
+  return o;
+}
+inline scene::Scene scene_v2() {
+  scene::Scene s = scene_v1();
+  scene::quantise_cover(s, 1);
   return s;
 }
 

@@ -58,6 +58,10 @@ int main(int argc, char** argv) {
     make("scene/v1.sylvascene.txt", [](const fs::path& p) {
       scene::write_scene_file(p, golden::scene_v1(), scene::SceneFormat::kText);
     });
+    // The paged scene: the index and, beside it, its pages-<hash>/ folder.
+    make("scene/v2/quadtree/scene.sylvascene", [](const fs::path& p) {
+      scene::write_scene_file(p, golden::scene_v2(), scene::SceneFormat::kBinary, golden::scene_v2_options());
+    });
 #endif
 #ifdef SYLVA_HAVE_TERRAIN
     make("heightmap/v1.exr", [](const fs::path& p) { terrain::write_heightmap_exr(p, golden::heightmap_v1()); });
