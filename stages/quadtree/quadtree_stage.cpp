@@ -285,7 +285,8 @@ void run(const Options& o) {
   uint64_t bytes = fs::file_size(o.out, ec);
   std::string pages;
   if (o.format == scene::SceneFormat::kBinary) {
-    const scene::SceneIndex x = scene::read_scene_index(o.out);
+    // Decoded only (no check_files_inside): a scene written outside a dataset stays valid output.
+    const scene::SceneIndex x = scene::decode_scene_index(read_file(o.out), o.out.string());
     uint64_t page_bytes = 0;
     for (const auto& p : x.pages) page_bytes += p.bytes;
     pages = ", " + std::to_string(x.pages.size()) + " pages (level " + std::to_string(x.page_level) + ") of " +
