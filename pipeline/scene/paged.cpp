@@ -1,5 +1,8 @@
 #include "pipeline/scene/paged.h"
 
+#include <meshoptimizer.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -10,10 +13,6 @@
 #include <cstring>
 #include <map>
 #include <span>
-
-#include <meshoptimizer.h>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -72,7 +71,8 @@ uint16_t half_from_float(float f) {
 float float_from_half(uint16_t h) {
   const uint32_t sign = (uint32_t{h} & 0x8000u) << 16;
   const uint32_t e = (h >> 10) & 0x1fu, m = h & 0x3ffu;
-  if (e == 0) return std::bit_cast<float>(std::bit_cast<uint32_t>(std::ldexp(float(m), -24)) | sign);
+  if (e == 0)
+    return std::bit_cast<float>(std::bit_cast<uint32_t>(std::ldexp(float(m), -24)) | sign);
   if (e == 31) return std::bit_cast<float>(sign | 0x7f800000u | (m << 13));
   return std::bit_cast<float>(sign | ((e + 112) << 23) | (m << 13));
 }
@@ -105,7 +105,8 @@ bool fit_lattice(std::span<const CoverInstance> c, int a, Lattice& l) {
 
 // Quantised records of `c`; false when a value is outside the encoding's range (non-finite,
 // a rotation component beyond ±1, a scale beyond ±65504).
-bool encode_compact(std::span<const CoverInstance> c, Lattice lat[3], std::vector<unsigned char>& out) {
+bool encode_compact(std::span<const CoverInstance> c, Lattice lat[3],
+                    std::vector<unsigned char>& out) {
   for (int a = 0; a < 3; ++a)
     if (!fit_lattice(c, a, lat[a])) return false;
   out.assign(c.size() * kCompactRecord, 0);
@@ -115,7 +116,9 @@ bool encode_compact(std::span<const CoverInstance> c, Lattice lat[3], std::vecto
     unsigned char* r = out.data() + k * kCompactRecord;
     uint16_t pos[3];
     for (int a = 0; a < 3; ++a) {
-      const int64_t q = static_cast<int64_t>(std::nearbyint(std::ldexp(double(ci.position[a]), -lat[a].exponent))) - lat[a].origin;
+      const int64_t q = static_cast<int64_t>(
+                            std::nearbyint(std::ldexp(double(ci.position[a]), -lat[a].exponent))) -
+                        lat[a].origin;
       SYLVA_CHECK(q >= 0 && q <= 65535);
       pos[a] = static_cast<uint16_t>(q);
     }
@@ -143,7 +146,8 @@ bool encode_compact(std::span<const CoverInstance> c, Lattice lat[3], std::vecto
   return true;
 }
 
-void decode_compact(const unsigned char* records, size_t n, const Lattice lat[3], CoverInstance* out) {
+void decode_compact(const unsigned char* records, size_t n, const Lattice lat[3],
+                    CoverInstance* out) {
   uint32_t prev = UINT32_MAX;
   for (size_t k = 0; k < n; ++k) {
     const unsigned char* r = records + k * kCompactRecord;
@@ -157,7 +161,8 @@ void decode_compact(const unsigned char* records, size_t n, const Lattice lat[3]
     std::memcpy(&ci.model, r + 20, 4);
     std::memcpy(&id_delta, r + 24, 4);
     for (int a = 0; a < 3; ++a)
-      ci.position[a] = static_cast<float>(std::ldexp(double(lat[a].origin + pos[a]), lat[a].exponent));
+      ci.position[a] =
+          static_cast<float>(std::ldexp(double(lat[a].origin + pos[a]), lat[a].exponent));
     for (int a = 0; a < 4; ++a) ci.rotation[a] = static_cast<float>(rot[a] / kSnorm);
     ci.scale[0] = float_from_half(sc[0]);
     ci.scale[1] = float_from_half(static_cast<uint16_t>(sc[1] + sc[0]));
@@ -169,7 +174,8 @@ void decode_compact(const unsigned char* records, size_t n, const Lattice lat[3]
 
 bool same_bits(std::span<const CoverInstance> a, std::span<const CoverInstance> b) {
   static_assert(sizeof(CoverInstance) == 48, "CoverInstance has padding: compare fields");
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size_bytes()) == 0);
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size_bytes()) == 0);
 }
 
 // The cover a page of `c` would decode to when compact, or false when it cannot be.
@@ -242,7 +248,8 @@ fs::path folder_of(const fs::path& file) {
   return d.empty() ? fs::path(".") : d;
 }
 
-[[noreturn]] void page_error(const fs::path& page, const fs::path& index_file, const std::string& what) {
+[[noreturn]] void page_error(const fs::path& page, const fs::path& index_file,
+                             const std::string& what) {
   throw IoError("scene page '" + page.string() + "' (of '" + index_file.string() + "'): " + what +
                 "; rerun sylva-quadtree to rewrite the scene");
 }
@@ -289,7 +296,8 @@ std::vector<uint32_t> SceneIndex::pages_of_node(uint32_t node) const {
       a |= ((m >> (2 * bit)) & 1u) << bit;
       b |= ((m >> (2 * bit + 1)) & 1u) << bit;
     }
-    out.push_back(((static_cast<uint32_t>(j) << s) + b) * side + (static_cast<uint32_t>(i) << s) + a);
+    out.push_back(((static_cast<uint32_t>(j) << s) + b) * side + (static_cast<uint32_t>(i) << s) +
+                  a);
   }
   return out;
 }
@@ -299,14 +307,15 @@ std::vector<uint32_t> SceneIndex::pages_of_node(uint32_t node) const {
 void quantise_cover(Scene& s, int page_level) {
   SYLVA_CHECK(page_level >= 0 && page_level <= s.depth);
   const int64_t first = Scene::node_count(page_level - 1), count = int64_t{1} << (2 * page_level);
-  tbb::parallel_for(tbb::blocked_range<int64_t>(0, count, 16), [&](const tbb::blocked_range<int64_t>& r) {
+  auto quantise_pages = [&](const tbb::blocked_range<int64_t>& r) {
     std::vector<CoverInstance> q;
     for (int64_t k = r.begin(); k < r.end(); ++k) {
       const QuadNode& n = s.nodes[static_cast<size_t>(first + k)];
       std::span<CoverInstance> c(s.cover.data() + n.first_cover, n.cover_count);
       if (compact_round_trip(c, q)) std::copy(q.begin(), q.end(), c.begin());
     }
-  });
+  };
+  tbb::parallel_for(tbb::blocked_range<int64_t>(0, count, 16), quantise_pages);
 }
 
 // ---- ground grid ------------------------------------------------------------------------
@@ -327,7 +336,8 @@ GroundGrid ground_grid(const terrain::Heightfield& hf) {
     g.side = (n - 1) / stride + 1;
     g.heights.resize(size_t(g.side) * g.side);
     for (int j = 0; j < g.side; ++j)
-      for (int i = 0; i < g.side; ++i) g.heights[size_t(j) * g.side + i] = hf.sample(i * stride, j * stride);
+      for (int i = 0; i < g.side; ++i)
+        g.heights[size_t(j) * g.side + i] = hf.sample(i * stride, j * stride);
     return g;
   }
   // No integer stride fits: bilinear in the samples' index space.
@@ -337,7 +347,8 @@ GroundGrid ground_grid(const terrain::Heightfield& hf) {
   for (int j = 0; j < g.side; ++j)
     for (int i = 0; i < g.side; ++i) {
       const double u = i * step, v = j * step;
-      const int i0 = std::min(static_cast<int>(u), n - 2), j0 = std::min(static_cast<int>(v), n - 2);
+      const int i0 = std::min(static_cast<int>(u), n - 2),
+                j0 = std::min(static_cast<int>(v), n - 2);
       const double fu = u - i0, fv = v - j0;
       const double h = (1 - fv) * ((1 - fu) * hf.sample(i0, j0) + fu * hf.sample(i0 + 1, j0)) +
                        fv * ((1 - fu) * hf.sample(i0, j0 + 1) + fu * hf.sample(i0 + 1, j0 + 1));
@@ -356,19 +367,22 @@ void stamp_files(const Scene& s, const fs::path& scene_dir, PagedSceneOptions& o
     if (!n.tile.empty()) stamps[n.tile];
   std::vector<std::pair<const std::string, FileStamp>*> items;
   for (auto& kv : stamps) items.push_back(&kv);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, items.size(), 4), [&](const tbb::blocked_range<size_t>& r) {
+  auto stamp = [&](const tbb::blocked_range<size_t>& r) {
     for (size_t k = r.begin(); k < r.end(); ++k) {
       // Lexically: the scene's folder need not exist yet ("quadtree/../mesh/…").
       const fs::path f = (scene_dir / items[k]->first).lexically_normal();
       std::error_code ec;
       if (!fs::is_regular_file(f, ec)) {
-        if (require) throw IoError("cannot stamp '" + f.string() + "', which the scene references: not a readable file");
+        if (require)
+          throw IoError("cannot stamp '" + f.string() +
+                        "', which the scene references: not a readable file");
         continue;
       }
       const std::string bytes = read_file(f);
       items[k]->second = {bytes.size(), hash64(bytes)};
     }
-  });
+  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, items.size(), 4), stamp);
   o.lods.assign(s.models.size(), {});
   for (size_t m = 0; m < s.models.size(); ++m)
     for (const auto& l : s.models[m].lods) o.lods[m].push_back(stamps[l]);
@@ -413,7 +427,8 @@ std::string encode_page(const Scene& s, uint32_t node) {
     std::vector<unsigned char> packed;
     if (!cover.empty()) {
       packed.resize(meshopt_encodeVertexBufferBound(cover.size(), kCompactRecord));
-      packed.resize(meshopt_encodeVertexBuffer(packed.data(), packed.size(), rec.data(), cover.size(), kCompactRecord));
+      packed.resize(meshopt_encodeVertexBuffer(packed.data(), packed.size(), rec.data(),
+                                               cover.size(), kCompactRecord));
       SYLVA_CHECK(!packed.empty());
     }
     w.u64(packed.size());
@@ -423,7 +438,8 @@ std::string encode_page(const Scene& s, uint32_t node) {
   return w.take();
 }
 
-Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cover_bytes, bool* compact) {
+Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cover_bytes,
+                 bool* compact) {
   std::string_view payload = bin::verify_checksum(bytes, name);
   bin::Reader r(payload, name);
   bin::read_header(r, kPageMagic, "scene page", kPageVersion);
@@ -431,7 +447,8 @@ Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cove
   p.node = r.u32();
   const uint64_t nt = r.u64();
   if (nt > r.remaining() / records::kTreeBytes)
-    r.fail("truncated: " + std::to_string(nt) + " trees do not fit in the " + std::to_string(r.remaining()) + " bytes left");
+    r.fail("truncated: " + std::to_string(nt) + " trees do not fit in the " +
+           std::to_string(r.remaining()) + " bytes left");
   p.trees.resize(nt);
   for (auto& t : p.trees) t = records::get_tree(r);
   const size_t cover_start = r.pos();
@@ -439,7 +456,8 @@ Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cove
   const uint8_t enc = r.u8();
   if (enc == static_cast<uint8_t>(CoverEncoding::kRaw)) {
     if (nc > r.remaining() / records::kCoverBytes)
-      r.fail("truncated: " + std::to_string(nc) + " cover instances do not fit in the " + std::to_string(r.remaining()) + " bytes left");
+      r.fail("truncated: " + std::to_string(nc) + " cover instances do not fit in the " +
+             std::to_string(r.remaining()) + " bytes left");
     p.cover.resize(nc);
     for (auto& c : p.cover) c = records::get_cover(r);
   } else if (enc == static_cast<uint8_t>(CoverEncoding::kCompact)) {
@@ -447,17 +465,20 @@ Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cove
     for (auto& l : lat) {
       l.exponent = static_cast<int32_t>(r.u32());
       l.origin = static_cast<int64_t>(r.u64());
-      if (l.exponent < -64 || l.exponent > 256) r.fail("cover lattice exponent " + std::to_string(l.exponent) + " out of range");
+      if (l.exponent < -64 || l.exponent > 256)
+        r.fail("cover lattice exponent " + std::to_string(l.exponent) + " out of range");
       if (l.origin < -(int64_t{1} << 62) || l.origin > (int64_t{1} << 62))
         r.fail("cover lattice origin " + std::to_string(l.origin) + " out of range");
     }
     const uint64_t packed = r.u64();
     std::string_view data = r.bytes(packed);  // throws when truncated
     if (!plausible_compact(nc, packed))
-      r.fail(std::to_string(nc) + " cover instances cannot come from " + std::to_string(packed) + " encoded bytes");
+      r.fail(std::to_string(nc) + " cover instances cannot come from " + std::to_string(packed) +
+             " encoded bytes");
     std::vector<unsigned char> rec(nc * kCompactRecord);
     if (nc > 0 && meshopt_decodeVertexBuffer(rec.data(), nc, kCompactRecord,
-                                             reinterpret_cast<const unsigned char*>(data.data()), data.size()) != 0)
+                                             reinterpret_cast<const unsigned char*>(data.data()),
+                                             data.size()) != 0)
       r.fail("the compact ground cover does not decode (corrupted)");
     p.cover.resize(nc);
     decode_compact(rec.data(), nc, lat, p.cover.data());
@@ -526,8 +547,9 @@ SceneIndex decode_scene_index(std::string_view bytes, const std::string& name) {
   bin::Reader r(payload, name);
   const bin::Header h = bin::read_header(r, kSceneMagic, "scene", kSceneVersion);
   if (h.version != kSceneVersion2)
-    r.fail("scene format version " + std::to_string(h.version) + " is not a paged scene index (version " +
-           std::to_string(kSceneVersion2) + "): read it with read_scene_file or read_scene_index");
+    r.fail("scene format version " + std::to_string(h.version) +
+           " is not a paged scene index (version " + std::to_string(kSceneVersion2) +
+           "): read it with read_scene_file or read_scene_index");
   SceneIndex x;
   x.paged = true;
   Scene& s = x.scene;
@@ -539,7 +561,8 @@ SceneIndex decode_scene_index(std::string_view bytes, const std::string& name) {
   s.depth = static_cast<int>(depth);
   const uint32_t page_level = r.u32();
   if (page_level > depth)
-    r.fail("page level " + std::to_string(page_level) + " is below the leaves (depth " + std::to_string(depth) + ")");
+    r.fail("page level " + std::to_string(page_level) + " is below the leaves (depth " +
+           std::to_string(depth) + ")");
   x.page_level = static_cast<int>(page_level);
   const uint32_t nm = r.u32();
   r.need(static_cast<size_t>(nm) * 21);
@@ -567,7 +590,8 @@ SceneIndex decode_scene_index(std::string_view bytes, const std::string& name) {
     q.bounds = records::get_aabb(r);
     q.tile = r.str();
     x.tile_hashes[n] = r.u64();
-    q.first_tree = r.u32(), q.tree_count = r.u32(), q.first_cover = r.u32(), q.cover_count = r.u32();
+    q.first_tree = r.u32(), q.tree_count = r.u32(), q.first_cover = r.u32(),
+    q.cover_count = r.u32();
   }
   const uint32_t side = r.u32();
   if (side == 1 || side > static_cast<uint32_t>(kMaxGroundSide))
@@ -584,7 +608,8 @@ SceneIndex decode_scene_index(std::string_view bytes, const std::string& name) {
   const uint64_t np = r.u64();
   const uint64_t expected = uint64_t{1} << (2 * page_level);
   if (np != expected)
-    r.fail(std::to_string(np) + " pages, level " + std::to_string(page_level) + " has " + std::to_string(expected) + " nodes");
+    r.fail(std::to_string(np) + " pages, level " + std::to_string(page_level) + " has " +
+           std::to_string(expected) + " nodes");
   r.need(np * 24);
   x.pages.resize(np);
   const uint32_t first = static_cast<uint32_t>(Scene::node_count(x.page_level - 1));
@@ -595,10 +620,11 @@ SceneIndex decode_scene_index(std::string_view bytes, const std::string& name) {
     p.bytes = r.u64();
     p.checksum = r.u64();
     if (p.node != first + k)
-      r.fail("page " + std::to_string(k) + " is of node " + std::to_string(p.node) + ", expected node " +
-             std::to_string(first + k) + " (pages are in node order)");
+      r.fail("page " + std::to_string(k) + " is of node " + std::to_string(p.node) +
+             ", expected node " + std::to_string(first + k) + " (pages are in node order)");
     if (p.file != page_file_name(p.node))
-      r.fail("page " + std::to_string(k) + " is named '" + p.file + "', expected '" + page_file_name(p.node) + "'");
+      r.fail("page " + std::to_string(k) + " is named '" + p.file + "', expected '" +
+             page_file_name(p.node) + "'");
   }
   x.trees_total = r.u64();
   x.cover_total = r.u64();
@@ -608,8 +634,9 @@ SceneIndex decode_scene_index(std::string_view bytes, const std::string& name) {
     // Refuse, before any allocation, counts that the page cannot hold.
     const QuadNode& q = s.nodes[p.node];
     if (q.tree_count > p.bytes / records::kTreeBytes || !plausible_compact(q.cover_count, p.bytes))
-      r.fail("page '" + p.file + "' of " + std::to_string(p.bytes) + " bytes cannot hold its node's " +
-             std::to_string(q.tree_count) + " trees and " + std::to_string(q.cover_count) + " cover instances");
+      r.fail("page '" + p.file + "' of " + std::to_string(p.bytes) +
+             " bytes cannot hold its node's " + std::to_string(q.tree_count) + " trees and " +
+             std::to_string(q.cover_count) + " cover instances");
   }
   x.checksum = hash64(bytes);
   return x;
@@ -624,17 +651,19 @@ void check_pages_inside(const SceneIndex& x, const fs::path& scene_dir, const st
   const fs::path dir = scene_dir / x.pages_dir;
   auto refuse = [&](const fs::path& p) {
     throw InputError(SourceLoc{name}, "invalid scene: page path '" + p.string() +
-                                          "' is not inside the scene's folder " + scene_dir.string());
+                                          "' is not inside the scene's folder " +
+                                          scene_dir.string());
   };
-  if (!is_inside(scene_dir, dir) || dir.lexically_normal() == scene_dir.lexically_normal()) refuse(dir);
+  if (!is_inside(scene_dir, dir) || dir.lexically_normal() == scene_dir.lexically_normal())
+    refuse(dir);
   for (const PageRef& p : x.pages)
     if (!is_inside(dir, dir / p.file)) refuse(dir / p.file);
 }
 
 SceneIndex index_from_bytes(const fs::path& file, std::string_view bytes) {
   const fs::path scene_dir = fs::absolute(file).parent_path();
-  if (bin::has_magic(bytes, kSceneMagic) && bytes.size() >= 12 && bytes[8] == char(kSceneVersion2) &&
-      bytes[9] == 0 && bytes[10] == 0 && bytes[11] == 0) {
+  if (bin::has_magic(bytes, kSceneMagic) && bytes.size() >= 12 &&
+      bytes[8] == char(kSceneVersion2) && bytes[9] == 0 && bytes[10] == 0 && bytes[11] == 0) {
     SceneIndex x = decode_scene_index(bytes, file.string());
     check_files_inside(x.scene, scene_dir, file.string());
     check_pages_inside(x, scene_dir, file.string());
@@ -653,7 +682,9 @@ SceneIndex index_from_bytes(const fs::path& file, std::string_view bytes) {
 }
 }  // namespace
 
-SceneIndex read_scene_index(const fs::path& file) { return index_from_bytes(file, read_file(file)); }
+SceneIndex read_scene_index(const fs::path& file) {
+  return index_from_bytes(file, read_file(file));
+}
 
 Page read_page(const SceneIndex& x, const fs::path& index_file, size_t k) {
   if (!x.paged) {
@@ -664,10 +695,12 @@ Page read_page(const SceneIndex& x, const fs::path& index_file, size_t k) {
   const PageRef& ref = x.pages[k];
   const fs::path path = folder_of(index_file) / x.pages_dir / ref.file;
   std::error_code ec;
-  if (!fs::exists(path, ec)) page_error(path, index_file, "missing (the pages folder was removed or replaced)");
+  if (!fs::exists(path, ec))
+    page_error(path, index_file, "missing (the pages folder was removed or replaced)");
   const uint64_t size = fs::file_size(path, ec);
   if (!ec && size != ref.bytes)
-    page_error(path, index_file, std::to_string(size) + " bytes, the index says " + std::to_string(ref.bytes));
+    page_error(path, index_file,
+               std::to_string(size) + " bytes, the index says " + std::to_string(ref.bytes));
   std::string bytes;
   try {
     bytes = read_file(path);
@@ -675,8 +708,11 @@ Page read_page(const SceneIndex& x, const fs::path& index_file, size_t k) {
     page_error(path, index_file, std::string("unreadable: ") + e.what());
   }
   if (bytes.size() != ref.bytes)
-    page_error(path, index_file, std::to_string(bytes.size()) + " bytes, the index says " + std::to_string(ref.bytes));
-  if (hash64(bytes) != ref.checksum) page_error(path, index_file, "its XXH3-64 differs from the index's (corrupted or replaced)");
+    page_error(
+        path, index_file,
+        std::to_string(bytes.size()) + " bytes, the index says " + std::to_string(ref.bytes));
+  if (hash64(bytes) != ref.checksum)
+    page_error(path, index_file, "its XXH3-64 differs from the index's (corrupted or replaced)");
   Page p;
   try {
     p = decode_page(bytes, path.string());
@@ -685,19 +721,25 @@ Page read_page(const SceneIndex& x, const fs::path& index_file, size_t k) {
   }
   const QuadNode& q = x.scene.nodes[ref.node];
   if (p.node != ref.node)
-    page_error(path, index_file, "holds node " + std::to_string(p.node) + ", the index says node " + std::to_string(ref.node));
+    page_error(path, index_file,
+               "holds node " + std::to_string(p.node) + ", the index says node " +
+                   std::to_string(ref.node));
   if (p.trees.size() != q.tree_count || p.cover.size() != q.cover_count)
-    page_error(path, index_file, "holds " + std::to_string(p.trees.size()) + " trees and " +
-                                     std::to_string(p.cover.size()) + " cover instances, the index says " +
-                                     std::to_string(q.tree_count) + " and " + std::to_string(q.cover_count));
+    page_error(path, index_file,
+               "holds " + std::to_string(p.trees.size()) + " trees and " +
+                   std::to_string(p.cover.size()) + " cover instances, the index says " +
+                   std::to_string(q.tree_count) + " and " + std::to_string(q.cover_count));
   const auto& models = x.scene.models;
   for (const auto& t : p.trees)
     if (t.model >= models.size() || models[t.model].kind != ModelKind::kTree)
-      page_error(path, index_file, "a tree refers to model " + std::to_string(t.model) + ", which is not a tree model");
+      page_error(
+          path, index_file,
+          "a tree refers to model " + std::to_string(t.model) + ", which is not a tree model");
   for (const auto& c : p.cover)
     if (c.model >= models.size() || models[c.model].kind != ModelKind::kGroundCover)
-      page_error(path, index_file, "a cover instance refers to model " + std::to_string(c.model) +
-                                       ", which is not a ground-cover model");
+      page_error(path, index_file,
+                 "a cover instance refers to model " + std::to_string(c.model) +
+                     ", which is not a ground-cover model");
   return p;
 }
 
@@ -708,18 +750,20 @@ Scene read_paged_scene(const fs::path& index_file, std::string_view index_bytes)
   for (size_t k = 0; k < x.pages.size(); ++k) {
     std::error_code ec;
     const fs::path p = folder_of(index_file) / x.pages_dir / x.pages[k].file;
-    if (fs::file_size(p, ec) != x.pages[k].bytes || ec) read_page(x, index_file, k);  // throws, naming it
+    if (fs::file_size(p, ec) != x.pages[k].bytes || ec)
+      read_page(x, index_file, k);  // throws, naming it
   }
   s.trees.resize(x.trees_total);
   s.cover.resize(x.cover_total);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, x.pages.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+  auto read_pages = [&](const tbb::blocked_range<size_t>& r) {
     for (size_t k = r.begin(); k < r.end(); ++k) {
       Page p = read_page(x, index_file, k);
       const QuadNode& q = s.nodes[x.pages[k].node];
       std::copy(p.trees.begin(), p.trees.end(), s.trees.begin() + q.first_tree);
       std::copy(p.cover.begin(), p.cover.end(), s.cover.begin() + q.first_cover);
     }
-  });
+  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, x.pages.size(), 1), read_pages);
   return s;
 }
 
@@ -728,10 +772,12 @@ Scene read_paged_scene(const fs::path& index_file, std::string_view index_bytes)
 void remove_pages_folders(const fs::path& dir, const std::string& keep) {
   std::error_code ec;
   std::vector<fs::path> doomed;
-  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
+       it.increment(ec)) {
     const std::string n = it->path().filename().string();
     if (n == keep || !it->is_directory(ec)) continue;
-    if (n.rfind(dataset::kScenePagesPrefix, 0) == 0 || n.rfind(dataset::kScenePagesTempPrefix, 0) == 0)
+    if (n.rfind(dataset::kScenePagesPrefix, 0) == 0 ||
+        n.rfind(dataset::kScenePagesTempPrefix, 0) == 0)
       doomed.push_back(it->path());
   }
   for (const auto& d : doomed) fs::remove_all(d, ec);  // best effort: an orphan costs only space
@@ -740,7 +786,8 @@ void remove_pages_folders(const fs::path& dir, const std::string& keep) {
 void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSceneOptions& o) {
   validate(s, "scene being written");
   if (!(o.page_width > 0) || !std::isfinite(o.page_width))
-    throw InputError(SourceLoc{"quadtree.page_width"}, "page width must be positive, not " + format_double(o.page_width));
+    throw InputError(SourceLoc{"quadtree.page_width"},
+                     "page width must be positive, not " + format_double(o.page_width));
   const fs::path dir = folder_of(index_file);
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -763,7 +810,8 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
     SYLVA_CHECK_EQ(stamps.lods[m].size(), s.models[m].lods.size());
     x.lod_bytes.emplace_back();
     x.lod_hashes.emplace_back();
-    for (const FileStamp& f : stamps.lods[m]) x.lod_bytes.back().push_back(f.bytes), x.lod_hashes.back().push_back(f.hash);
+    for (const FileStamp& f : stamps.lods[m])
+      x.lod_bytes.back().push_back(f.bytes), x.lod_hashes.back().push_back(f.hash);
   }
   for (const FileStamp& f : stamps.tiles) x.tile_hashes.push_back(f.hash);
   x.ground_side = g.side;
@@ -777,7 +825,7 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
     throw IoError("cannot create the pages folder '" + temp.path.string() + "': " + ec.message());
   const uint32_t first = static_cast<uint32_t>(Scene::node_count(x.page_level - 1));
   x.pages.resize(size_t{1} << (2 * x.page_level));
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, x.pages.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+  auto write_pages = [&](const tbb::blocked_range<size_t>& r) {
     for (size_t k = r.begin(); k < r.end(); ++k) {
       const uint32_t node = first + static_cast<uint32_t>(k);
       const std::string bytes = encode_page(s, node);
@@ -785,7 +833,8 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
       p = {node, page_file_name(node), bytes.size(), hash64(bytes)};
       write_whole_file(temp.path / p.file, bytes);
     }
-  });
+  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, x.pages.size(), 1), write_pages);
   // ---- the folder's content name: a hash of every page's checksum, in page order
   std::string sums;
   for (const PageRef& p : x.pages) sums.append(reinterpret_cast<const char*>(&p.checksum), 8);
@@ -799,14 +848,20 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
     if (!intact) {
       TempDir aside{temp_pages_dir(dir)};
       fs::rename(final_dir, aside.path, ec);
-      if (ec) throw IoError("cannot move the damaged pages folder '" + final_dir.string() + "' aside: " + ec.message());
+      if (ec)
+        throw IoError("cannot move the damaged pages folder '" + final_dir.string() +
+                      "' aside: " + ec.message());
       fs::rename(temp.path, final_dir, ec);
-      if (ec) throw IoError("cannot rename '" + temp.path.string() + "' to '" + final_dir.string() + "': " + ec.message());
+      if (ec)
+        throw IoError("cannot rename '" + temp.path.string() + "' to '" + final_dir.string() +
+                      "': " + ec.message());
       temp.path.clear();
     }
   } else {
     fs::rename(temp.path, final_dir, ec);
-    if (ec) throw IoError("cannot rename '" + temp.path.string() + "' to '" + final_dir.string() + "': " + ec.message());
+    if (ec)
+      throw IoError("cannot rename '" + temp.path.string() + "' to '" + final_dir.string() +
+                    "': " + ec.message());
     temp.path.clear();
   }
   // ---- then the index, atomically; only now may older pages go
@@ -819,7 +874,8 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
 std::string paged_summary(const SceneIndex& x, const fs::path& index_file) {
   std::error_code ec;
   const uint64_t index_bytes = fs::file_size(index_file, ec);
-  if (!x.paged) return "single-file scene (version 1 or text): " + std::to_string(index_bytes) + " bytes\n";
+  if (!x.paged)
+    return "single-file scene (version 1 or text): " + std::to_string(index_bytes) + " bytes\n";
   uint64_t pages_bytes = 0, cover_bytes = 0, compact = 0;
   for (size_t k = 0; k < x.pages.size(); ++k) {
     read_page(x, index_file, k);  // checks it
@@ -836,9 +892,10 @@ std::string paged_summary(const SceneIndex& x, const fs::path& index_file) {
                 "paged scene (version 2): page level %d (node width %s m), %zu pages in %s/\n"
                 "index: %llu bytes (ground grid %d x %d); pages: %llu bytes, %llu of them compact\n"
                 "ground cover on disk: %llu bytes, %.2f bytes per instance\n",
-                x.page_level, format_double(x.scene.node_width(x.page_level)).c_str(), x.pages.size(),
-                x.pages_dir.c_str(), static_cast<unsigned long long>(index_bytes), x.ground_side, x.ground_side,
-                static_cast<unsigned long long>(pages_bytes), static_cast<unsigned long long>(compact),
+                x.page_level, format_double(x.scene.node_width(x.page_level)).c_str(),
+                x.pages.size(), x.pages_dir.c_str(), static_cast<unsigned long long>(index_bytes),
+                x.ground_side, x.ground_side, static_cast<unsigned long long>(pages_bytes),
+                static_cast<unsigned long long>(compact),
                 static_cast<unsigned long long>(cover_bytes),
                 x.cover_total ? double(cover_bytes) / double(x.cover_total) : 0.0);
   return line;

@@ -49,27 +49,31 @@ inline constexpr uint32_t kPageVersion = kPageVersion1;
 
 struct PageRef {
   uint32_t node = 0;
-  std::string file;        // page file name inside pages_dir ("L4_3_11.sylvapage"); "" for v1
-  uint64_t bytes = 0;      // its size
-  uint64_t checksum = 0;   // XXH3-64 of its bytes
+  std::string file;       // page file name inside pages_dir ("L4_3_11.sylvapage"); "" for v1
+  uint64_t bytes = 0;     // its size
+  uint64_t checksum = 0;  // XXH3-64 of its bytes
   bool operator==(const PageRef&) const = default;
 };
 
 struct SceneIndex {
-  Scene scene;            // width, depth, models, nodes; trees/cover EMPTY for v2; for a v1 file: the whole scene
-  bool paged = false;     // false for a v1 file
+  // width, depth, models, nodes; trees/cover EMPTY for v2; for a v1 file: the whole scene
+  Scene scene;
+  bool paged = false;  // false for a v1 file
   int page_level = 0;
   std::string pages_dir;  // relative to the index's folder ("pages-0123abcd...")
-  std::vector<PageRef> pages;           // v2: one per node of page_level, node order; v1: one entry for node 0 with file ""
+  // v2: one per node of page_level, node order; v1: one entry for node 0 with file ""
+  std::vector<PageRef> pages;
   std::vector<std::vector<uint64_t>> lod_hashes;  // per model, per LOD (v2; empty for v1)
-  std::vector<std::vector<uint64_t>> lod_bytes;   // per model, per LOD: file sizes (v2; empty for v1)
-  std::vector<uint64_t> tile_hashes;    // per node (v2; 0 where no tile / v1)
-  int ground_side = 0; std::vector<float> ground; // n×n heights (v2); 0 / empty for v1
+  std::vector<std::vector<uint64_t>> lod_bytes;   // per model, per LOD: sizes (v2; empty for v1)
+  std::vector<uint64_t> tile_hashes;              // per node (v2; 0 where no tile / v1)
+  int ground_side = 0;                            // n (v2; 0 when none, and for v1)
+  std::vector<float> ground;                      // n×n heights, m (v2); empty for v1
   uint64_t trees_total = 0, cover_total = 0;
-  uint64_t checksum = 0;  // XXH3-64 of the index file's bytes (covers pages' and meshes' hashes): a content id
+  // XXH3-64 of the index file's bytes (covers pages' and meshes' hashes): a content id
+  uint64_t checksum = 0;
   // The page holding the instances of `node` when node's level >= page_level, else every
   // page below it, in Z-order (so their instances, concatenated, are the node's ranges).
-  std::vector<uint32_t> pages_of_node(uint32_t node) const;   // indices into pages
+  std::vector<uint32_t> pages_of_node(uint32_t node) const;  // indices into pages
 };
 
 struct Page {
@@ -102,8 +106,8 @@ GroundGrid ground_grid(const terrain::Heightfield& heightmap);
 // Stamps (size, XXH3-64) of every LOD file and node tile of `scene`, relative to
 // `scene_dir`, hashed in parallel. A missing file: {0, 0}, or IoError naming it when
 // `require`.
-void stamp_files(const Scene& scene, const std::filesystem::path& scene_dir, PagedSceneOptions& options,
-                 bool require);
+void stamp_files(const Scene& scene, const std::filesystem::path& scene_dir,
+                 PagedSceneOptions& options, bool require);
 // The version-2 write (write_scene_file's kBinary): pages (in parallel; the bytes do not
 // depend on the thread count) into a fresh content-named folder, the index atomically,
 // then older pages folders removed. IoError on failure; nothing partial is left visible.

@@ -3,15 +3,14 @@
 // pages of a node, v1 files and unknown versions, damaged pages refused naming the page
 // file, thread-count independence and the atomic rewrite.
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <map>
-
 #include <glm/gtc/quaternion.hpp>
-#include <tbb/task_arena.h>
+#include <map>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -34,22 +33,38 @@ Scene forest(int depth, int trees, int cover, double width = 64, uint64_t seed =
   Scene s;
   s.width = width;
   s.depth = depth;
-  s.models = {{ModelKind::kTree, "oak/s0_v0", "oak", 0, 0, {"../mesh/oak/s0_v0_lod0.glb", "../mesh/oak/s0_v0_lod1.glb"}},
-              {ModelKind::kGroundCover, "grass", "billboard", -1, -1, {"../terrain/ground_cover/grass_lod0.glb"}},
-              {ModelKind::kGroundCover, "fern1", "billboard", -1, -1, {"../terrain/ground_cover/fern1_lod0.glb"}}};
+  s.models = {{ModelKind::kTree,
+               "oak/s0_v0",
+               "oak",
+               0,
+               0,
+               {"../mesh/oak/s0_v0_lod0.glb", "../mesh/oak/s0_v0_lod1.glb"}},
+              {ModelKind::kGroundCover,
+               "grass",
+               "billboard",
+               -1,
+               -1,
+               {"../terrain/ground_cover/grass_lod0.glb"}},
+              {ModelKind::kGroundCover,
+               "fern1",
+               "billboard",
+               -1,
+               -1,
+               {"../terrain/ground_cover/fern1_lod0.glb"}}};
   s.nodes.resize(static_cast<size_t>(Scene::node_count(depth)));
   for (int64_t k = 0; k < Scene::node_count(depth); ++k) {
     int l, i, j;
     Scene::key(k, l, i, j);
-    s.nodes[static_cast<size_t>(k)].tile = "../terrain/tiles/L" + std::to_string(l) + "_" + std::to_string(i) + "_" +
-                                           std::to_string(j) + ".glb";
+    s.nodes[static_cast<size_t>(k)].tile = "../terrain/tiles/L" + std::to_string(l) + "_" +
+                                           std::to_string(i) + "_" + std::to_string(j) + ".glb";
   }
   RandomStream rng(seed, {3});
   std::vector<Aabb> tb, cb;
   for (int t = 0; t < trees; ++t) {
     TreeInstance ti;
     ti.plant_id = static_cast<uint32_t>(t);
-    ti.position = {rng.uniform(-width / 2, width / 2), rng.uniform(-2, 2), rng.uniform(-width / 2, width / 2)};
+    ti.position = {rng.uniform(-width / 2, width / 2), rng.uniform(-2, 2),
+                   rng.uniform(-width / 2, width / 2)};
     ti.rotation = glm::angleAxis(rng.uniform(0, 6.28), glm::dvec3(0, 1, 0));
     ti.scale = rng.uniform(0.7, 1.1);
     ti.height = 9.25f;
@@ -66,8 +81,9 @@ Scene forest(int depth, int trees, int cover, double width = 64, uint64_t seed =
     if (c % 97 == 0) id += 3;  // an excluded instance leaves its id unused
     const double x = rng.uniform(-width / 2, width / 2), z = rng.uniform(-width / 2, width / 2);
     ci.position = {float(x), float(0.05 * x + 0.3 * std::sin(z) + 0.02), float(z)};
-    const glm::dquat q = glm::normalize(glm::angleAxis(rng.uniform(0, 0.3), glm::dvec3(std::cos(c), 0, std::sin(c))) *
-                                        glm::angleAxis(rng.uniform(0, 6.283), glm::dvec3(0, 1, 0)));
+    const glm::dquat q = glm::normalize(
+        glm::angleAxis(rng.uniform(0, 0.3), glm::dvec3(std::cos(c), 0, std::sin(c))) *
+        glm::angleAxis(rng.uniform(0, 6.283), glm::dvec3(0, 1, 0)));
     ci.rotation = {float(q.x), float(q.y), float(q.z), float(q.w)};
     ci.scale = glm::vec3(float(rng.uniform(0.6, 1.4)));
     Aabb b;
@@ -128,18 +144,19 @@ void expect_page_error(const Dataset& d, size_t k, const std::string& what) {
 }
 
 bool same_bits(const std::vector<CoverInstance>& a, const std::vector<CoverInstance>& b) {
-  return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(CoverInstance)) == 0);
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(CoverInstance)) == 0);
 }
 
 }  // namespace
 
 TEST(quadtree_paged, page_level_is_the_level_nearest_to_the_page_width) {
-  EXPECT_EQ(page_level_for(100, 4, 64), 1);     // 100, 50, 25, …: 50 m
-  EXPECT_EQ(page_level_for(1000, 6, 64), 4);    // 62.5 m
-  EXPECT_EQ(page_level_for(10000, 8, 64), 7);   // 78.125 m (39.06 m is farther)
-  EXPECT_EQ(page_level_for(128, 3, 48), 2);     // 64 and 32 m tie: the finer
-  EXPECT_EQ(page_level_for(64, 2, 1000), 0);    // at least the root
-  EXPECT_EQ(page_level_for(64, 2, 0.01), 2);    // at most the leaves
+  EXPECT_EQ(page_level_for(100, 4, 64), 1);    // 100, 50, 25, …: 50 m
+  EXPECT_EQ(page_level_for(1000, 6, 64), 4);   // 62.5 m
+  EXPECT_EQ(page_level_for(10000, 8, 64), 7);  // 78.125 m (39.06 m is farther)
+  EXPECT_EQ(page_level_for(128, 3, 48), 2);    // 64 and 32 m tie: the finer
+  EXPECT_EQ(page_level_for(64, 2, 1000), 0);   // at least the root
+  EXPECT_EQ(page_level_for(64, 2, 0.01), 2);   // at most the leaves
 }
 
 TEST(quadtree_paged, round_trip_is_exact_after_quantise_cover_and_every_page_is_compact) {
@@ -205,10 +222,13 @@ TEST(quadtree_paged, quantisation_error_is_bounded_per_field_and_idempotent) {
       EXPECT_EQ(a.id, b.id);
       for (int k = 0; k < 3; ++k) {
         // The page's extent / 65534 on each axis (a 250 m page: 3.8 mm; its slope: finer).
-        EXPECT_LE(std::abs(double(a.position[k]) - b.position[k]), (hi[k] - lo[k]) / 65534) << c << " " << k;
-        EXPECT_LE(std::abs(double(a.scale[k]) - b.scale[k]), std::abs(a.scale[k]) * std::ldexp(1.0, -11));
+        EXPECT_LE(std::abs(double(a.position[k]) - b.position[k]), (hi[k] - lo[k]) / 65534)
+            << c << " " << k;
+        EXPECT_LE(std::abs(double(a.scale[k]) - b.scale[k]),
+                  std::abs(a.scale[k]) * std::ldexp(1.0, -11));
       }
-      for (int k = 0; k < 4; ++k) EXPECT_LE(std::abs(double(a.rotation[k]) - b.rotation[k]), 1.0 / 65534 + 1e-7);
+      for (int k = 0; k < 4; ++k)
+        EXPECT_LE(std::abs(double(a.rotation[k]) - b.rotation[k]), 1.0 / 65534 + 1e-7);
     }
   }
   Scene again = q;
@@ -224,7 +244,8 @@ TEST(quadtree_paged, identical_instances_decode_from_a_tiny_page) {
   // Every byte column constant: the vertex codec's best case, which the decoder's
   // plausibility bound must still accept.
   Scene s = forest(1, 0, 0);
-  s.cover.assign(20000, CoverInstance{1, 5, glm::vec3(1.5f, 0.25f, -3.0f), glm::vec4(0, 0, 0, 1), glm::vec3(1)});
+  s.cover.assign(20000, CoverInstance{1, 5, glm::vec3(1.5f, 0.25f, -3.0f), glm::vec4(0, 0, 0, 1),
+                                      glm::vec3(1)});
   for (auto& c : s.cover) c.id = 7;  // the id delta is then −1 each time: also constant
   std::vector<Aabb> tb, cb(s.cover.size());
   for (auto& b : cb) b.extend(glm::dvec3(1.5, 0.25, -3));
@@ -257,7 +278,8 @@ TEST(quadtree_paged, pages_of_a_node_cover_exactly_its_instance_ranges) {
       EXPECT_LE(q.first_cover + q.cover_count, p.first_cover + p.cover_count);
       // The node's instances are that slice of the page.
       for (uint32_t c = 0; c < q.cover_count; ++c)
-        ASSERT_EQ(pages[ks[0]].cover[q.first_cover - p.first_cover + c].id, s.cover[q.first_cover + c].id);
+        ASSERT_EQ(pages[ks[0]].cover[q.first_cover - p.first_cover + c].id,
+                  s.cover[q.first_cover + c].id);
     } else {
       ASSERT_EQ(ks.size(), size_t{1} << (2 * (x.page_level - l))) << n;
       // Concatenated in the order given, the pages are exactly the node's ranges.
@@ -267,9 +289,11 @@ TEST(quadtree_paged, pages_of_a_node_cover_exactly_its_instance_ranges) {
         trees.insert(trees.end(), pages[k].trees.begin(), pages[k].trees.end());
         cover.insert(cover.end(), pages[k].cover.begin(), pages[k].cover.end());
       }
-      EXPECT_EQ(trees, std::vector<TreeInstance>(s.trees.begin() + q.first_tree, s.trees.begin() + q.first_tree + q.tree_count));
-      EXPECT_TRUE(same_bits(cover, std::vector<CoverInstance>(s.cover.begin() + q.first_cover,
-                                                              s.cover.begin() + q.first_cover + q.cover_count)));
+      EXPECT_EQ(trees, std::vector<TreeInstance>(s.trees.begin() + q.first_tree,
+                                                 s.trees.begin() + q.first_tree + q.tree_count));
+      EXPECT_TRUE(same_bits(
+          cover, std::vector<CoverInstance>(s.cover.begin() + q.first_cover,
+                                            s.cover.begin() + q.first_cover + q.cover_count)));
     }
   }
 }
@@ -374,7 +398,8 @@ TEST(quadtree_paged, every_truncated_or_corrupted_page_is_an_input_error_of_the_
     return encode_page(q, 0);
   }();
   for (const std::string& page : {compact_bytes, encode_page(s, 0)}) {
-    for (size_t n = 0; n < page.size(); ++n) EXPECT_THROW(decode_page(page.substr(0, n), "cut"), InputError) << n;
+    for (size_t n = 0; n < page.size(); ++n)
+      EXPECT_THROW(decode_page(page.substr(0, n), "cut"), InputError) << n;
     for (size_t k = 0; k < page.size(); ++k) {
       std::string bad = page;
       bad[k] = static_cast<char>(bad[k] ^ 0x5a);
@@ -388,7 +413,8 @@ TEST(quadtree_paged, index_naming_pages_outside_the_scene_folder_is_refused) {
   Scene s = forest(1, 2, 20);
   write_scene_file(d.index(), s, SceneFormat::kBinary, options(32));
   SceneIndex x = decode_scene_index(read_file(d.index()), "i");
-  for (const char* dir : {"..", "../quadtree", "/tmp", "pages-0123", "pages-0123456789ABCDEF", ""}) {
+  for (const char* dir :
+       {"..", "../quadtree", "/tmp", "pages-0123", "pages-0123456789ABCDEF", ""}) {
     SceneIndex bad = x;
     bad.pages_dir = dir;
     write_file_atomic(d.index(), encode_scene_index(bad));
@@ -404,7 +430,8 @@ TEST(quadtree_paged, index_naming_pages_outside_the_scene_folder_is_refused) {
   EXPECT_THROW(read_scene_index(d.index()), InputError);
   // every truncated prefix of the index is an InputError, never a crash
   const std::string bytes = encode_scene_index(x);
-  for (size_t n = 0; n < bytes.size(); n += 7) EXPECT_THROW(decode_scene_index(bytes.substr(0, n), "cut"), InputError) << n;
+  for (size_t n = 0; n < bytes.size(); n += 7)
+    EXPECT_THROW(decode_scene_index(bytes.substr(0, n), "cut"), InputError) << n;
 }
 
 TEST(quadtree_paged, bytes_do_not_depend_on_the_thread_count) {
