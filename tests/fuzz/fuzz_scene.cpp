@@ -12,6 +12,7 @@
 #include <cstring>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/hash.h"
 #include "pipeline/scene/paged.h"
 #include "pipeline/scene/scene.h"
 #include "tests/fuzz/fuzz_support.h"
@@ -21,6 +22,16 @@ namespace sc = sylva::scene;
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string_view bytes(reinterpret_cast<const char*>(data), size);
+  // Paged formats: the trailing XXH3-64 is recomputed, so that mutations reach the payload's
+  // decoder instead of stopping at the checksum (the checksum's own check is tested elsewhere).
+  std::string fixed;
+  if (size >= 20 && (bytes.substr(0, 8) == std::string_view(sc::kPageMagic, 8) ||
+                     bytes.substr(0, 8) == std::string_view(sc::kSceneMagic, 8))) {
+    fixed.assign(bytes);
+    const uint64_t h = sylva::hash64(std::string_view(fixed).substr(0, size - 8));
+    std::memcpy(fixed.data() + size - 8, &h, 8);
+    if (data[8] == sc::kSceneVersion2 || bytes.substr(0, 8) == std::string_view(sc::kPageMagic, 8)) bytes = fixed;
+  }
   if (bytes.substr(0, 8) == std::string_view(sc::kPageMagic, 8)) {
     sc::Page p;
     try {
