@@ -12,6 +12,11 @@ uniform int u_layer;
 
 void main() {
 #if (SYLVA_MATERIAL_FLAGS & 9) == 9
-  if (texture(u_albedo_maps, vec3(v_uv, float(u_layer))).a < 0.5) discard;
+  // The nearest mip level only (one bilinear lookup where trilinear filtering reads two
+  // levels): the cascades are re-rendered every frame the view moves, and llvmpipe's cost
+  // there is these lookups, one per layer of leaves over each texel.
+  vec3 uvl = vec3(v_uv, float(u_layer));
+  float level = floor(textureQueryLod(u_albedo_maps, v_uv).x + 0.5);
+  if (textureLod(u_albedo_maps, uvl, level).a < 0.5) discard;
 #endif
 }

@@ -148,8 +148,20 @@ struct RenderParams {
   double terrain_apron = 400;
   double terrain_haze = 150;  // metres past the edge over which that ground fades into the sky map
   std::string quality = "high";       // low | high: presets for the fields below that are 0
-  int shadow_map_size = 0;            // texels per side; 0 = preset (low 2048, high 4096)
-  double shadow_bias = 0.0015;        // depth bias in shadow-map depth units [0, 1]
+  int shadow_map_size = 0;            // texels per side of each cascade; 0 = preset (low 1024, high 2048)
+  double shadow_bias = 0.0015;        // depth bias, a fraction of each cascade's light-box width
+  // Cascaded shadow maps around the camera (stages/render/renderer.h): `shadow_cascades` maps
+  // of shadow_map_size² covering view depths [near, shadow_distance], split between uniform
+  // and logarithmic; beyond shadow_distance nothing is shadowed. Metres, not scene sizes: the
+  // shadow texel near the camera is the same in a 1 ha and a 100 km² forest.
+  int shadow_cascades = 0;            // 1..4; 0 = preset (low 2, high 3)
+  double shadow_distance = 0;         // metres; 0 = preset (low 120, high 200)
+  double shadow_split_lambda = 0.9;   // 0 = uniform splits, 1 = logarithmic
+  // Streaming of a paged scene (FORMATS.md "Scene"): pages and meshes are loaded when a
+  // frame's nodes or shadow casters need them and released, least recently used first,
+  // beyond these limits (never one the current frame uses).
+  int max_resident_pages = 4096;      // scene pages held in memory at once
+  double memory_budget_mb = 1536;     // MiB of pages + meshes (CPU and GPU copies) kept resident
   double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
   double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high: by the quadtree only)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
@@ -188,10 +200,30 @@ struct RenderParams {
             "(m), so that the horizon is the HDRI's; 0 = none", params::at_least(0));
     v.field("quality", quality, "preset for shadow map, LOD and cover distances",
             params::one_of({"low", "high"}));
-    v.field("shadow_map_size", shadow_map_size, "shadow map side (texels); 0 = preset",
+    v.field("shadow_map_size", shadow_map_size,
+            "side of each shadow cascade (texels); 0 = preset (low 1024, high 2048)",
             params::between(0, 16384));
-    v.field("shadow_bias", shadow_bias, "shadow depth bias (depth units)",
+    v.field("shadow_bias", shadow_bias,
+            "shadow depth bias, a fraction of each cascade's light-box width (the same number of "
+            "texels in every cascade)",
             params::between(0, 0.1));
+    v.field("shadow_cascades", shadow_cascades,
+            "cascaded shadow maps around the camera (1-4); 0 = preset (low 2, high 3)",
+            params::between(0, 4));
+    v.field("shadow_distance", shadow_distance,
+            "view distance covered by the shadow cascades (m); 0 = preset (low 120, high 200)",
+            params::at_least(0));
+    v.field("shadow_split_lambda", shadow_split_lambda,
+            "cascade split scheme: 0 uniform, 1 logarithmic (practical split scheme; 0.9: the "
+            "first cascade ends at 8 m (high) / 9 m (low), its few trees re-rendered every frame)",
+            params::between(0, 1));
+    v.field("max_resident_pages", max_resident_pages,
+            "scene pages held in memory at once (paged scenes); beyond it the least recently "
+            "used are released", params::between(1, 1 << 24));
+    v.field("memory_budget_mb", memory_budget_mb,
+            "MiB of scene pages and meshes (CPU and GPU copies) kept resident while streaming; "
+            "beyond it the least recently used are released (a frame's own needs may exceed it)",
+            params::between(64, 1 << 20));
     v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 or coarser (m); 0 = preset (low: all trees, high: 60)",
             params::at_least(0));
     v.field("far_lod_distance", far_lod_distance,

@@ -52,7 +52,7 @@ target_link_libraries(sylva_render
 # The quadtree stage's scene (pipeline/scene) → RenderScene + per-frame node selection.
 if(TARGET sylva::scene)
   target_sources(sylva_render PRIVATE scene_adapter.cpp)
-  target_link_libraries(sylva_render PRIVATE sylva::scene)
+  target_link_libraries(sylva_render PRIVATE sylva::scene TBB::tbb)
   target_compile_definitions(sylva_render PRIVATE SYLVA_HAVE_SCENE=1)
 endif()
 # pipeline/materials: the sun estimated from the HDRI (render.sun.from_hdri)

@@ -225,13 +225,27 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
   const double need = std::min(spec.edge_distance, 0.4 * std::min(hi.x - lo.x, hi.y - lo.y));
   std::optional<CameraPose> best;  // the free pose that sees the most terrain so far
   double best_ahead = -1;
+  std::vector<Trunk> near;
   for (int attempt = 0; attempt < 256; ++attempt) {
     double x = rs.uniform(x0, x1), z = rs.uniform(z0, z1);
     double h = rs.uniform(spec.height_min, std::max(spec.height_min, spec.height_max));
     double yaw = rs.uniform(0, 360);
     double pitch = rs.uniform(spec.pitch_min, std::max(spec.pitch_min, spec.pitch_max));
+    // The view test first: it needs no trunks, and a pose it would not choose need not ask a
+    // streamed scene for the trunks around it (the same choice as testing trunks first).
+    double ahead = 0;
+    if (spec.edge_distance > 0) {
+      ahead = terrain_ahead({x, z}, yaw, hfov, lo, hi);
+      if (!(ahead >= need || ahead > best_ahead)) continue;
+    }
+    const std::vector<Trunk>* trunks = &scene.trunks;
+    if (scene.trunk_query) {
+      near.clear();
+      scene.trunk_query->trunks_near(x, z, spec.trunk_clearance, near);
+      trunks = &near;
+    }
     bool free = true;
-    for (const Trunk& t : scene.trunks) {
+    for (const Trunk& t : *trunks) {
       double dx = x - t.base.x, dz = z - t.base.z, r = t.radius + spec.trunk_clearance;
       if (dx * dx + dz * dz < r * r) { free = false; break; }
     }
@@ -240,7 +254,6 @@ CameraPose random_camera(const RenderScene& scene, const RandomCameraSpec& spec,
     p.position = {x, scene.ground.at(x, z) + h, z};
     p.yaw = yaw, p.pitch = pitch, p.roll = 0, p.fov = spec.fov;
     if (spec.edge_distance <= 0) return p;
-    double ahead = terrain_ahead({x, z}, yaw, hfov, lo, hi);
     if (ahead >= need) return p;
     if (ahead > best_ahead) best = p, best_ahead = ahead;
   }

@@ -103,6 +103,24 @@ void attach_material_set(RenderScene& scene, const std::filesystem::path& materi
   std::map<std::string, int32_t> index;  // material name → layer
   scene.layers.clear();
   size_t replaced = 0, kept = 0;
+  if (scene.streamed) {
+    // Meshes arrive while frames render: every material of the set becomes a layer (in the
+    // set's name order), and each mesh takes its layers when it is loaded (layer_of_slot).
+    for (const materials::MaterialEntry& e : set.materials) {
+      index.emplace(e.name, static_cast<int32_t>(scene.layers.size()));
+      scene.layers.push_back(load_layer(e, dir));
+    }
+    scene.layer_of_slot = [set, index](const std::string& slot, const std::string& species) -> int32_t {
+      const std::string name = materials::set_material_for_slot(set, slot, species);
+      auto it = name.empty() ? index.end() : index.find(name);
+      return it == index.end() ? -1 : it->second;
+    };
+    for (RenderMesh& rm : scene.meshes) rm.layers.clear();  // re-resolved with the set
+    log::info("materials ", materials_json.string(), ": ", scene.layers.size(),
+              " materials loaded for a streamed scene");
+    scene.finalize();
+    return;
+  }
   for (RenderMesh& rm : scene.meshes) {
     rm.layers.assign(rm.mesh.primitives.size(), -1);
     for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {

@@ -66,65 +66,17 @@ void upload_layer(GLuint array, int layer, TextureImage img, bool preserve_cover
 
 // ---- GpuScene -----------------------------------------------------------------------
 
-GpuScene::GpuScene(const RenderScene& scene, bool trilinear) {
-  instance_capacity_ = std::max<size_t>(1, scene.instance_count());
+GpuScene::GpuScene(const RenderScene& scene, bool trilinear, Visibility* source)
+    : scene_(scene), source_(source) {
+  // Mutable storage: a frame with more instances than any before re-specifies it under the
+  // same name, which every VAO's binding keeps.
   instances_ = make_buffer();
-  glNamedBufferStorage(instances_.get(), static_cast<GLsizeiptr>(instance_capacity_ * sizeof(InstanceRecord)),
-                       nullptr, GL_DYNAMIC_STORAGE_BIT);
-
-  std::vector<Vertex> vertices;
-  std::vector<uint32_t> indices;
-  for (const RenderMesh& rm : scene.meshes) {
-    GpuMesh gm;
-    vertices.clear(), indices.clear();
-    for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
-      const MeshPrimitive& p = rm.mesh.primitives[pi];
-      Primitive prim;
-      prim.first_index = static_cast<uint32_t>(indices.size());
-      prim.index_count = static_cast<uint32_t>(p.indices.size());
-      prim.base_vertex = static_cast<int32_t>(vertices.size());
-      prim.material = rm.materials.at(pi);
-      for (size_t i = 0; i < p.positions.size(); ++i) {
-        Vertex v;
-        v.position = p.positions[i];
-        v.normal = p.normals.empty() ? glm::vec3(0, 1, 0) : p.normals[i];
-        v.tangent = p.tangents.size() == p.positions.size() ? p.tangents[i] : fallback_tangent(v.normal);
-        v.uv = p.uvs.size() == p.positions.size() ? p.uvs[i] : glm::vec2(0);
-        vertices.push_back(v);
-      }
-      indices.insert(indices.end(), p.indices.begin(), p.indices.end());
-      gm.primitives.push_back(prim);
-    }
-    gm.vao = make_vertex_array();
-    gm.vertices = make_buffer();
-    gm.indices = make_buffer();
-    glNamedBufferStorage(gm.vertices.get(), static_cast<GLsizeiptr>(std::max<size_t>(1, vertices.size()) * sizeof(Vertex)),
-                         vertices.empty() ? nullptr : vertices.data(), 0);
-    glNamedBufferStorage(gm.indices.get(), static_cast<GLsizeiptr>(std::max<size_t>(1, indices.size()) * sizeof(uint32_t)),
-                         indices.empty() ? nullptr : indices.data(), 0);
-    GLuint vao = gm.vao.get();
-    glVertexArrayVertexBuffer(vao, 0, gm.vertices.get(), 0, sizeof(Vertex));
-    glVertexArrayElementBuffer(vao, gm.indices.get());
-    const GLuint offsets[4] = {offsetof(Vertex, position), offsetof(Vertex, normal),
-                               offsetof(Vertex, tangent), offsetof(Vertex, uv)};
-    const GLint sizes[4] = {3, 3, 4, 2};
-    for (GLuint a = 0; a < 4; ++a) {
-      glEnableVertexArrayAttrib(vao, a);
-      glVertexArrayAttribFormat(vao, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
-      glVertexArrayAttribBinding(vao, a, 0);
-    }
-    glVertexArrayVertexBuffer(vao, 1, instances_.get(), 0, sizeof(InstanceRecord));
-    glVertexArrayBindingDivisor(vao, 1, 1);
-    for (GLuint c = 0; c < 4; ++c) {
-      glEnableVertexArrayAttrib(vao, 4 + c);
-      glVertexArrayAttribFormat(vao, 4 + c, 4, GL_FLOAT, GL_FALSE, c * 16);
-      glVertexArrayAttribBinding(vao, 4 + c, 1);
-    }
-    glEnableVertexArrayAttrib(vao, 8);
-    glVertexArrayAttribIFormat(vao, 8, 1, GL_UNSIGNED_INT, offsetof(InstanceRecord, id));
-    glVertexArrayAttribBinding(vao, 8, 1);
-    meshes_.push_back(std::move(gm));
-  }
+  reserve_instances(std::max<size_t>(1, std::min<size_t>(scene.instance_count(), size_t{1} << 16)));
+  meshes_.resize(scene.meshes.size());
+  last_used_.assign(scene.meshes.size(), 0);
+  // a scene held whole in memory is uploaded now, as before streaming: frames do not pay it
+  if (!scene.streamed)
+    for (uint32_t m = 0; m < scene.meshes.size(); ++m) upload_mesh(m, scene.meshes[m]);
 
   // material textures: the built-in layers, then the material set's
   const int layer_count = kBuiltinTextureCount + static_cast<int>(scene.layers.size());
@@ -165,8 +117,102 @@ GpuScene::GpuScene(const RenderScene& scene, bool trilinear) {
   check_gl("scene upload");
 }
 
+void GpuScene::reserve_instances(size_t count) {
+  if (count <= instance_capacity_) return;
+  // grow by half again, so that a camera path's slowly rising counts re-specify rarely
+  instance_capacity_ = std::max(count, instance_capacity_ + instance_capacity_ / 2);
+  glNamedBufferData(instances_.get(), static_cast<GLsizeiptr>(instance_capacity_ * sizeof(InstanceRecord)),
+                    nullptr, GL_DYNAMIC_DRAW);
+}
+
+void GpuScene::upload_mesh(uint32_t index, const RenderMesh& rm) {
+  GpuMesh& gm = meshes_.at(index);
+  std::vector<Vertex> vertices;
+  std::vector<uint32_t> indices;
+  gm.primitives.clear();
+  for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
+    const MeshPrimitive& p = rm.mesh.primitives[pi];
+    Primitive prim;
+    prim.first_index = static_cast<uint32_t>(indices.size());
+    prim.index_count = static_cast<uint32_t>(p.indices.size());
+    prim.base_vertex = static_cast<int32_t>(vertices.size());
+    prim.material = rm.materials.at(pi);
+    for (size_t i = 0; i < p.positions.size(); ++i) {
+      Vertex v;
+      v.position = p.positions[i];
+      v.normal = p.normals.empty() ? glm::vec3(0, 1, 0) : p.normals[i];
+      v.tangent = p.tangents.size() == p.positions.size() ? p.tangents[i] : fallback_tangent(v.normal);
+      v.uv = p.uvs.size() == p.positions.size() ? p.uvs[i] : glm::vec2(0);
+      vertices.push_back(v);
+    }
+    indices.insert(indices.end(), p.indices.begin(), p.indices.end());
+    gm.primitives.push_back(prim);
+  }
+  gm.vao = make_vertex_array();
+  gm.vertices = make_buffer();
+  gm.indices = make_buffer();
+  glNamedBufferStorage(gm.vertices.get(), static_cast<GLsizeiptr>(std::max<size_t>(1, vertices.size()) * sizeof(Vertex)),
+                       vertices.empty() ? nullptr : vertices.data(), 0);
+  glNamedBufferStorage(gm.indices.get(), static_cast<GLsizeiptr>(std::max<size_t>(1, indices.size()) * sizeof(uint32_t)),
+                       indices.empty() ? nullptr : indices.data(), 0);
+  GLuint vao = gm.vao.get();
+  glVertexArrayVertexBuffer(vao, 0, gm.vertices.get(), 0, sizeof(Vertex));
+  glVertexArrayElementBuffer(vao, gm.indices.get());
+  const GLuint offsets[4] = {offsetof(Vertex, position), offsetof(Vertex, normal),
+                             offsetof(Vertex, tangent), offsetof(Vertex, uv)};
+  const GLint sizes[4] = {3, 3, 4, 2};
+  for (GLuint a = 0; a < 4; ++a) {
+    glEnableVertexArrayAttrib(vao, a);
+    glVertexArrayAttribFormat(vao, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+    glVertexArrayAttribBinding(vao, a, 0);
+  }
+  glVertexArrayVertexBuffer(vao, 1, instances_.get(), 0, sizeof(InstanceRecord));
+  glVertexArrayBindingDivisor(vao, 1, 1);
+  for (GLuint c = 0; c < 4; ++c) {
+    glEnableVertexArrayAttrib(vao, 4 + c);
+    glVertexArrayAttribFormat(vao, 4 + c, 4, GL_FLOAT, GL_FALSE, c * 16);
+    glVertexArrayAttribBinding(vao, 4 + c, 1);
+  }
+  glEnableVertexArrayAttrib(vao, 8);
+  glVertexArrayAttribIFormat(vao, 8, 1, GL_UNSIGNED_INT, offsetof(InstanceRecord, id));
+  glVertexArrayAttribBinding(vao, 8, 1);
+  gm.bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
+  gm.resident = true;
+  resident_bytes_ += gm.bytes;
+}
+
+const GpuScene::GpuMesh& GpuScene::resident(uint32_t index) {
+  GpuMesh& gm = meshes_.at(index);
+  last_used_[index] = frame_;
+  if (!gm.resident) {
+    upload_mesh(index, source_ ? source_->mesh(scene_, index) : scene_.meshes.at(index));
+    if (source_) source_->uploaded(index);
+    ++uploads_;
+  }
+  return gm;
+}
+
+void GpuScene::end_frame(uint64_t budget_bytes) {
+  // Least recently used first, never one this frame drew; ties by index (deterministic).
+  if (scene_.streamed && resident_bytes_ > budget_bytes) {
+    std::vector<uint32_t> order;
+    for (uint32_t m = 0; m < meshes_.size(); ++m)
+      if (meshes_[m].resident && last_used_[m] != frame_) order.push_back(m);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](uint32_t a, uint32_t b) { return last_used_[a] < last_used_[b]; });
+    for (uint32_t m : order) {
+      if (resident_bytes_ <= budget_bytes) break;
+      GpuMesh& gm = meshes_[m];
+      resident_bytes_ -= gm.bytes;
+      gm = GpuMesh{};
+      ++evictions_;
+    }
+  }
+  ++frame_;
+}
+
 void GpuScene::upload_instances(const DrawList& list) {
-  SYLVA_CHECK_LE(list.instances.size(), instance_capacity_);
+  reserve_instances(list.instances.size());
   if (!list.instances.empty())
     glNamedBufferSubData(instances_.get(), 0,
                          static_cast<GLsizeiptr>(list.instances.size() * sizeof(InstanceRecord)),
@@ -182,6 +228,22 @@ void GpuScene::bind_textures() const {
 
 uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int disabled,
                         bool shadow_pass, const std::function<void(GLuint program)>& begin) {
+  if (source_) {
+    // What this list draws that is not on the GPU yet, read in parallel batches and uploaded
+    // batch by batch, so that at most one batch is held twice (CPU and GPU) at a time.
+    constexpr size_t kBatch = 16;
+    std::vector<uint32_t> missing;
+    for (const DrawRange& r : list.draws)
+      if (r.count > 0 && !meshes_.at(r.mesh).resident &&
+          std::find(missing.begin(), missing.end(), r.mesh) == missing.end())
+        missing.push_back(r.mesh);
+    for (size_t first = 0; first < missing.size(); first += kBatch) {
+      const std::vector<uint32_t> batch(missing.begin() + static_cast<std::ptrdiff_t>(first),
+                                        missing.begin() + static_cast<std::ptrdiff_t>(std::min(first + kBatch, missing.size())));
+      source_->prefetch(scene_, batch);
+      for (uint32_t m : batch) resident(m);
+    }
+  }
   std::array<bool, kFlagCount> begun{};
   GLuint current = 0;
   uint64_t triangles = 0;
@@ -189,7 +251,7 @@ uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int di
   glEnable(GL_CULL_FACE);
   for (const DrawRange& r : list.draws) {
     if (r.count == 0) continue;
-    const GpuMesh& m = meshes_.at(r.mesh);
+    const GpuMesh& m = resident(r.mesh);
     glBindVertexArray(m.vao.get());
     for (const Primitive& p : m.primitives) {
       if (p.index_count == 0) continue;
@@ -279,37 +341,51 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
 // ---- shadow ---------------------------------------------------------------------------
 
 // The shadow shader reads only the alpha test (and needs a texture for it).
-ShadowPass::ShadowPass(int size)
+ShadowPass::ShadowPass(int size, int layers)
     : size_(std::max(1, size)),
       programs_("geometry.vert", "shadow.frag", kFlagAlphaTest | kFlagTextured) {
-  map_ = make_texture_2d(GL_DEPTH_COMPONENT32F, size_, size_);
+  const int n = std::max(1, layers);
+  map_ = make_texture(GL_TEXTURE_2D_ARRAY);
+  glTextureStorage3D(map_.get(), 1, GL_DEPTH_COMPONENT32F, size_, size_, n);
+  glTextureParameteri(map_.get(), GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTextureParameteri(map_.get(), GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTextureParameteri(map_.get(), GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTextureParameteri(map_.get(), GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   glTextureParameteri(map_.get(), GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
   glTextureParameteri(map_.get(), GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
-  fbo_ = make_framebuffer();
-  glNamedFramebufferTexture(fbo_.get(), GL_DEPTH_ATTACHMENT, map_.get(), 0);
-  glNamedFramebufferDrawBuffer(fbo_.get(), GL_NONE);
-  glNamedFramebufferReadBuffer(fbo_.get(), GL_NONE);
-  if (glCheckNamedFramebufferStatus(fbo_.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-    throw InternalError("the shadow-map framebuffer is incomplete");
-
-  // a map that was never rendered reads as "lit"
   const float one = 1.0f;
-  glClearNamedFramebufferfv(fbo_.get(), GL_DEPTH, 0, &one);
+  for (int layer = 0; layer < n; ++layer) {
+    Framebuffer fbo = make_framebuffer();
+    glNamedFramebufferTextureLayer(fbo.get(), GL_DEPTH_ATTACHMENT, map_.get(), 0, layer);
+    glNamedFramebufferDrawBuffer(fbo.get(), GL_NONE);
+    glNamedFramebufferReadBuffer(fbo.get(), GL_NONE);
+    if (glCheckNamedFramebufferStatus(fbo.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw InternalError("the shadow-map framebuffer is incomplete");
+    // a layer that was never rendered reads as "lit"
+    glClearNamedFramebufferfv(fbo.get(), GL_DEPTH, 0, &one);
+    fbos_.push_back(std::move(fbo));
+  }
 }
 
-uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world) {
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo_.get());
+uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world,
+                         int layer) {
+  const GLuint fbo = fbos_.at(static_cast<size_t>(layer)).get();
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, size_, size_);
   glEnable(GL_DEPTH_TEST);
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_LESS);
+  // Casters nearer the sun than the box (culled by bounding spheres, so parts of them can be)
+  // are clamped to depth 0 instead of clipped away: they still shade what lies below.
+  glEnable(GL_DEPTH_CLAMP);
   const float one = 1.0f;
-  glClearNamedFramebufferfv(fbo_.get(), GL_DEPTH, 0, &one);
+  glClearNamedFramebufferfv(fbo, GL_DEPTH, 0, &one);
   scene.bind_textures();
   scene.upload_instances(casters);
   uint64_t tris = scene.draw(casters, programs_, 0, true, [&](GLuint program) {
     set_uniform(program, "u_clip_from_world", light_from_world);
   });
+  glDisable(GL_DEPTH_CLAMP);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   check_gl("shadow pass");
   return tris;
@@ -416,6 +492,33 @@ LightingPass::LightingPass(int width, int height) {
   program_ = make_program("fullscreen.vert", "lighting.frag");
 }
 
+namespace {
+// Per cascade: the light matrix and (far view depth, world texel, depth bias in the cascade's
+// depth units, 0). The bias is shadow_bias of the light box's width (its texel times the map
+// size), so it is the same number of texels in every cascade.
+void set_shadow_uniforms(GLuint p, const LightingInputs& in, const RenderSettings& s) {
+  const int n = static_cast<int>(std::min<size_t>(in.cascades.size(), kMaxShadowCascades));
+  glm::mat4 light[kMaxShadowCascades];
+  glm::vec4 params[kMaxShadowCascades];
+  for (int c = 0; c < kMaxShadowCascades; ++c) {
+    light[c] = glm::mat4(1), params[c] = glm::vec4(0);
+    if (c >= n) continue;
+    const ShadowCascade& sc = in.cascades[static_cast<size_t>(c)];
+    light[c] = glm::mat4(sc.light_from_world);
+    params[c] = glm::vec4(static_cast<float>(sc.far), static_cast<float>(sc.texel),
+                          static_cast<float>(s.shadow_bias * 2 * sc.radius / sc.depth_range), 0.0f);
+  }
+  set_uniform(p, "u_cascades", n);
+  glProgramUniformMatrix4fv(p, glGetUniformLocation(p, "u_light_from_world"), kMaxShadowCascades,
+                            GL_FALSE, &light[0][0][0]);
+  glProgramUniform4fv(p, glGetUniformLocation(p, "u_cascade"), kMaxShadowCascades, &params[0][0]);
+  set_uniform(p, "u_view_forward", in.view_forward);
+  set_uniform(p, "u_near", static_cast<float>(n > 0 ? in.cascades[0].near : 0.0));
+  set_uniform(p, "u_shadow_distance", in.shadow_distance);
+  set_uniform(p, "u_shadow_texel", 1.0f / static_cast<float>(in.shadow_size));
+}
+}  // namespace
+
 void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderSettings& s,
                        GLuint empty_vao) {
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_.get());
@@ -425,18 +528,15 @@ void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderS
   GLuint p = program_.get();
   glUseProgram(p);
   set_uniform(p, "u_world_from_clip", in.world_from_clip);
-  set_uniform(p, "u_light_from_world", in.light_from_world);
   set_uniform(p, "u_eye", in.eye);
   set_uniform(p, "u_sun_direction", glm::vec3(glm::normalize(s.sun_direction)));
   set_uniform(p, "u_sun_colour", glm::vec3(s.sun_colour));
   set_uniform(p, "u_ambient", static_cast<float>(s.ambient));
   set_uniform(p, "u_specular_power", static_cast<float>(s.specular_power));
-  set_uniform(p, "u_shadow_bias", static_cast<float>(s.shadow_bias));
-  set_uniform(p, "u_shadow_texel", 1.0f / static_cast<float>(in.shadow_size));
+  set_shadow_uniforms(p, in, s);
   set_uniform(p, "u_sky_strength", static_cast<float>(s.sky_strength));
   set_uniform(p, "u_terrain_edge", in.terrain_edge);
   set_uniform(p, "u_terrain_haze", static_cast<float>(s.terrain_haze));
-  set_uniform(p, "u_shadows", s.shadow_map_size > 0 ? 1 : 0);
   set_uniform(p, "u_ssao", in.ao != 0 ? 1 : 0);
   // Habel et al.'s normalisation sqrt(3 / (2 pi)) (the reference omits it)
   const double translucency = s.translucency ? s.translucency_factor * std::sqrt(3.0 / (2.0 * 3.14159265358979323846)) : 0.0;

@@ -71,8 +71,10 @@ class MaterialPrograms {
 class GpuScene {
  public:
   // `trilinear`: material textures filter between mip levels (else bilinear on the nearest).
-  GpuScene(const RenderScene& scene, bool trilinear);
-  // Uploads `list.instances` into the instance buffer (capacity: every instance once).
+  // A scene held whole in memory is uploaded here; a streamed scene's meshes are uploaded
+  // when a draw first needs them, from `source` (Visibility::mesh; null: scene.meshes).
+  GpuScene(const RenderScene& scene, bool trilinear, Visibility* source = nullptr);
+  // Uploads `list.instances` into the instance buffer (grown when a list is larger).
   void upload_instances(const DrawList& list);
   // Draws every range of `list`, each primitive with the variant of `programs` for its
   // material's flags (minus `disabled`), setting its material uniforms. `begin` is called
@@ -81,6 +83,12 @@ class GpuScene {
   uint64_t draw(const DrawList& list, MaterialPrograms& programs, int disabled, bool shadow_pass,
                 const std::function<void(GLuint program)>& begin);
   void bind_textures() const;
+  // After a frame: a streamed scene releases the GPU copies of meshes this frame did not
+  // draw, least recently used first, until the resident ones fit `budget_bytes`.
+  void end_frame(uint64_t budget_bytes);
+  uint64_t resident_bytes() const { return resident_bytes_; }
+  uint64_t uploads() const { return uploads_; }
+  uint64_t evictions() const { return evictions_; }
 
  private:
   struct Primitive {
@@ -92,8 +100,17 @@ class GpuScene {
     VertexArray vao;
     Buffer vertices, indices;
     std::vector<Primitive> primitives;
+    uint64_t bytes = 0;
+    bool resident = false;
   };
+  void reserve_instances(size_t count);
+  void upload_mesh(uint32_t index, const RenderMesh& mesh);
+  const GpuMesh& resident(uint32_t index);  // uploads on first use
+  const RenderScene& scene_;
+  Visibility* source_;
   std::vector<GpuMesh> meshes_;
+  std::vector<uint64_t> last_used_;  // frame number of the last draw of each mesh
+  uint64_t frame_ = 1, resident_bytes_ = 0, uploads_ = 0, evictions_ = 0;
   Buffer instances_;
   size_t instance_capacity_ = 0;
   Texture albedo_maps_, normal_maps_, translucency_maps_, hl2_maps_;
@@ -106,18 +123,22 @@ struct GBuffer {
   GBuffer(int w, int h);
 };
 
+// The shadow cascades: one layer of size² depth texels per cascade (a 2D array texture,
+// compared LEQUAL, so a sampler2DArrayShadow reads 1 where lit).
 class ShadowPass {
  public:
-  explicit ShadowPass(int size);
-  // Renders `casters` with light matrix `light_from_world`; returns triangles drawn.
-  uint64_t run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world);
+  ShadowPass(int size, int layers);
+  // Renders `casters` into `layer` with light matrix `light_from_world` (ShadowCascade: depth
+  // 0 towards the sun, ZERO_TO_ONE); returns the triangles drawn.
+  uint64_t run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world, int layer);
   GLuint map() const { return map_.get(); }
   int size() const { return size_; }
+  int layers() const { return static_cast<int>(fbos_.size()); }
 
  private:
   int size_;
   Texture map_;
-  Framebuffer fbo_;
+  std::vector<Framebuffer> fbos_;  // one per layer
   MaterialPrograms programs_;
 };
 
@@ -146,10 +167,13 @@ class SkyCube {
 };
 
 struct LightingInputs {
-  glm::mat4 world_from_clip, light_from_world;
+  glm::mat4 world_from_clip;
   glm::vec3 eye;
-  GLuint shadow_map = 0;  // 0: no shadows
+  glm::vec3 view_forward{0, 0, -1};     // unit optical axis (world): view depth picks the cascade
+  std::vector<ShadowCascade> cascades;  // empty: no shadows
+  GLuint shadow_map = 0;                // ShadowPass::map(), a layer per cascade
   int shadow_size = 1;
+  float shadow_distance = 0;            // m of view depth; unshadowed beyond, fading before
   GLuint sky = 0;
   GLuint ao = 0;  // blurred SSAO; 0: no SSAO
   // The terrain square (min x, min z, max x, max z): ground beyond it fades into the sky map

@@ -119,7 +119,9 @@ namespace {
 std::string pixel_params_text(RenderParams p) {
   std::string text;
   for (const params::Entry& e : params::describe(p, "render")) {
+    // the streaming limits change what is resident, never what is drawn
     if (e.path == "render.frames" || e.path == "render.shot" || e.path == "render.hdri" ||
+        e.path == "render.max_resident_pages" || e.path == "render.memory_budget_mb" ||
         e.path.rfind("render.camera.", 0) == 0)
       continue;
     text += e.path + " = " + e.value + "\n";
@@ -209,7 +211,8 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     st.scene = make_gallery_scene(opt.scene.substr(8));
   } else {
 #ifdef SYLVA_HAVE_SCENE
-    LoadedScene ls = load_scene_file(opt.scene, st.loaded.recipe.quadtree, st.params().terrain_apron);
+    LoadedScene ls = load_scene_file(opt.scene, st.loaded.recipe.quadtree, st.params().terrain_apron,
+                                     StreamLimits{st.params().max_resident_pages});
     st.scene = std::move(ls.scene);
     visibility = std::move(ls.visibility);
 #else
@@ -278,6 +281,15 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     if (preview) write_preview_png(png, image);
     double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     log::info("frame ", meta.frame, ": ", static_cast<long>(ms), " ms");
+#ifdef SYLVA_HAVE_SCENE
+    if (visibility) {
+      const StreamStats ss = stream_stats(visibility.get());
+      log::info("stream: pages ", ss.pages_resident, " resident (", ss.pages_loaded, " read, ",
+                ss.pages_evicted, " released), ", ss.resident_bytes >> 20, " MiB of pages, ",
+                renderer.gpu_resident_bytes() >> 20, " MiB of GPU meshes, ", ss.meshes_loaded,
+                " mesh files read");
+    }
+#endif
     return true;
   };
 

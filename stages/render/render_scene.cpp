@@ -93,45 +93,50 @@ template <class T> static void add_vec(Hasher& h, const std::vector<T>& v) {
   h.add(std::string_view(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T)));
 }
 
-void RenderScene::finalize() {
-  Hasher h;
-  h.add("sylva-render-scene-1");
-  for (RenderMesh& rm : meshes) {
-    rm.materials.clear();
-    glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
-    h.add(rm.mesh.name);
-    for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
-      const MeshPrimitive& p = rm.mesh.primitives[pi];
-      Material m = material_for_slot(p, rm.mesh.name);
-      m.normal_map = has_normal_map(m.texture);
-      m.translucent = m.cls == SemanticClass::kLeaves;
-      const int32_t layer = pi < rm.layers.size() ? rm.layers[pi] : -1;
-      if (layer >= 0) {
-        if (static_cast<size_t>(layer) >= layers.size())
-          throw InputError(SourceLoc{rm.mesh.name, 0, 0}, "mesh '" + rm.mesh.name + "': material layer " +
-                                                              std::to_string(layer) + " past the layer count");
-        const MaterialLayer& l = layers[static_cast<size_t>(layer)];
-        // the set's map carries the colour: the factor replaces the slot's constant albedo
-        m.layer = layer;
-        m.albedo = l.base_colour;
-        m.specular = l.specular;
-        m.alpha_mask = m.alpha_mask || l.alpha_mask;
-        m.double_sided = m.double_sided || l.double_sided;
-        m.normal_map = l.has_normal;
-        m.translucent = m.translucent || l.has_translucency;
-        h.add(l.name);
-        h.add(l.hash);
-      }
-      rm.materials.push_back(m);
-      if (!p.normals.empty() && p.normals.size() != p.positions.size())
-        throw InputError(SourceLoc{rm.mesh.name, 0, 0}, "mesh '" + rm.mesh.name +
-                                                            "': normal count differs from position count");
-      for (uint32_t i : p.indices)
-        if (i >= p.positions.size())
-          throw InputError(SourceLoc{rm.mesh.name, 0, 0},
-                           "mesh '" + rm.mesh.name + "': index " + std::to_string(i) +
-                               " past the vertex count " + std::to_string(p.positions.size()));
-      for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+void RenderScene::resolve_mesh(RenderMesh& rm, Hasher* hp) const {
+  rm.materials.clear();
+  if (layer_of_slot && rm.layers.empty()) {
+    rm.layers.assign(rm.mesh.primitives.size(), -1);
+    for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi)
+      rm.layers[pi] = layer_of_slot(rm.mesh.primitives[pi].material, rm.species);
+  }
+  Hasher scratch;
+  Hasher& h = hp ? *hp : scratch;
+  glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+  h.add(rm.mesh.name);
+  for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
+    const MeshPrimitive& p = rm.mesh.primitives[pi];
+    Material m = material_for_slot(p, rm.mesh.name);
+    m.normal_map = has_normal_map(m.texture);
+    m.translucent = m.cls == SemanticClass::kLeaves;
+    const int32_t layer = pi < rm.layers.size() ? rm.layers[pi] : -1;
+    if (layer >= 0) {
+      if (static_cast<size_t>(layer) >= layers.size())
+        throw InputError(SourceLoc{rm.mesh.name, 0, 0}, "mesh '" + rm.mesh.name + "': material layer " +
+                                                            std::to_string(layer) + " past the layer count");
+      const MaterialLayer& l = layers[static_cast<size_t>(layer)];
+      // the set's map carries the colour: the factor replaces the slot's constant albedo
+      m.layer = layer;
+      m.albedo = l.base_colour;
+      m.specular = l.specular;
+      m.alpha_mask = m.alpha_mask || l.alpha_mask;
+      m.double_sided = m.double_sided || l.double_sided;
+      m.normal_map = l.has_normal;
+      m.translucent = m.translucent || l.has_translucency;
+      h.add(l.name);
+      h.add(l.hash);
+    }
+    rm.materials.push_back(m);
+    if (!p.normals.empty() && p.normals.size() != p.positions.size())
+      throw InputError(SourceLoc{rm.mesh.name, 0, 0}, "mesh '" + rm.mesh.name +
+                                                          "': normal count differs from position count");
+    for (uint32_t i : p.indices)
+      if (i >= p.positions.size())
+        throw InputError(SourceLoc{rm.mesh.name, 0, 0},
+                         "mesh '" + rm.mesh.name + "': index " + std::to_string(i) +
+                             " past the vertex count " + std::to_string(p.positions.size()));
+    for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+    if (hp) {
       h.add(p.material);
       h.add(p.double_sided ? "2" : "1");
       h.add(p.alpha_mask ? "m" : "o");
@@ -141,8 +146,22 @@ void RenderScene::finalize() {
       add_vec(h, p.uvs);
       add_vec(h, p.indices);
     }
-    if (lo.x > hi.x) lo = hi = glm::vec3(0);
-    rm.bounds = {lo, hi};
+  }
+  if (lo.x > hi.x) lo = hi = glm::vec3(0);
+  rm.bounds = {lo, hi};
+}
+
+void RenderScene::finalize() {
+  Hasher h;
+  h.add("sylva-render-scene-1");
+  if (streamed) {
+    // the index hashes every mesh and page file; the layers are hashed here
+    h.add(source_hash);
+    for (const MaterialLayer& l : layers) h.add(l.name), h.add(l.hash);
+  }
+  for (RenderMesh& rm : meshes) {
+    if (streamed && rm.mesh.primitives.empty()) continue;  // not loaded yet
+    resolve_mesh(rm, streamed ? nullptr : &h);
   }
   glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
   for (size_t bi = 0; bi < batches.size(); ++bi) {
@@ -175,7 +194,8 @@ void RenderScene::finalize() {
     add_vec(h, b.instance_ids);
   }
   if (lo.x > hi.x) lo = hi = glm::vec3(0);
-  bounds_min = lo, bounds_max = hi;
+  // a streamed scene's box is the index's root bounds, set by its adapter
+  if (!streamed) bounds_min = lo, bounds_max = hi;
   content_hash = h.finish();
 }
 

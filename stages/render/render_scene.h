@@ -10,6 +10,7 @@
 // Thread-safety: plain data.
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -128,6 +129,9 @@ struct DrawBatch {
   std::vector<glm::mat4> world_from_object;  // one per instance
   std::vector<uint32_t> instance_ids;        // one per instance (ranges above)
   bool casts_shadow = true;
+  // Instances a streaming visibility places that are not listed here (weights of the ground
+  // cover's mean colour; not drawn from this batch).
+  uint64_t streamed_instances = 0;
   // Part of the scene box (RenderScene::bounds_*: the shadow map's fit, random cameras); the
   // terrain apron, which reaches far past the terrain, is not.
   bool in_bounds = true;
@@ -149,19 +153,40 @@ struct Heightfield {
   double at(double x, double z) const;
 };
 
+// Trunks near a point, for random cameras in a scene that is not held whole in memory (a
+// streaming visibility loads the pages around the point).
+class TrunkQuery {
+ public:
+  virtual ~TrunkQuery() = default;
+  // Appends every trunk whose base lies within `radius` (plus its own radius) of (x, z).
+  virtual void trunks_near(double x, double z, double radius, std::vector<Trunk>& out) = 0;
+};
+
 struct RenderScene {
   std::string name;
+  // Streamed (a paged scene): meshes are slots whose data a streaming Visibility loads on
+  // demand (Visibility::mesh); finalize() resolves and hashes only the meshes that hold data,
+  // and content_hash starts from `source_hash` (the scene index, which hashes every file).
+  bool streamed = false;
+  Hash128 source_hash;
+  TrunkQuery* trunk_query = nullptr;  // when set, random cameras ask it instead of `trunks`
+  // The material-set layer of a primitive slot of a mesh of `species` ("" for non-trees), or
+  // -1 (set by attach_material_set: streamed meshes are resolved when they are loaded).
+  std::function<int32_t(const std::string& slot, const std::string& species)> layer_of_slot;
   std::vector<RenderMesh> meshes;
   std::vector<DrawBatch> batches;
   std::vector<Trunk> trunks;
   std::vector<MaterialLayer> layers;       // material-set maps (attach_material_set())
   Heightfield ground;
-  glm::vec3 bounds_min{0}, bounds_max{0};  // world box of everything (finalize())
+  glm::vec3 bounds_min{0}, bounds_max{0};  // world box of everything (finalize(); streamed: the adapter)
   Hash128 content_hash;                    // of meshes, materials and instances (finalize())
 
   // Resolves materials, computes bounds and the content hash; checks every batch's
   // indices (InputError on a bad mesh index or mismatched instance arrays).
   void finalize();
+  // Materials and bounds of one mesh from its data and `layers` (InputError when a slot is
+  // unknown or an index is out of range); adds what the content hash covers to `h` if given.
+  void resolve_mesh(RenderMesh& rm, Hasher* h = nullptr) const;
   size_t instance_count() const;
 };
 

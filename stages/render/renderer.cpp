@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -28,9 +29,22 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   RenderSettings s;
   s.width = p.width, s.height = p.height;
   s.fov = p.fov, s.near = p.near, s.far = p.far;
-  s.shadow_map_size = p.shadow_map_size > 0 ? p.shadow_map_size : (high ? 4096 : 2048);
+  // per cascade, re-rendered in every frame whose view moved: llvmpipe's cost is mostly the
+  // alpha-tested leaves' fragments, a quarter per halving (BENCHMARKS.md)
+  s.shadow_map_size = p.shadow_map_size > 0 ? p.shadow_map_size : (high ? 2048 : 1024);
   s.shadow_bias = p.shadow_bias;
   s.shadow_lod = high ? 0 : 1;
+  s.shadow_cascades = p.shadow_cascades > 0 ? p.shadow_cascades : (high ? 3 : 2);
+  s.shadow_distance = p.shadow_distance > 0 ? p.shadow_distance : (high ? 200 : 120);
+  s.shadow_split_lambda = p.shadow_split_lambda;
+  if (s.shadow_cascades > kMaxShadowCascades)
+    throw InputError(SourceLoc{"render.shadow_cascades", 0, 0},
+                     "'render.shadow_cascades' (" + std::to_string(s.shadow_cascades) +
+                         ") exceeds the supported maximum of " + std::to_string(kMaxShadowCascades));
+  if (!(s.shadow_distance > p.near))
+    throw InputError(SourceLoc{"render.shadow_distance", 0, 0},
+                     "'render.shadow_distance' (" + std::to_string(s.shadow_distance) +
+                         ") must be beyond 'render.near' (" + std::to_string(p.near) + ")");
   // low = the paper's low quality: every tree drawn with its low LOD
   s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 0);
   s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
@@ -73,6 +87,7 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   s.scatter_exposure = p.scattering.exposure;
   s.scatter_max_brightness = p.scattering.max_brightness;
   s.sun_from_hdri = p.sun.from_hdri;
+  s.memory_budget_bytes = static_cast<uint64_t>(p.memory_budget_mb * 1048576.0);
   return s;
 }
 
@@ -116,6 +131,26 @@ double max_scale(const glm::mat4& m) {
 
 }  // namespace
 
+namespace scene_frustum {
+// Planes of an OpenGL-convention clip volume (-w <= x, y, z <= w), normals inwards.
+struct Planes {
+  glm::dvec4 planes[6];
+  explicit Planes(const glm::dmat4& m) {
+    auto row = [&](int r) { return glm::dvec4(m[0][r], m[1][r], m[2][r], m[3][r]); };
+    for (int k = 0; k < 3; ++k) {
+      planes[2 * k] = row(3) + row(k);
+      planes[2 * k + 1] = row(3) - row(k);
+    }
+    for (auto& p : planes) p /= glm::length(glm::dvec3(p));
+  }
+  bool sphere_visible(const glm::dvec3& c, double r) const {
+    for (const auto& p : planes)
+      if (glm::dot(glm::dvec3(p), c) + p.w < -r) return false;
+    return true;
+  }
+};
+}  // namespace scene_frustum
+
 void InstanceVisibility::select(const RenderScene& scene, const CameraView& view,
                                 const RenderSettings& s, DrawList& out) {
   out.clear();
@@ -156,16 +191,136 @@ void InstanceVisibility::select(const RenderScene& scene, const CameraView& view
   }
 }
 
-void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out) {
+void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
+                           const glm::dmat4* clip_from_world) {
   out.clear();
+  std::optional<scene_frustum::Planes> volume;
+  if (clip_from_world) volume.emplace(*clip_from_world);
   for (const DrawBatch& b : scene.batches) {
     if (!b.casts_shadow || b.instance_ids.empty()) continue;
     size_t l = std::min(static_cast<size_t>(std::max(lod, 0)), b.lods.size() - 1);
-    out.draws.push_back({b.lods[l], static_cast<uint32_t>(out.instances.size()),
-                         static_cast<uint32_t>(b.instance_ids.size())});
-    for (size_t i = 0; i < b.instance_ids.size(); ++i)
-      out.instances.push_back({b.world_from_object[i], b.instance_ids[i], {0, 0, 0}});
+    const MeshBounds& mb = scene.meshes[b.lods[0]].bounds;
+    const glm::vec3 centre = mb.centre();
+    const double radius = mb.radius();
+    const uint32_t first = static_cast<uint32_t>(out.instances.size());
+    for (size_t i = 0; i < b.instance_ids.size(); ++i) {
+      const glm::mat4& m = b.world_from_object[i];
+      if (volume && !volume->sphere_visible(glm::dvec3(m * glm::vec4(centre, 1)), radius * max_scale(m)))
+        continue;
+      out.instances.push_back({m, b.instance_ids[i], {0, 0, 0}});
+    }
+    const uint32_t count = static_cast<uint32_t>(out.instances.size()) - first;
+    if (count > 0) out.draws.push_back({b.lods[l], first, count});
   }
+}
+
+void Visibility::select_casters(const RenderScene& scene, const glm::dmat4& clip_from_world, int lod,
+                                DrawList& out) {
+  select_shadow_casters(scene, lod, out, &clip_from_world);
+}
+
+// ---- cascaded shadow maps -------------------------------------------------------------
+
+std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSettings& s,
+                                        const glm::dvec3& scene_min, const glm::dvec3& scene_max) {
+  std::vector<ShadowCascade> out;
+  const int n = s.shadow_map_size > 0 ? std::clamp(s.shadow_cascades, 0, kMaxShadowCascades) : 0;
+  if (n == 0) return out;
+  // split depths (the practical split scheme)
+  const double z0 = view.near, z_end = std::max(std::min(view.far, s.shadow_distance), z0 * 1.001);
+  const double lambda = std::clamp(s.shadow_split_lambda, 0.0, 1.0);
+  std::vector<double> split(static_cast<size_t>(n) + 1);
+  for (int i = 0; i <= n; ++i) {
+    const double t = static_cast<double>(i) / n;
+    split[i] = lambda * z0 * std::pow(z_end / z0, t) + (1 - lambda) * (z0 + (z_end - z0) * t);
+  }
+  split[0] = z0, split[n] = z_end;
+  // The frustum's corner rays: a point at depth z on a corner ray lies z·k from the axis.
+  const double tx = 1 / view.clip_from_camera[0][0], ty = 1 / view.clip_from_camera[1][1];
+  const double k2 = tx * tx + ty * ty;
+  const glm::dmat4 world_from_camera = glm::inverse(view.camera_from_world);
+  const glm::dvec3 eye(world_from_camera[3]);
+  const glm::dvec3 forward = -glm::normalize(glm::dvec3(world_from_camera[2]));
+  // light axes: fixed by the sun alone, so that the texel grid is the same in every frame
+  const glm::dvec3 d = glm::normalize(s.sun_direction);  // towards the sun
+  const glm::dvec3 up_ref = std::abs(d.y) > 0.99 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
+  const glm::dvec3 ax = glm::normalize(glm::cross(-d, up_ref)), ay = glm::cross(ax, -d);
+  // Casters lie below the scene's top: along the sun from a receiver at height y they reach
+  // (top - y) / d.y further towards it (a sun near the horizon is bounded by the scene box).
+  const double dy = std::max(d.y, 0.05);
+  // the scene box in light space
+  glm::dvec3 scene_lo(std::numeric_limits<double>::infinity()), scene_hi(-std::numeric_limits<double>::infinity());
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 corner((c & 1) ? scene_max.x : scene_min.x, (c & 2) ? scene_max.y : scene_min.y,
+                            (c & 4) ? scene_max.z : scene_min.z);
+    const glm::dvec3 l(glm::dot(corner, ax), glm::dot(corner, ay), glm::dot(corner, d));
+    scene_lo = glm::min(scene_lo, l), scene_hi = glm::max(scene_hi, l);
+  }
+  const double scene_towards_sun = scene_hi.z;
+  const double slant = glm::length(d - glm::dvec3(0, 1, 0) / dy);
+  // two texels of margin on each side: the snapped centre moves by up to half a texel, the
+  // PCF kernel reads one beyond its centre and the normal offset shifts it by 1.5
+  const double size = static_cast<double>(s.shadow_map_size);
+  const double margin = size / std::max(size - 4, 1.0);
+  const double scene_half = 0.5 * std::max(scene_hi.x - scene_lo.x, scene_hi.y - scene_lo.y) * margin;
+  // rows: x = (p·ax - cx)/r, y = (p·ay - cy)/r, depth = (z_near - p·d)/(z_near - z_far)
+  auto set_box = [&](ShadowCascade& sc, double cx, double cy, double z_near, double z_far) {
+    sc.texel = 2 * sc.radius / size;
+    sc.depth_range = z_near - z_far;
+    sc.centre = ax * cx + ay * cy + d * (0.5 * (z_near + z_far));
+    glm::dmat4 m(0.0);
+    for (int i = 0; i < 3; ++i) {
+      m[i][0] = ax[i] / sc.radius;
+      m[i][1] = ay[i] / sc.radius;
+      m[i][2] = -d[i] / sc.depth_range;
+    }
+    m[3] = glm::dvec4(-cx / sc.radius, -cy / sc.radius, z_near / sc.depth_range, 1.0);
+    sc.light_from_world = m;
+    // OpenGL clip depth: 2·depth - 1
+    glm::dmat4 gl = m;
+    for (int i = 0; i < 4; ++i) gl[i][2] = 2 * m[i][2] - (i == 3 ? 1.0 : 0.0);
+    sc.cull_from_world = gl;
+  };
+  for (int c = 0; c < n; ++c) {
+    ShadowCascade sc;
+    sc.near = split[c], sc.far = split[c + 1];
+    // the sphere also encloses the band before the slice where the previous cascade blends
+    // into this one
+    const double lo = c == 0 ? sc.near : sc.near - kCascadeBlend * (split[c] - split[c - 1]);
+    const double hi = sc.far;
+    // minimal sphere centred on the axis through the near and far rectangles' corners
+    const double zc = std::min(hi, 0.5 * (hi + lo) * (1 + k2));
+    const double fit = std::max(std::sqrt((zc - lo) * (zc - lo) + lo * lo * k2),
+                                std::sqrt((hi - zc) * (hi - zc) + hi * hi * k2));
+    sc.radius = fit * margin;
+    if (scene_half > 0 && scene_half <= sc.radius) {
+      // The whole scene fits into the sphere's box: the scene's own box instead, with finer
+      // texels and independent of the camera, so its map is rendered once (the far cascade of
+      // a small scene). Receivers below the scene (the terrain apron) keep a scene's depth.
+      sc.radius = scene_half, sc.fits_scene = true;
+      set_box(sc, 0.5 * (scene_lo.x + scene_hi.x), 0.5 * (scene_lo.y + scene_hi.y),
+              scene_hi.z + 2 * scene_half / size, scene_lo.z - 2 * scene_half);
+      out.push_back(sc);
+      continue;
+    }
+    sc.texel = 2 * sc.radius / size;
+    // snap the centre to the texel grid in light space
+    const glm::dvec3 centre = eye + forward * zc;
+    const double cx = std::round(glm::dot(centre, ax) / sc.texel) * sc.texel;
+    const double cy = std::round(glm::dot(centre, ay) / sc.texel) * sc.texel;
+    const double cz = glm::dot(centre, d);
+    const double centre_y = (ax * cx + ay * cy + d * cz).y;
+    // depth range: from the sphere's far side to the highest caster that can shade it, both
+    // quantised so that small moves keep the same box
+    const double q = sc.radius / 4;
+    const double reach = cz + (scene_max.y - centre_y) / dy + sc.radius * slant;
+    const double top = std::max(cz + sc.radius, std::min(reach, scene_towards_sun));
+    const double z_far = std::floor((cz - sc.radius) / q) * q;
+    const double z_near = std::max(std::ceil(top / q) * q, z_far + q);
+    set_box(sc, cx, cy, z_near, z_far);
+    out.push_back(sc);
+  }
+  return out;
 }
 
 // ---- ground tint ----------------------------------------------------------------------
@@ -185,7 +340,7 @@ bool ground_cover_colour(const RenderScene& scene, glm::vec3& colour) {
   glm::dvec3 sum(0);
   double weight = 0;
   for (const DrawBatch& b : scene.batches) {
-    if (b.kind != BatchKind::kCover || b.instance_ids.empty()) continue;
+    if (b.kind != BatchKind::kCover || b.instance_ids.size() + b.streamed_instances == 0) continue;
     const RenderMesh& rm = scene.meshes[b.lods[0]];
     for (size_t k = 0; k < rm.mesh.primitives.size() && k < rm.materials.size(); ++k) {
       const Material& mat = rm.materials[k];
@@ -221,7 +376,7 @@ bool ground_cover_colour(const RenderScene& scene, glm::vec3& colour) {
         texel = s / a_sum;
         coverage = a_sum / static_cast<double>(n);
       }
-      const double w = static_cast<double>(b.instance_ids.size()) * area * coverage;
+      const double w = static_cast<double>(b.instance_ids.size() + b.streamed_instances) * area * coverage;
       sum += w * glm::dvec3(mat.albedo) * texel;
       weight += w;
     }
@@ -255,8 +410,10 @@ struct Renderer::Impl {
   InstanceVisibility default_visibility;
   Visibility* visibility;
   DrawList list;
-  bool shadow_ready = false;
-  glm::mat4 light_from_world{1};
+  // Cascaded shadow maps: the last frame's cascades, and the light box each map layer holds
+  // (an empty optional: not rendered yet).
+  std::vector<ShadowCascade> cascades;
+  std::vector<std::optional<ShadowCascade>> layer_box;
   GroundTint tint;  // strength 0 when the scene has no billboard cover or the tint is off
   glm::vec4 terrain_edge{-1e30f, -1e30f, 1e30f, 1e30f};  // the ground's square, if it has one
   // readback staging, reused every frame
@@ -266,7 +423,7 @@ struct Renderer::Impl {
   std::vector<uint8_t> ldr_rows;
 
   Impl(const RenderSettings& s, const RenderScene& sc, const EquirectImage& sky_image, Visibility* v)
-      : settings(s), scene(sc), gpu(sc, s.trilinear), gbuffer(s.width, s.height), shadow(s.shadow_map_size),
+      : settings(s), scene(sc), gpu(sc, s.trilinear, v), gbuffer(s.width, s.height), shadow(s.shadow_map_size, std::max(1, s.shadow_cascades)),
         sky(sky_image, s.sky_resolution), lighting(s.width, s.height), tonemap(s.width, s.height),
         empty_vao(make_vertex_array()), visibility(v ? v : &default_visibility) {
     if (s.ssao) ssao = std::make_unique<SsaoPass>(s.width, s.height, s.ssao_kernel);
@@ -280,20 +437,26 @@ struct Renderer::Impl {
       tint.end = static_cast<float>(s.cover_distance);
       tint.edge = terrain_edge;
     }
-    light_from_world = fit_light();
+    layer_box.resize(static_cast<size_t>(std::max(1, s.shadow_cascades)));
   }
 
-  // Orthographic light box around the scene's bounding sphere (seed paper: the box is fitted
-  // to the terrain; here to everything, so tall trees at the edge still cast shadows).
-  glm::mat4 fit_light() const {
-    glm::dvec3 lo = scene.bounds_min, hi = scene.bounds_max;
-    glm::dvec3 c = (lo + hi) * 0.5;
-    double r = std::max(0.5 * glm::length(hi - lo), 1.0);
-    glm::dvec3 d = glm::normalize(settings.sun_direction);
-    glm::dvec3 up = std::abs(d.y) > 0.99 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
-    glm::dmat4 view = glm::lookAt(c + d * (r + 10.0), c, up);
-    glm::dmat4 proj = glm::orthoRH_ZO(-r, r, -r, r, 1.0, 2 * r + 20.0);
-    return glm::mat4(proj * view);
+  // The shadow pass: fits the cascades to `view` and re-renders each whose light box differs
+  // from the one its layer holds (a fixed camera, or a far cascade that holds the whole scene,
+  // pays nothing; the sun is static). Cascade c draws its casters at LOD shadow_lod + c
+  // (clamped per model): the default scene's trees have about a fifth of LOD 0's triangles at
+  // LOD 1 and a twentieth at LOD 2, and the further cascades' texels are centimetres to
+  // decimetres wide. (The first cascade keeps the view's LOD: leaves shaded by a coarser
+  // stand-in of themselves show dark blotches.)
+  void render_shadows(const CameraView& view, PassTimes& pt) {
+    cascades = fit_cascades(view, settings, glm::dvec3(scene.bounds_min), glm::dvec3(scene.bounds_max));
+    for (size_t c = 0; c < cascades.size(); ++c) {
+      const ShadowCascade& sc = cascades[c];
+      if (layer_box[c] && layer_box[c]->same_box(sc)) continue;
+      visibility->select_casters(scene, sc.cull_from_world, settings.shadow_lod + static_cast<int>(c), list);
+      pt.shadow_triangles += shadow.run(gpu, list, glm::mat4(sc.light_from_world), static_cast<int>(c));
+      ++pt.shadow_cascades_drawn;
+      layer_box[c] = sc;
+    }
   }
 };
 
@@ -310,7 +473,11 @@ Renderer::Renderer(const RenderSettings& settings, const RenderScene& scene, con
 Renderer::~Renderer() = default;
 
 const RenderSettings& Renderer::settings() const { return impl_->settings; }
-glm::mat4 Renderer::light_from_world() const { return impl_->light_from_world; }
+uint64_t Renderer::gpu_resident_bytes() const { return impl_->gpu.resident_bytes(); }
+glm::mat4 Renderer::light_from_world() const {
+  return impl_->cascades.empty() ? glm::mat4(1) : glm::mat4(impl_->cascades[0].light_from_world);
+}
+const std::vector<ShadowCascade>& Renderer::shadow_cascades() const { return impl_->cascades; }
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -345,11 +512,9 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   PassTimes& pt = timed ? *times : local;
   pt = PassTimes{};
 
-  // shadow pre-pass (static sun: once per renderer)
-  if (!im.shadow_ready && s.shadow_map_size > 0) {
-    select_shadow_casters(im.scene, s.shadow_lod, im.list);
-    pt.shadow_triangles = im.shadow.run(im.gpu, im.list, im.light_from_world);
-    im.shadow_ready = true;
+  // shadow cascades around the camera (each only when its light box moved)
+  if (s.shadow_map_size > 0 && s.shadow_cascades > 0) {
+    im.render_shadows(view, pt);
     lap(&pt.shadow_ms);
   }
 
@@ -370,10 +535,12 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
 
   LightingInputs in;
   in.world_from_clip = glm::mat4(glm::inverse(view.clip_from_world));
-  in.light_from_world = im.light_from_world;
+  in.cascades = im.cascades;
+  in.view_forward = -glm::normalize(glm::vec3(glm::inverse(view.camera_from_world)[2]));
   in.eye = glm::vec3(view.pose.position);
   in.shadow_map = im.shadow.map();
   in.shadow_size = im.shadow.size();
+  in.shadow_distance = static_cast<float>(im.cascades.empty() ? 0.0 : im.cascades.back().far);
   in.sky = im.sky.cube();
   in.ao = im.ssao ? im.ssao->result() : 0;
   in.terrain_edge = im.terrain_edge;
@@ -436,6 +603,11 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
                                : static_cast<float>(view.depth_from_buffer(im.depth_rows[src + x]));
     }
   }
+  // Streaming: pages get a quarter of the budget (they are cheap to read again), the GPU
+  // copies of meshes what the pages leave.
+  im.visibility->end_frame(s.memory_budget_bytes / 4);
+  const uint64_t held = im.visibility->resident_bytes();
+  im.gpu.end_frame(s.memory_budget_bytes > held ? s.memory_budget_bytes - held : 0);
   if (timed) {
     pt.readback_ms = ms_since(t);
     pt.total_ms = ms_since(start);

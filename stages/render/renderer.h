@@ -2,7 +2,9 @@
 // The deferred renderer (seed paper §4, forestgenerator.md §7), per frame:
 //   visibility  frustum culling + LOD selection on the CPU (Visibility, replaceable by the
 //               quadtree's selection through the scene library)
-//   shadow      orthographic depth map fitted to the scene box, rendered once (static sun)
+//   shadow      cascaded shadow maps around the camera (fit_cascades): 1-4 orthographic
+//               depth layers covering view depths [near, shadow_distance], each re-rendered
+//               only when its texel-snapped light box moves
 //   geometry    instanced pooled meshes into float G-buffers + a 32-bit float depth buffer
 //   ssao        (render.ssao) normal-oriented hemisphere kernel (<= 128 samples, uniform
 //               block), 4×4 noise rotation, box blur → L_ao in the ambient term α·L_ao·c_d
@@ -50,9 +52,12 @@ float cover_fade(double distance, double cover_distance);
 struct RenderSettings {
   int width = 1400, height = 780;
   double fov = 45, near = 0.1, far = 300;
-  int shadow_map_size = 4096;  // 0 disables shadows
-  int shadow_lod = 0;          // LOD drawn into the shadow map (high 0, low 1)
-  double shadow_bias = 0.0015;
+  int shadow_map_size = 2048;  // texels per side of each cascade (low 1024, high 2048); 0: none
+  int shadow_lod = 0;          // LOD drawn into the first cascade (high 0, low 1)
+  double shadow_bias = 0.0015;  // depth bias, a fraction of each cascade's light-box width
+  int shadow_cascades = 3;      // 1..kMaxShadowCascades (low 2, high 3)
+  double shadow_distance = 200;  // view depth (m) the cascades cover (low 120, high 200)
+  double shadow_split_lambda = 0.9;   // split depths: 0 uniform ... 1 logarithmic
   double lod_distance = 60, cover_distance = 60;
   double far_lod_distance = std::numeric_limits<double>::infinity();  // trees at LOD 2 beyond
   double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour
@@ -75,10 +80,53 @@ struct RenderSettings {
   double scatter_density = 1.3, scatter_decay = 0.99, scatter_exposure = 0.0015,
          scatter_max_brightness = 100;
   bool sun_from_hdri = false;
+  // streaming (render.memory_budget_mb): pages + meshes, CPU and GPU copies
+  uint64_t memory_budget_bytes = uint64_t{1536} << 20;
 
   // Throws InputError naming the keys when constraints across fields fail (near < far).
   static RenderSettings from(const RenderParams& p);
 };
+
+// ---- cascaded shadow maps -------------------------------------------------------------
+// The view depths [near, min(far, shadow_distance)] are split by the practical split scheme
+// (Zhang et al. 2006, parallel-split shadow maps): z_i = λ·n·(D/n)^(i/N) + (1 − λ)·(n + (D − n)·i/N).
+// Each slice of the view frustum is enclosed in its bounding sphere, so that a cascade's size
+// (and texel) does not change when the camera turns, and the sphere's centre is snapped to the
+// cascade's texel grid in light space, so that its texels do not crawl when the camera moves
+// (Valient 2008, "Stable rendering of cascaded shadow maps", ShaderX6). Towards the sun each
+// light box reaches the scene's top, so that casters outside the view still cast into it.
+// The texel size depends on the field of view, the aspect, the splits and the map size only,
+// never on the scene's size, except that a cascade whose sphere would hold the whole scene
+// uses the scene's box (finer, and fixed: rendered once).
+inline constexpr int kMaxShadowCascades = 4;
+// The lighting pass blends a cascade into the next over this share of its depth range (so the
+// next one's sphere also encloses that band), and fades shadows out over the last
+// kShadowFade of shadow_distance.
+inline constexpr double kCascadeBlend = 0.1;
+inline constexpr double kShadowFade = 0.1;
+
+struct ShadowCascade {
+  double near = 0, far = 0;  // view depths (m, planar along the optical axis) it shadows
+  double radius = 0;         // half side of the square light box (m)
+  double texel = 0;          // world size of one texel (m) = 2 radius / shadow_map_size
+  double depth_range = 0;    // depth of the light box along the sun (m)
+  glm::dvec3 centre{0};      // centre of the light box (world, m)
+  // The whole scene fits into this cascade's sphere: the light box is the scene's own (finer
+  // texels, the same for every view, so its map is rendered once) instead of the sphere's.
+  bool fits_scene = false;
+  // World → light box: x, y in [-1, 1], depth 0 (towards the sun) .. 1 (glClipControl
+  // ZERO_TO_ONE, depth test LESS); the same box in OpenGL clip conventions (-w <= x, y, z <= w)
+  // for Visibility::select_casters.
+  glm::dmat4 light_from_world{1}, cull_from_world{1};
+  // The same snapped light box: a map rendered for one serves the other.
+  bool same_box(const ShadowCascade& o) const { return light_from_world == o.light_from_world; }
+};
+
+// The cascades of `view` (none when s.shadow_map_size or s.shadow_cascades is 0): consecutive,
+// cascade 0 starting at view.near, the last ending at min(view.far, s.shadow_distance). The
+// scene box bounds how far towards the sun casters can be (its top, scene_max.y).
+std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSettings& s,
+                                        const glm::dvec3& scene_min, const glm::dvec3& scene_max);
 
 // One visible instance, as uploaded to the GPU (std140-compatible, 80 bytes).
 struct InstanceRecord {
@@ -106,6 +154,29 @@ class Visibility {
   virtual ~Visibility() = default;
   virtual void select(const RenderScene& scene, const CameraView& view,
                       const RenderSettings& settings, DrawList& out) = 0;
+  // The shadow casters of one shadow map at LOD `lod` (clamped per model): every casting
+  // instance whose bounds may intersect the volume of `clip_from_world` (OpenGL clip
+  // conventions, -w <= x, y, z <= w; an orthographic light box). The default culls
+  // RenderScene::batches' casters against it (select_shadow_casters).
+  virtual void select_casters(const RenderScene& scene, const glm::dmat4& clip_from_world, int lod,
+                              DrawList& out);
+  // Mesh `index` of scene.meshes with its data loaded, for upload. Streaming visibilities load
+  // on demand (IoError naming the file when it cannot be read); the default returns
+  // scene.meshes[index].
+  virtual const RenderMesh& mesh(const RenderScene& scene, uint32_t index) { return scene.meshes[index]; }
+  // Meshes `indices` of scene.meshes are about to be asked for (a draw list's meshes that are
+  // not on the GPU): a streaming visibility reads their files at once, in parallel.
+  virtual void prefetch(const RenderScene& scene, const std::vector<uint32_t>& indices) {
+    (void)scene, (void)indices;
+  }
+  // Mesh `index` is on the GPU now: a streaming visibility drops its CPU data.
+  virtual void uploaded(uint32_t index) { (void)index; }
+  // After a frame's draws: GPU copies of meshes are held by the renderer, so a streaming
+  // visibility releases the CPU data of meshes it handed out, and pages beyond its limits
+  // (least recently used first, never one this frame used) until it holds `budget_bytes`.
+  virtual void end_frame(uint64_t budget_bytes) { (void)budget_bytes; }
+  // Bytes of pages and CPU mesh data held.
+  virtual uint64_t resident_bytes() const { return 0; }
 };
 class InstanceVisibility final : public Visibility {
  public:
@@ -115,14 +186,17 @@ class InstanceVisibility final : public Visibility {
  private:
   std::vector<std::vector<InstanceRecord>> buckets_;  // reused per LOD
 };
-// Every shadow-casting instance at LOD `lod` (clamped per batch): the shadow map's list.
-void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out);
+// Every shadow-casting instance at LOD `lod` (clamped per batch) whose bounding sphere may
+// intersect the volume of `clip_from_world` (OpenGL clip conventions); null = no culling.
+void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
+                           const glm::dmat4* clip_from_world = nullptr);
 
 struct PassTimes {
   double shadow_ms = 0, geometry_ms = 0, lighting_ms = 0, post_ms = 0, readback_ms = 0,
          cull_ms = 0, total_ms = 0, ssao_ms = 0, scatter_ms = 0;
   uint64_t triangles = 0, draws = 0, instances = 0;         // geometry pass
   uint64_t shadow_triangles = 0;                            // shadow pass (when it ran)
+  uint32_t shadow_cascades_drawn = 0;  // cascades re-rendered this frame (the others were kept)
 };
 
 // One rendered frame, rows top-down (EXR order).
@@ -151,7 +225,12 @@ class Renderer {
   void render(const CameraView& view, FrameImage& out, PassTimes* times = nullptr);
 
   const RenderSettings& settings() const;
+  // Bytes of mesh data held on the GPU (a streamed scene's resident meshes).
+  uint64_t gpu_resident_bytes() const;
+  // The first cascade's light matrix of the last frame (identity before the first frame).
   glm::mat4 light_from_world() const;
+  // The cascades of the last frame.
+  const std::vector<ShadowCascade>& shadow_cascades() const;
 
  private:
   struct Impl;

@@ -4,13 +4,20 @@
 #include <cmath>
 #include <map>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include <glm/gtc/matrix_transform.hpp>
+#include <tbb/parallel_for.h>
 #include <glm/gtc/quaternion.hpp>
 
 #include "pipeline/core/error.h"
+#include "pipeline/core/hash.h"
 #include "pipeline/core/log.h"
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/scene/lod.h"
+#include "pipeline/scene/paged.h"
 #include "pipeline/scene/scene.h"
 #include "stages/render/terrain_apron.h"
 
@@ -20,27 +27,199 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Per frame: the quadtree's selected nodes → draw ranges, grouped by mesh.
-class QuadtreeVisibility final : public Visibility {
+// Trunk radius of a tree for random cameras (the mesh stage's trunks are about 5 % of the
+// height, never thinner than 15 cm there).
+float trunk_radius(float height) { return std::max(0.15f, 0.05f * height); }
+// Trunks are looked up in the pages within this much more than the clearance asked for.
+constexpr double kMaxTrunkRadius = 3.0;
+
+// Distance in (x, z) from a point to a node's square.
+double square_distance(const scene::Scene& s, uint32_t node, const glm::dvec3& p) {
+  int level, i, j;
+  scene::Scene::key(node, level, i, j);
+  const double w = s.node_width(level), half = s.width / 2;
+  const double x0 = -half + i * w, z0 = -half + j * w;
+  const double dx = std::max({x0 - p.x, 0.0, p.x - (x0 + w)});
+  const double dz = std::max({z0 - p.z, 0.0, p.z - (z0 + w)});
+  return std::sqrt(dx * dx + dz * dz);
+}
+
+class PagedVisibility final : public Visibility, public TrunkQuery {
  public:
   struct Placed {
     glm::mat4 world_from_object;
     uint32_t id;
-    uint32_t model;  // index into model_lods
+    uint32_t model;
   };
-  scene::Scene scene;
+  struct ResidentPage {
+    bool trees = false, cover = false;  // which parts are loaded
+    std::vector<Placed> placed_trees, placed_cover;
+    std::vector<Trunk> trunks;
+    uint64_t last_used = 0;
+    uint64_t bytes() const {
+      return (placed_trees.capacity() + placed_cover.capacity()) * sizeof(Placed) +
+             trunks.capacity() * sizeof(Trunk);
+    }
+  };
+
+  scene::SceneIndex index;
+  fs::path index_file, dir;
   scene::LodSettings lod;
-  std::vector<std::vector<uint32_t>> model_lods;  // RenderScene mesh per model LOD
-  std::vector<Placed> trees, cover;               // scene order (Z-order)
-  std::vector<int64_t> tile_mesh;                 // per node: RenderScene mesh or -1
-  int64_t apron_mesh = -1;                         // ground beyond the edge (terrain_apron.h)
+  StreamLimits limits;
+  std::vector<std::vector<uint32_t>> model_lods;  // mesh slot per model LOD
+  std::vector<MeshBounds> model_box;              // trees: coarsest LOD's local box
+  std::vector<int64_t> tile_mesh;                 // per node: mesh slot or -1
+  int64_t apron_mesh = -1;                        // ground beyond the edge (terrain_apron.h)
+  std::vector<bool> pinned;                       // per slot: held in RenderScene::meshes
+  std::vector<RenderMesh> store;                  // per slot: streamed mesh data
+  std::vector<uint32_t> handed;                   // slots whose CPU data the frame may drop
+  std::vector<ResidentPage> pages;
+  uint64_t frame = 1, page_bytes = 0, pages_resident = 0;
+  StreamStats stats;
   std::map<uint32_t, std::vector<InstanceRecord>> buckets;
 
-  void add(uint32_t mesh, const glm::mat4& m, uint32_t id) {
-    buckets[mesh].push_back({m, id, {0, 0, 0}});
+  // ---- pages
+
+  ResidentPage& page(uint32_t k, bool with_cover) {
+    ResidentPage& rp = pages.at(k);
+    rp.last_used = frame;
+    if (rp.trees && (rp.cover || !with_cover)) return rp;
+    const bool fresh = !rp.trees && !rp.cover;
+    page_bytes -= rp.bytes();
+    scene::Page p = scene::read_page(index, index_file, k);
+    if (!rp.trees) {
+      rp.placed_trees.reserve(p.trees.size());
+      rp.trunks.reserve(p.trees.size());
+      for (const scene::TreeInstance& t : p.trees) {
+        glm::dmat4 m = glm::translate(glm::dmat4(1), t.position) * glm::mat4_cast(t.rotation) *
+                       glm::scale(glm::dmat4(1), glm::dvec3(t.scale));
+        rp.placed_trees.push_back({glm::mat4(m), t.plant_id, t.model});
+        rp.trunks.push_back({glm::vec3(t.position), trunk_radius(t.height), t.height});
+      }
+      rp.trees = true;
+    }
+    if (with_cover) {
+      rp.placed_cover.reserve(p.cover.size());
+      for (const scene::CoverInstance& c : p.cover) {
+        glm::quat q(c.rotation.w, c.rotation.x, c.rotation.y, c.rotation.z);
+        glm::mat4 m = glm::translate(glm::mat4(1), c.position) * glm::mat4_cast(q) * glm::scale(glm::mat4(1), c.scale);
+        rp.placed_cover.push_back({m, kCoverIdBase + std::min(c.id, kNoInstance - 1 - kCoverIdBase), c.model});
+      }
+      rp.cover = true;
+    }
+    page_bytes += rp.bytes();
+    if (fresh) ++pages_resident;
+    ++stats.pages_loaded;
+    return rp;
   }
+
+  // First instance index of page k's node (its instances are [first, first + count) of the
+  // scene's Z-order).
+  uint32_t page_first_tree(uint32_t k) const { return index.scene.nodes[index.pages[k].node].first_tree; }
+  uint32_t page_first_cover(uint32_t k) const { return index.scene.nodes[index.pages[k].node].first_cover; }
+
+  // Calls f(placed) for every tree (or cover instance) of `node`.
+  template <class F> void for_each(uint32_t node, bool cover, F&& f) {
+    const scene::QuadNode& q = index.scene.nodes[node];
+    if ((cover ? q.cover_count : q.tree_count) == 0) return;
+    for (uint32_t k : index.pages_of_node(node)) {
+      ResidentPage& rp = page(k, cover);
+      const std::vector<Placed>& list = cover ? rp.placed_cover : rp.placed_trees;
+      const uint32_t base = cover ? page_first_cover(k) : page_first_tree(k);
+      const uint32_t first = cover ? q.first_cover : q.first_tree;
+      const uint32_t count = cover ? q.cover_count : q.tree_count;
+      // the node's range within the page (a node above the page level spans whole pages)
+      const uint32_t lo = std::max(first, base), hi = std::min<uint64_t>(first + uint64_t{count}, base + list.size());
+      for (uint32_t g = lo; g < hi; ++g) f(list[g - base]);
+    }
+  }
+
+  void evict(uint64_t budget_bytes) {
+    const uint64_t max_pages = static_cast<uint64_t>(std::max(1, limits.max_resident_pages));
+    if (pages_resident <= max_pages && page_bytes <= budget_bytes) return;
+    std::vector<uint32_t> order;
+    for (uint32_t k = 0; k < pages.size(); ++k)
+      if ((pages[k].trees || pages[k].cover) && pages[k].last_used != frame) order.push_back(k);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](uint32_t a, uint32_t b) { return pages[a].last_used < pages[b].last_used; });
+    for (uint32_t k : order) {
+      if (pages_resident <= max_pages && page_bytes <= budget_bytes) break;
+      page_bytes -= pages[k].bytes();
+      pages[k] = ResidentPage{};
+      --pages_resident;
+      ++stats.pages_evicted;
+    }
+  }
+
+  // ---- Visibility
+
+  // Reads the files of `slots` in parallel (the decoders and tangent derivation are the cost
+  // of a frame that meets new models), then resolves their materials in slot order.
+  void prefetch(const RenderScene& scene, const std::vector<uint32_t>& slots) override {
+    std::vector<uint32_t> todo;
+    for (uint32_t s : slots)
+      if (!pinned.at(s) && store.at(s).mesh.primitives.empty() &&
+          std::find(todo.begin(), todo.end(), s) == todo.end())
+        todo.push_back(s);
+    if (todo.size() < 2) return;  // mesh() reads a single one
+    std::vector<Mesh> read(todo.size());
+    tbb::parallel_for(size_t{0}, todo.size(), [&](size_t k) {
+      read[k] = read_mesh_glb(dir / scene.meshes[todo[k]].mesh.name);
+    });
+    for (size_t k = 0; k < todo.size(); ++k) {
+      RenderMesh& rm = store[todo[k]];
+      rm.mesh = std::move(read[k]);
+      rm.mesh.name = scene.meshes[todo[k]].mesh.name;
+      rm.species = scene.meshes[todo[k]].species;
+      rm.layers.clear();
+      scene.resolve_mesh(rm);
+      handed.push_back(todo[k]);
+      ++stats.meshes_loaded;
+    }
+  }
+
+  const RenderMesh& mesh(const RenderScene& scene, uint32_t slot) override {
+    if (pinned.at(slot)) return scene.meshes.at(slot);
+    RenderMesh& rm = store.at(slot);
+    if (rm.mesh.primitives.empty()) {
+      const std::string rel = scene.meshes[slot].mesh.name;
+      rm.mesh = read_mesh_glb(dir / rel);
+      rm.mesh.name = rel;
+      rm.species = scene.meshes[slot].species;
+      rm.layers.clear();
+      scene.resolve_mesh(rm);
+      handed.push_back(slot);
+      ++stats.meshes_loaded;
+    }
+    return rm;
+  }
+
+  void uploaded(uint32_t slot) override {
+    if (!pinned.at(slot)) store.at(slot) = RenderMesh{};
+  }
+
+  void end_frame(uint64_t budget_bytes) override {
+    for (uint32_t slot : handed) store[slot] = RenderMesh{};
+    const bool released = !handed.empty() || pages_resident > static_cast<uint64_t>(limits.max_resident_pages) ||
+                          page_bytes > budget_bytes;
+    handed.clear();
+    stats.pages_used_last_frame = static_cast<uint64_t>(
+        std::count_if(pages.begin(), pages.end(), [&](const ResidentPage& p) { return p.last_used == frame; }));
+    evict(budget_bytes);
+#ifdef __GLIBC__
+    // Decoded meshes and pages are freed on the threads that read them; give what the heap
+    // holds free back to the system, or the process keeps the peak of every frame.
+    if (released) malloc_trim(0);
+#endif
+    ++frame;
+  }
+
+  uint64_t resident_bytes() const override { return page_bytes; }
+
+  void add(uint32_t mesh, const glm::mat4& m, uint32_t id) { buckets[mesh].push_back({m, id, {0, 0, 0}}); }
+
   void add_leaf_tiles(int level, int i, int j) {
-    const int depth = scene.depth;
+    const int depth = index.scene.depth;
     const int span = 1 << (depth - level);
     for (int jj = j * span; jj < (j + 1) * span; ++jj)
       for (int ii = i * span; ii < (i + 1) * span; ++ii) {
@@ -50,57 +229,12 @@ class QuadtreeVisibility final : public Visibility {
       }
   }
 
-  void select(const RenderScene&, const CameraView& view, const RenderSettings& s, DrawList& out) override {
-    out.clear();
-    for (auto& [mesh, list] : buckets) list.clear();
-    // the scene library's frustum uses OpenGL clip conventions: give it a standard projection
-    glm::dmat4 proj = glm::perspective(glm::radians(view.pose.fov), double(view.width) / view.height,
-                                       view.near, view.far);
-    scene::Frustum frustum = scene::Frustum::from_matrix(proj * view.camera_from_world);
-    auto nodes = scene::select_nodes(scene, view.pose.position, lod, &frustum);
-    for (const scene::SelectedNode& sn : nodes) {
-      const scene::QuadNode& q = scene.nodes[sn.node];
-      // Terrain LOD: the node's own tile, which the terrain stage meshes at the same vertex
-      // count at every level (skirts hide the cracks between levels); leaf tiles only where
-      // a node has none.
-      if (sn.node < tile_mesh.size() && tile_mesh[sn.node] >= 0) {
-        add(static_cast<uint32_t>(tile_mesh[sn.node]), glm::mat4(1), kTerrainIdBase + sn.node);
-      } else {
-        int level, i, j;
-        scene::Scene::key(sn.node, level, i, j);
-        add_leaf_tiles(level, i, j);
-      }
-      for (uint32_t k = q.first_tree; k < q.first_tree + q.tree_count; ++k) {
-        const Placed& p = trees[k];
-        const auto& lods = model_lods[p.model];
-        // the node's LOD, at least LOD 1 beyond render.lod_distance and LOD 2 beyond
-        // render.far_lod_distance (the quality preset)
-        glm::dvec3 c(p.world_from_object[3]);
-        size_t lod = static_cast<size_t>(sn.lod);
-        const double dist = glm::length(c - view.pose.position);
-        if (dist > s.lod_distance) lod = std::max<size_t>(lod, 1);
-        if (dist > s.far_lod_distance) lod = std::max<size_t>(lod, 2);
-        add(lods[std::min(lod, lods.size() - 1)], p.world_from_object, p.id);
-      }
-      for (uint32_t k = q.first_cover; k < q.first_cover + q.cover_count; ++k) {
-        const Placed& p = cover[k];
-        glm::dvec3 c(p.world_from_object[3]);
-        const double dist = glm::length(c - view.pose.position);
-        const float fade = cover_fade(dist, s.cover_distance);
-        if (fade <= 0) continue;
-        // billboards switch to their low LOD (two upright boards) beyond render.lod_distance,
-        // as trees do (the low preset: everywhere); single-LOD kinds keep their one mesh
-        const auto& lods = model_lods[p.model];
-        const glm::mat4 placed = fade < 1 ? p.world_from_object * glm::scale(glm::mat4(1), glm::vec3(fade))
-                                          : p.world_from_object;
-        add(lods[std::min<size_t>(dist > s.lod_distance ? 1 : 0, lods.size() - 1)], placed, p.id);
-      }
-    }
-    // Front to back: within a mesh by instance distance, meshes by their nearest instance,
-    // so that near trees and cover fill the depth buffer first and the depth test rejects
-    // what they hide before it is shaded (alpha-tested cards overdraw heavily on llvmpipe).
-    // Ties keep the scene order: the same camera gives the same draws.
-    const glm::vec3 eye(view.pose.position);
+  // Buckets → draws: front to back, within a mesh by instance distance, meshes by their
+  // nearest instance, so that near trees and cover fill the depth buffer first and the depth
+  // test rejects what they hide before it is shaded (alpha-tested cards overdraw heavily on
+  // llvmpipe). Ties keep the scene order (slots are fixed by the index): the same camera
+  // gives the same draws whatever is resident.
+  void flush(const glm::vec3& eye, DrawList& out) {
     auto dist2 = [&](const InstanceRecord& r) {
       glm::vec3 d = glm::vec3(r.world_from_object[3]) - eye;
       return glm::dot(d, d);
@@ -112,161 +246,320 @@ class QuadtreeVisibility final : public Visibility {
                        [&](const InstanceRecord& a, const InstanceRecord& b) { return dist2(a) < dist2(b); });
       order.emplace_back(dist2(list.front()), mesh);
     }
-    std::stable_sort(order.begin(), order.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     for (const auto& [d, mesh] : order) {
       const std::vector<InstanceRecord>& list = buckets[mesh];
       out.draws.push_back({mesh, static_cast<uint32_t>(out.instances.size()), static_cast<uint32_t>(list.size())});
       out.instances.insert(out.instances.end(), list.begin(), list.end());
     }
+  }
+
+  void select(const RenderScene&, const CameraView& view, const RenderSettings& s, DrawList& out) override {
+    out.clear();
+    for (auto& [mesh, list] : buckets) list.clear();
+    // the scene library's frustum uses OpenGL clip conventions: give it a standard projection
+    glm::dmat4 proj = glm::perspective(glm::radians(view.pose.fov), double(view.width) / view.height,
+                                       view.near, view.far);
+    scene::Frustum frustum = scene::Frustum::from_matrix(proj * view.camera_from_world);
+    const glm::dvec3 eye = view.pose.position;
+    const scene::Scene& sc = index.scene;
+    for (const scene::SelectedNode& sn : scene::select_nodes(sc, eye, lod, &frustum)) {
+      // Terrain LOD: the node's own tile, which the terrain stage meshes at the same vertex
+      // count at every level (skirts hide the cracks between levels); leaf tiles only where
+      // a node has none.
+      if (sn.node < tile_mesh.size() && tile_mesh[sn.node] >= 0) {
+        add(static_cast<uint32_t>(tile_mesh[sn.node]), glm::mat4(1), kTerrainIdBase + sn.node);
+      } else {
+        int level, i, j;
+        scene::Scene::key(sn.node, level, i, j);
+        add_leaf_tiles(level, i, j);
+      }
+      for_each(sn.node, false, [&](const Placed& p) {
+        const auto& lods = model_lods[p.model];
+        // the node's LOD, at least LOD 1 beyond render.lod_distance and LOD 2 beyond
+        // render.far_lod_distance (the quality preset)
+        glm::dvec3 c(p.world_from_object[3]);
+        size_t l = static_cast<size_t>(sn.lod);
+        const double dist = glm::length(c - eye);
+        if (dist > s.lod_distance) l = std::max<size_t>(l, 1);
+        if (dist > s.far_lod_distance) l = std::max<size_t>(l, 2);
+        add(lods[std::min(l, lods.size() - 1)], p.world_from_object, p.id);
+      });
+      // Cover fades out by render.cover_distance from the camera; a node whose square is
+      // farther has none to draw, and its pages need not hold their cover.
+      if (square_distance(sc, sn.node, eye) > s.cover_distance) continue;
+      for_each(sn.node, true, [&](const Placed& p) {
+        glm::dvec3 c(p.world_from_object[3]);
+        const double dist = glm::length(c - eye);
+        const float fade = cover_fade(dist, s.cover_distance);
+        if (fade <= 0) return;
+        // billboards switch to their low LOD (two upright boards) beyond render.lod_distance,
+        // as trees do (the low preset: everywhere); single-LOD kinds keep their one mesh
+        const auto& lods = model_lods[p.model];
+        const glm::mat4 placed = fade < 1 ? p.world_from_object * glm::scale(glm::mat4(1), glm::vec3(fade))
+                                          : p.world_from_object;
+        add(lods[std::min<size_t>(dist > s.lod_distance ? 1 : 0, lods.size() - 1)], placed, p.id);
+      });
+    }
+    flush(glm::vec3(eye), out);
     // The apron last: it lies behind everything else, where the depth test rejects most of it.
     if (apron_mesh >= 0) {
       out.draws.push_back({static_cast<uint32_t>(apron_mesh), static_cast<uint32_t>(out.instances.size()), 1});
       out.instances.push_back({glm::mat4(1), kTerrainApronId, {0, 0, 0}});
     }
   }
+
+  // Shadow casters: trees of the leaves whose bounds meet the light volume, each tested by
+  // its own sphere (its model's coarsest-LOD box), and the terrain tiles one level above the
+  // leaves (a quarter of the leaves' triangles, finer than the cascades' texels over most
+  // terrains). Order: by mesh slot, then scene order (deterministic).
+  void select_casters(const RenderScene&, const glm::dmat4& clip_from_world, int lod_index,
+                      DrawList& out) override {
+    out.clear();
+    for (auto& [mesh, list] : buckets) list.clear();
+    const scene::Frustum volume = scene::Frustum::from_matrix(clip_from_world);
+    const scene::Scene& sc = index.scene;
+    const int tile_level = std::max(0, sc.depth - 1);
+    auto visit = [&](auto&& self, uint32_t node, int level) -> void {
+      const auto spheres = scene::node_spheres(sc, node);
+      if (volume.outside(spheres[0]) && volume.outside(spheres[1])) return;
+      if (level == tile_level && tile_mesh[node] >= 0)
+        add(static_cast<uint32_t>(tile_mesh[node]), glm::mat4(1), kTerrainIdBase + node);
+      if (level == sc.depth) {
+        for_each(node, false, [&](const Placed& p) {
+          const MeshBounds& b = model_box[p.model];
+          const glm::mat4& m = p.world_from_object;
+          const double scale = glm::length(glm::vec3(m[0]));
+          scene::Sphere sphere{glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale};
+          if (volume.outside(sphere)) return;
+          const auto& lods = model_lods[p.model];
+          add(lods[std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1)], m, p.id);
+        });
+        return;
+      }
+      int l, i, j;
+      scene::Scene::key(node, l, i, j);
+      for (int c = 0; c < 4; ++c)
+        self(self, static_cast<uint32_t>(scene::Scene::index(level + 1, 2 * i + (c & 1), 2 * j + (c >> 1))), level + 1);
+    };
+    visit(visit, 0, 0);
+    for (auto& [mesh, list] : buckets) {
+      if (list.empty()) continue;
+      out.draws.push_back({mesh, static_cast<uint32_t>(out.instances.size()), static_cast<uint32_t>(list.size())});
+      out.instances.insert(out.instances.end(), list.begin(), list.end());
+    }
+  }
+
+  // ---- TrunkQuery
+
+  void trunks_near(double x, double z, double radius, std::vector<Trunk>& out) override {
+    const scene::Scene& sc = index.scene;
+    const int level = index.page_level;
+    const double w = sc.node_width(level), half = sc.width / 2, r = radius + kMaxTrunkRadius;
+    const int side = 1 << level;
+    const int i0 = std::clamp(static_cast<int>(std::floor((x - r + half) / w)), 0, side - 1);
+    const int i1 = std::clamp(static_cast<int>(std::floor((x + r + half) / w)), 0, side - 1);
+    const int j0 = std::clamp(static_cast<int>(std::floor((z - r + half) / w)), 0, side - 1);
+    const int j1 = std::clamp(static_cast<int>(std::floor((z + r + half) / w)), 0, side - 1);
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const uint32_t node = static_cast<uint32_t>(scene::Scene::index(level, i, j));
+        if (sc.nodes[node].tree_count == 0) continue;
+        for (uint32_t k : index.pages_of_node(node))
+          for (const Trunk& t : page(k, false).trunks) {
+            const double dx = x - t.base.x, dz = z - t.base.z, d = radius + t.radius;
+            if (dx * dx + dz * dz < d * d) out.push_back(t);
+          }
+      }
+  }
 };
 
-uint32_t add_mesh(RenderScene& rs, std::map<std::string, uint32_t>& loaded, const fs::path& dir,
-                  const std::string& rel) {
-  auto it = loaded.find(rel);
-  if (it != loaded.end()) return it->second;
-  RenderMesh rm;
-  rm.mesh = read_mesh_glb(dir / rel);
-  rm.mesh.name = rel;
-  rs.meshes.push_back(std::move(rm));
-  uint32_t index = static_cast<uint32_t>(rs.meshes.size() - 1);
-  loaded[rel] = index;
-  return index;
+// Ground heights for cameras and the apron from the index's grid (version 2).
+Heightfield ground_from_index(const scene::SceneIndex& idx) {
+  Heightfield g;
+  const int n = idx.ground_side;
+  if (n < 2 || idx.ground.size() != static_cast<size_t>(n) * n) return g;
+  g.x0 = g.z0 = -idx.scene.width / 2;
+  g.dx = g.dz = idx.scene.width / (n - 1);
+  g.nx = g.nz = n;
+  g.heights = idx.ground;
+  return g;
 }
 
-}  // namespace
-
-LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree, double apron) {
-  auto vis = std::make_unique<QuadtreeVisibility>();
-  vis->scene = scene::read_scene_file(file);
-  scene::validate(vis->scene, file.string());
-  vis->lod.threshold = quadtree.threshold;
-  vis->lod.frustum_culling = quadtree.frustum_culling;
-  const scene::Scene& sc = vis->scene;
-  const fs::path dir = file.parent_path();
-  LoadedScene out;
-  RenderScene& rs = out.scene;
-  rs.name = file.filename().string();
-  std::map<std::string, uint32_t> loaded;
-  // pooled models
-  for (const scene::PooledModel& m : sc.models) {
-    std::vector<uint32_t> lods;
-    for (const std::string& l : m.lods) {
-      lods.push_back(add_mesh(rs, loaded, dir, l));
-      if (m.kind == scene::ModelKind::kTree) rs.meshes[lods.back()].species = m.species;
-    }
-    vis->model_lods.push_back(lods);
-  }
-  // terrain tiles (leaves)
-  vis->tile_mesh.assign(sc.nodes.size(), -1);
-  for (size_t n = 0; n < sc.nodes.size(); ++n) {
-    if (sc.nodes[n].tile.empty()) continue;
-    uint32_t mesh = add_mesh(rs, loaded, dir, sc.nodes[n].tile);
-    vis->tile_mesh[n] = mesh;
-    DrawBatch b;  // for bounds, hashing and the shadow map
-    b.kind = BatchKind::kTerrain;
-    // one level in the shadow map, not every level on top of each other: the one above the
-    // leaves (a quarter of the leaves' triangles, still finer than a 4096² map's texels
-    // over most terrains)
-    int level, ti, tj;
-    scene::Scene::key(static_cast<uint32_t>(n), level, ti, tj);
-    b.casts_shadow = level == std::max(0, sc.depth - 1);
-    b.lods = {mesh};
-    b.world_from_object = {glm::mat4(1)};
-    b.instance_ids = {kTerrainIdBase + static_cast<uint32_t>(n)};
-    rs.batches.push_back(std::move(b));
-  }
-  // instances, also as one batch per model (bounds, hashing, the shadow map)
-  std::vector<DrawBatch> per_model(sc.models.size());
-  for (size_t m = 0; m < sc.models.size(); ++m) {
-    per_model[m].kind = sc.models[m].kind == scene::ModelKind::kTree ? BatchKind::kTree : BatchKind::kCover;
-    per_model[m].lods = vis->model_lods[m];
-    per_model[m].casts_shadow = sc.models[m].kind == scene::ModelKind::kTree;
-  }
-  for (const scene::TreeInstance& t : sc.trees) {
-    glm::dmat4 m = glm::translate(glm::dmat4(1), t.position) * glm::mat4_cast(t.rotation) *
-                   glm::scale(glm::dmat4(1), glm::dvec3(t.scale));
-    vis->trees.push_back({glm::mat4(m), t.plant_id, t.model});
-    per_model[t.model].world_from_object.push_back(glm::mat4(m));
-    per_model[t.model].instance_ids.push_back(t.plant_id);
-    rs.trunks.push_back({glm::vec3(t.position), std::max(0.15f, 0.05f * t.height), t.height});
-  }
-  for (const scene::CoverInstance& c : sc.cover) {
-    glm::quat q(c.rotation.w, c.rotation.x, c.rotation.y, c.rotation.z);
-    glm::mat4 m = glm::translate(glm::mat4(1), c.position) * glm::mat4_cast(q) * glm::scale(glm::mat4(1), c.scale);
-    uint32_t id = kCoverIdBase + std::min(c.id, kNoInstance - 1 - kCoverIdBase);
-    vis->cover.push_back({m, id, c.model});
-    per_model[c.model].world_from_object.push_back(m);
-    per_model[c.model].instance_ids.push_back(id);
-  }
-  for (auto& b : per_model)
-    if (!b.instance_ids.empty()) rs.batches.push_back(std::move(b));
-  // ground heights for random cameras: the tiles' vertices binned on a grid
+// Version 1 scenes carry no ground grid: the leaf tiles' vertices binned on a 256² grid.
+Heightfield ground_from_tiles(const scene::Scene& sc, const fs::path& dir) {
   const int n = 256;
   const double half = sc.width / 2, cell = sc.width / (n - 1);
   std::vector<double> sum(static_cast<size_t>(n) * n, 0);
   std::vector<int> count(sum.size(), 0);
-  for (int64_t mesh : vis->tile_mesh) {
-    if (mesh < 0) continue;
-    for (const MeshPrimitive& p : rs.meshes[static_cast<size_t>(mesh)].mesh.primitives)
+  const int64_t first_leaf = scene::Scene::node_count(sc.depth - 1);
+  for (size_t node = static_cast<size_t>(sc.depth > 0 ? first_leaf : 0); node < sc.nodes.size(); ++node) {
+    if (sc.nodes[node].tile.empty()) continue;
+    const Mesh tile = read_mesh_glb(dir / sc.nodes[node].tile);
+    for (const MeshPrimitive& p : tile.primitives)
       for (const glm::vec3& v : p.positions) {
         int i = std::clamp(static_cast<int>(std::lround((v.x + half) / cell)), 0, n - 1);
         int k = std::clamp(static_cast<int>(std::lround((v.z + half) / cell)), 0, n - 1);
         sum[static_cast<size_t>(k) * n + i] += v.y, ++count[static_cast<size_t>(k) * n + i];
       }
   }
-  bool any = std::any_of(count.begin(), count.end(), [](int c) { return c > 0; });
-  if (any) {
-    rs.ground.x0 = rs.ground.z0 = -half;
-    rs.ground.dx = rs.ground.dz = cell;
-    rs.ground.nx = rs.ground.nz = n;
-    rs.ground.heights.assign(sum.size(), 0.0f);
-    for (int pass = 0; pass < n; ++pass) {  // fill empty cells from their neighbours
-      bool missing = false;
-      for (int k = 0; k < n; ++k)
-        for (int i = 0; i < n; ++i) {
-          size_t c = static_cast<size_t>(k) * n + i;
-          if (count[c] > 0) continue;
-          missing = true;
-          for (auto [di, dk] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
-            int ii = i + di, kk = k + dk;
-            if (ii < 0 || kk < 0 || ii >= n || kk >= n) continue;
-            size_t d = static_cast<size_t>(kk) * n + ii;
-            if (count[d] > 0) { sum[c] = sum[d] / count[d], count[c] = -1; break; }
-          }
+  Heightfield g;
+  if (std::none_of(count.begin(), count.end(), [](int c) { return c > 0; })) return g;
+  for (int pass = 0; pass < n; ++pass) {  // fill empty cells from their neighbours
+    bool missing = false;
+    for (int k = 0; k < n; ++k)
+      for (int i = 0; i < n; ++i) {
+        size_t c = static_cast<size_t>(k) * n + i;
+        if (count[c] > 0) continue;
+        missing = true;
+        for (auto [di, dk] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+          int ii = i + di, kk = k + dk;
+          if (ii < 0 || kk < 0 || ii >= n || kk >= n) continue;
+          size_t d = static_cast<size_t>(kk) * n + ii;
+          if (count[d] > 0) { sum[c] = sum[d] / count[d], count[c] = -1; break; }
         }
-      for (auto& c : count) c = c < 0 ? 1 : c;
-      if (!missing) break;
-    }
-    for (size_t c = 0; c < sum.size(); ++c) rs.ground.heights[c] = static_cast<float>(count[c] ? sum[c] / count[c] : 0);
-    if (apron > 0) {
-      const int64_t a_tile = *std::max_element(vis->tile_mesh.begin(), vis->tile_mesh.end());
-      const Mesh& tile = rs.meshes[static_cast<size_t>(a_tile)].mesh;
-      RenderMesh rm;
-      rm.mesh = make_terrain_apron(rs.ground, ground_uv_of(tile.primitives.at(0)), apron);
-      rs.meshes.push_back(std::move(rm));
-      vis->apron_mesh = static_cast<int64_t>(rs.meshes.size() - 1);
-      DrawBatch b;  // hashing and instance capacity; the scene box stays the terrain's
-      b.kind = BatchKind::kTerrain;
-      b.lods = {static_cast<uint32_t>(vis->apron_mesh)};
-      b.world_from_object = {glm::mat4(1)};
-      b.instance_ids = {kTerrainApronId};
-      b.casts_shadow = false;
-      b.in_bounds = false;
-      rs.batches.push_back(std::move(b));
+      }
+    for (auto& c : count) c = c < 0 ? 1 : c;
+    if (!missing) break;
+  }
+  g.x0 = g.z0 = -half;
+  g.dx = g.dz = cell;
+  g.nx = g.nz = n;
+  g.heights.resize(sum.size());
+  for (size_t c = 0; c < sum.size(); ++c) g.heights[c] = static_cast<float>(count[c] ? sum[c] / count[c] : 0);
+  return g;
+}
+
+MeshBounds box_of(const Mesh& m) {
+  glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+  for (const MeshPrimitive& p : m.primitives)
+    for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+  if (lo.x > hi.x) lo = hi = glm::vec3(0);
+  return {lo, hi};
+}
+
+}  // namespace
+
+LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree, double apron,
+                            const StreamLimits& limits) {
+  auto vis = std::make_unique<PagedVisibility>();
+  PagedVisibility& v = *vis;
+  v.index = scene::read_scene_index(file);
+  v.index_file = file;
+  v.dir = file.parent_path();
+  v.lod.threshold = quadtree.threshold;
+  v.lod.frustum_culling = quadtree.frustum_culling;
+  v.limits = limits;
+  const scene::Scene& sc = v.index.scene;
+  LoadedScene out;
+  RenderScene& rs = out.scene;
+  rs.name = file.filename().string();
+  rs.streamed = true;
+
+  // Mesh slots, fixed by the index: every model LOD, then every node's tile, then the apron.
+  auto slot = [&](const std::string& rel, const std::string& species) {
+    RenderMesh rm;
+    rm.mesh.name = rel;
+    rm.species = species;
+    rs.meshes.push_back(std::move(rm));
+    return static_cast<uint32_t>(rs.meshes.size() - 1);
+  };
+  v.model_box.resize(sc.models.size());
+  for (size_t m = 0; m < sc.models.size(); ++m) {
+    const scene::PooledModel& pm = sc.models[m];
+    std::vector<uint32_t> lods;
+    for (const std::string& l : pm.lods) lods.push_back(slot(l, pm.kind == scene::ModelKind::kTree ? pm.species : ""));
+    v.model_lods.push_back(lods);
+  }
+  v.tile_mesh.assign(sc.nodes.size(), -1);
+  for (size_t n = 0; n < sc.nodes.size(); ++n)
+    if (!sc.nodes[n].tile.empty()) v.tile_mesh[n] = slot(sc.nodes[n].tile, "");
+  v.pinned.assign(rs.meshes.size(), false);
+
+  // Ground-cover models are few and small, and the ground tint needs their textures: held.
+  // Trees: the coarsest LOD's box, for culling shadow casters, then released.
+  std::vector<DrawBatch> cover_batches(sc.models.size());
+  for (size_t m = 0; m < sc.models.size(); ++m) {
+    const scene::PooledModel& pm = sc.models[m];
+    if (pm.kind == scene::ModelKind::kGroundCover) {
+      for (size_t l = 0; l < pm.lods.size(); ++l) {
+        const uint32_t s = v.model_lods[m][l];
+        rs.meshes[s].mesh = read_mesh_glb(v.dir / pm.lods[l]);
+        rs.meshes[s].mesh.name = pm.lods[l];
+        v.pinned[s] = true;
+      }
+      cover_batches[m].kind = BatchKind::kCover;
+      cover_batches[m].lods = v.model_lods[m];
+      cover_batches[m].casts_shadow = false;
+    } else {
+      v.model_box[m] = box_of(read_mesh_glb(v.dir / pm.lods.back()));
     }
   }
+  v.pages.resize(v.index.pages.size());
+  // The weights of the cover's mean colour (the ground tint): the instances of the page at
+  // the terrain's centre, a sample that the densities make representative (the whole scene
+  // for a version-1 file, which is one page).
+  if (!v.index.pages.empty()) {
+    const int side = 1 << v.index.page_level;
+    const uint32_t centre = static_cast<uint32_t>(scene::Scene::index(v.index.page_level, side / 2, side / 2));
+    for (uint32_t k : v.index.pages_of_node(centre)) {
+      for (const auto& p : v.page(k, true).placed_cover) ++cover_batches[p.model].streamed_instances;
+    }
+  }
+  for (auto& b : cover_batches)
+    if (b.streamed_instances > 0) rs.batches.push_back(std::move(b));
+
+  // Ground: the index's grid, or (version 1, or an index written without one) the leaf tiles'.
+  rs.ground = ground_from_index(v.index);
+  if (rs.ground.nx < 2) rs.ground = ground_from_tiles(sc, v.dir);
+  // the apron continues the tiles' texture mapping, which is one linear map at every level:
+  // any tile gives it (the root's when it has one)
+  auto any_tile = std::find_if(sc.nodes.begin(), sc.nodes.end(), [](const scene::QuadNode& q) { return !q.tile.empty(); });
+  if (apron > 0 && rs.ground.nx >= 2 && any_tile != sc.nodes.end()) {
+    const Mesh root = read_mesh_glb(v.dir / any_tile->tile);
+    RenderMesh rm;
+    rm.mesh = make_terrain_apron(rs.ground, ground_uv_of(root.primitives.at(0)), apron);
+    rm.mesh.name = "terrain-apron";
+    rs.meshes.push_back(std::move(rm));
+    v.pinned.push_back(true);
+    v.apron_mesh = static_cast<int64_t>(rs.meshes.size() - 1);
+  }
+  v.store.resize(rs.meshes.size());
+
+  // The scene box: the root's bounds (terrain ∪ every instance).
+  const scene::Aabb& root = sc.nodes.at(0).bounds;
+  if (!root.empty()) rs.bounds_min = glm::vec3(root.min), rs.bounds_max = glm::vec3(root.max);
+  {
+    Hasher h;
+    h.add("sylva-render-streamed-1");
+    h.add(std::to_string(v.index.checksum));
+    if (!v.index.paged) {
+      // a version-1 file names its meshes without their hashes: hash their bytes
+      for (const scene::PooledModel& pm : sc.models)
+        for (const std::string& l : pm.lods) h.add(hash_file(v.dir / l));
+      for (const scene::QuadNode& q : sc.nodes)
+        if (!q.tile.empty()) h.add(hash_file(v.dir / q.tile));
+    }
+    h.add(std::to_string(apron));
+    rs.source_hash = h.finish();
+  }
   rs.finalize();
-  log::info("scene ", file.string(), ": ", rs.meshes.size(), " meshes, ", sc.trees.size(), " trees, ",
-            sc.cover.size(), " ground-cover instances, depth ", sc.depth);
+  log::info("scene ", file.string(), ": ", v.index.paged ? "paged, " : "version 1 (one page), ",
+            v.index.pages.size(), " pages at level ", v.index.page_level, ", ", rs.meshes.size(),
+            " mesh slots, ", v.index.paged ? v.index.trees_total : sc.trees.size(), " trees, ",
+            v.index.paged ? v.index.cover_total : sc.cover.size(), " ground-cover instances, depth ", sc.depth);
   out.visibility = std::move(vis);
+  out.scene.trunk_query = static_cast<PagedVisibility*>(out.visibility.get());
   return out;
+}
+
+StreamStats stream_stats(const Visibility* visibility) {
+  const auto* v = dynamic_cast<const PagedVisibility*>(visibility);
+  if (!v) return {};
+  StreamStats s = v->stats;
+  s.pages_resident = v->pages_resident;
+  s.resident_bytes = v->page_bytes;
+  return s;
 }
 
 }  // namespace sylva::render

@@ -4,7 +4,9 @@
 // scene adapter with its quadtree LOD and culling), low and high quality (and high with every effect off, so the
 // effect passes can be compared), LP_NUM_THREADS 1 and 2. The sun is low and ahead of the
 // start view (0.2, 0.4, 1) so that the scattering pass runs there; its median is over the
-// frames where the sun was in front.
+// frames where the sun was in front. "shadow" is the shadow cascades' median per frame (part of
+// "total"): consecutive views differ, so every cascade is re-rendered in every frame, the worst
+// case of the per-cascade cache; "shadow tris" is their mean per frame.
 // Usage: render_bench [--frames N] [--width W --height H] [--scene FILE [--materials FILE]]
 //                     [--quality LIST] [--threads LIST] [--set key=value]...
 // --quality picks configurations (default low,high-off,high), --threads the LP_NUM_THREADS
@@ -129,9 +131,9 @@ int child(const std::string& quality, int frames, int width, int height, const I
   for (int f = 1; f < frames; ++f) views.push_back(make_view(random_camera(scene, spec, 1, f), width, height, 0.1, 300));
   FrameImage img;
   PassTimes first;
-  renderer.render(views[0], img, &first);  // JIT + shadow map
-  std::vector<double> geo, light, post, read, cull, total, write, ssao, scatter, cpu;
-  uint64_t tris = 0, tris_max = 0;
+  renderer.render(views[0], img, &first);  // JIT
+  std::vector<double> geo, light, post, read, cull, total, write, ssao, scatter, cpu, shadow;
+  uint64_t tris = 0, tris_max = 0, shadow_tris = 0;
   for (int rep = 0; rep < 2; ++rep)
     for (const CameraView& v : views) {
       PassTimes t;
@@ -141,6 +143,7 @@ int child(const std::string& quality, int frames, int width, int height, const I
       geo.push_back(t.geometry_ms), light.push_back(t.lighting_ms), post.push_back(t.post_ms);
       read.push_back(t.readback_ms), cull.push_back(t.cull_ms), total.push_back(t.total_ms);
       ssao.push_back(t.ssao_ms);
+      shadow.push_back(t.shadow_ms), shadow_tris += t.shadow_triangles;
       if (t.scatter_ms > 0.5) scatter.push_back(t.scatter_ms);
       tris += t.triangles, tris_max = std::max(tris_max, t.triangles);
       auto w0 = std::chrono::steady_clock::now();
@@ -151,10 +154,11 @@ int child(const std::string& quality, int frames, int width, int height, const I
     }
   const char* lp = std::getenv("LP_NUM_THREADS");
   std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
-              quality.c_str(), lp ? lp : "default", first.shadow_ms, median(cull), median(geo),
+              quality.c_str(), lp ? lp : "default", median(shadow), median(cull), median(geo),
               median(ssao), median(light), median(scatter),
               median(post), median(read), setup_ms, median(total), median(cpu), median(write),
-              tris / 1e6 / static_cast<double>(total.size()), tris_max / 1e6, first.shadow_triangles / 1e6);
+              tris / 1e6 / static_cast<double>(total.size()), tris_max / 1e6,
+              shadow_tris / 1e6 / static_cast<double>(total.size()));
   std::fprintf(stderr, "scene build %.0f ms, %zu instances, first frame %.0f ms\n", scene_ms,
                scene.instance_count(), first.total_ms);
   return 0;
@@ -200,7 +204,7 @@ int main(int argc, char** argv) {
   std::printf("sylva-render benchmark: %dx%d, %s%s, %d views x 2, medians (ms)\n", width, height,
               in.synthetic ? "synthetic forest (test scene)" : in.scene.c_str(),
               in.materials.empty() ? "" : (" + " + in.materials).c_str(), frames);
-  std::printf("| quality | LP threads | shadow (once) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | CPU/frame | EXR write | tris/frame | shadow tris |\n");
+  std::printf("| quality | LP threads | shadow | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | CPU/frame | EXR write | tris/frame | shadow tris |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
   for (const std::string& q : qualities)

@@ -10,6 +10,9 @@ sylva_add_test(render_effects_unit_tests
 sylva_add_test(render_gallery_tests
   SOURCES gallery_scene_test.cpp
   LIBS sylva::render sylva::formats)
+sylva_add_test(render_shadow_tests
+  SOURCES shadow_cascades_test.cpp
+  LIBS sylva::render)
 
 # The tests below render real scene files (tests/support: the test scenes as datasets).
 if(NOT TARGET sylva::scene)
@@ -34,6 +37,6 @@ sylva_add_test(render_gl_tests
   SOURCES gl_hygiene_test.cpp
   LIBS sylva::render sylva_test_scenes)
 sylva_add_test(render_scene_tests
-  SOURCES render_helpers.cpp scene_adapter_test.cpp mesh_format_image_test.cpp
+  SOURCES render_helpers.cpp scene_adapter_test.cpp mesh_format_image_test.cpp streaming_test.cpp
   LIBS sylva::render sylva::scene sylva::formats sylva_test_scenes OpenImageIO::OpenImageIO)
 add_dependencies(render_scene_tests sylva-render)

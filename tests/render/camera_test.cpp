@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -17,15 +19,29 @@ using namespace sylva;
 using namespace sylva::render;
 
 namespace {
-// A test scene (tests/support/render_scenes.h) through the real scene file and adapter.
-RenderScene load_test_scene(const std::string& name, uint64_t seed) {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sylva_render_camera_scene_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  LoadedScene ls = load_scene_file(sylva::test::write_scene_dataset(sylva::test::named_scene(name, seed), dir),
-                                   QuadtreeParams{}, 0);
-  std::filesystem::remove_all(dir);
-  return std::move(ls.scene);
+// A test scene (tests/support/render_scenes.h) through the real scene file and the streaming
+// adapter, whose files stay while the test uses it (pages are read when first needed).
+struct TestScene {
+  std::filesystem::path dir;
+  LoadedScene loaded;
+  RenderScene& scene() { return loaded.scene; }
+  // Every trunk of the scene, through the adapter's trunk query (a streamed scene holds none
+  // in RenderScene::trunks).
+  std::vector<Trunk> all_trunks() {
+    std::vector<Trunk> out;
+    loaded.scene.trunk_query->trunks_near(0, 0, 1e6, out);
+    return out;
+  }
+  ~TestScene() { std::filesystem::remove_all(dir); }
+};
+std::unique_ptr<TestScene> load_test_scene(const std::string& name, uint64_t seed) {
+  auto t = std::make_unique<TestScene>();
+  t->dir = std::filesystem::temp_directory_path() /
+           ("sylva_render_camera_scene_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(t->dir);
+  t->loaded = load_scene_file(sylva::test::write_scene_dataset(sylva::test::named_scene(name, seed), t->dir),
+                              QuadtreeParams{}, 0);
+  return t;
 }
 }  // namespace
 
@@ -111,7 +127,10 @@ TEST(render_camera, huge_or_infinite_angles_are_refused_and_large_yaws_unwrap) {
 }
 
 TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
-  RenderScene scene = load_test_scene("forest-small", 7);
+  auto test_scene = load_test_scene("forest-small", 7);
+  const RenderScene& scene = test_scene->scene();
+  const std::vector<Trunk> trunks = test_scene->all_trunks();
+  ASSERT_EQ(trunks.size(), 12u);  // forest-small's trees
   RandomCameraSpec spec;
   spec.margin = 2;
   spec.trunk_clearance = 0.5;
@@ -124,7 +143,7 @@ TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
     EXPECT_LE(a.position.y - ground, spec.height_max + 1e-9);
     EXPECT_GE(a.pitch, spec.pitch_min);
     EXPECT_LE(a.pitch, spec.pitch_max);
-    for (const Trunk& t : scene.trunks)
+    for (const Trunk& t : trunks)
       EXPECT_GT(glm::length(glm::dvec2(a.position.x - t.base.x, a.position.z - t.base.z)),
                 t.radius + spec.trunk_clearance);
   }
@@ -134,7 +153,8 @@ TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {
 // The scene box also holds edge trees' crowns and terrain skirts: cameras stay over the
 // ground (shrunk by the margin), not beside the terrain looking at the sky.
 TEST(render_camera, random_cameras_stay_over_the_ground) {
-  RenderScene scene = load_test_scene("plane", 1);
+  auto test_scene = load_test_scene("plane", 1);
+  RenderScene& scene = test_scene->scene();
   scene.ground.x0 = -10, scene.ground.z0 = -20, scene.ground.dx = 1, scene.ground.dz = 2;
   scene.ground.nx = 21, scene.ground.nz = 21;  // x ∈ [−10, 10], z ∈ [−20, 20]
   scene.ground.heights.assign(21 * 21, 0.0f);
@@ -166,7 +186,8 @@ TEST(render_camera, terrain_ahead_is_the_nearest_edge_across_the_view) {
 // Beyond the terrain's edge the world ends: random cameras look inward far enough that no
 // horizontal direction of the view leaves the terrain within edge_distance.
 TEST(render_camera, random_cameras_see_terrain_up_to_the_edge_distance) {
-  RenderScene scene = load_test_scene("plane", 1);
+  auto test_scene = load_test_scene("plane", 1);
+  RenderScene& scene = test_scene->scene();
   scene.ground.x0 = -50, scene.ground.z0 = -50, scene.ground.dx = 5, scene.ground.dz = 5;
   scene.ground.nx = 21, scene.ground.nz = 21;  // x, z ∈ [−50, 50]
   scene.ground.heights.assign(21 * 21, 0.0f);

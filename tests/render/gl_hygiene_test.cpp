@@ -40,7 +40,12 @@ TEST(render_gl, no_errors_no_memory_growth_over_200_frames_and_repeatable) {
   std::filesystem::remove_all(dir);
   LoadedScene loaded = load_scene_file(
       sylva::test::write_scene_dataset(sylva::test::named_scene("forest-small", 3), dir), sylva::QuadtreeParams{}, 0);
-  std::filesystem::remove_all(dir);
+  // the dataset stays until the frames are rendered: a streamed scene reads pages and meshes
+  // when a frame first needs them
+  struct Cleanup {
+    std::filesystem::path dir;
+    ~Cleanup() { std::filesystem::remove_all(dir); }
+  } cleanup{dir};
   const RenderScene& scene = loaded.scene;
   sylva::RenderParams params;
   params.width = 64, params.height = 36, params.quality = "low", params.shadow_map_size = 512;

@@ -52,7 +52,7 @@ std::string tile_path(const TestScene& s, int64_t node) {
   return std::string(dataset::kTerrainDir) + "/" + dataset::tile_mesh_name(grid.key(node).name());
 }
 
-fs::path write_scene_dataset(const TestScene& ts, const fs::path& dir) {
+fs::path write_scene_dataset(const TestScene& ts, const fs::path& dir, double page_width) {
   // The scene names its meshes relative to its own folder (quadtree/).
   const std::string up = "../";
   scene::Scene s;
@@ -102,7 +102,9 @@ fs::path write_scene_dataset(const TestScene& ts, const fs::path& dir) {
   }
   scene::build_index(s, tree_bounds, cover_bounds);
   const fs::path file = dir / dataset::scene_path();
-  scene::write_scene_file(file, s, scene::SceneFormat::kBinary);
+  scene::PagedSceneOptions paged;
+  paged.page_width = page_width;
+  scene::write_scene_file(file, s, scene::SceneFormat::kBinary, paged);
   return file;
 }
 

@@ -41,8 +41,10 @@ struct TestScene {
 //   terrain tiles   terrain/tiles/L<d>_<i>_<j>.glb
 //   tree models     mesh/<species, or the model name>/s<g>_v<v>_lod<l>.glb
 //   ground cover    terrain/ground_cover/<name>_lod<l>.glb
-// Node and instance bounds are those of the meshes. Returns the scene file.
-std::filesystem::path write_scene_dataset(const TestScene& scene, const std::filesystem::path& dir);
+// Node and instance bounds are those of the meshes; the scene is paged (FORMATS.md "Scene",
+// version 2) with pages of the level nearest `page_width` metres. Returns the scene file.
+std::filesystem::path write_scene_dataset(const TestScene& scene, const std::filesystem::path& dir,
+                                          double page_width = 64);
 
 // The scene's tile mesh file of a node, relative to the dataset folder.
 std::string tile_path(const TestScene& scene, int64_t node);

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Issue 16's render targets, measured in one run: one render process per forest size, the
+# same shot settings (random cameras over forest of the same densities), figures side by side.
+#
+#   tests/bench/streaming_bench.sh [OUT] [RECIPE...]    # default: recipes default landscape
+#
+# For each recipe it generates the dataset (sylva run; stages already up to date are
+# skipped), then runs sylva-render on it twice (quality high and low, frames 1-8) under
+# /usr/bin/time -v and prints: peak RSS of the render process, time to first frame (process
+# start → frame.0001.exr written), the median frame time of frames 2-8 (the renderer's log),
+# and the pages and meshes the streaming renderer read and released. Ratios are against the
+# first recipe. Record the figures with the machine in BENCHMARKS.md.
+set -euo pipefail
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+BIN=${SYLVA_BIN:-$ROOT/build/bin}
+OUT=${1:-/tmp/sylva-streaming-bench}
+shift || true
+RECIPES=("$@")
+[ ${#RECIPES[@]} -gt 0 ] || RECIPES=(default landscape)
+FRAMES=${SYLVA_BENCH_FRAMES:-1-8}
+mkdir -p "$OUT"
+
+median() { sort -n | awk '{a[NR]=$1} END {if (NR == 0) print "nan"; else if (NR % 2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
+
+printf '%-10s %-5s %10s %10s %10s %12s %s\n' recipe q "RSS MiB" "TTFF s" "steady ms" "dataset MiB" "stream (last frame)"
+declare -A base_rss base_ttff base_steady
+for recipe in "${RECIPES[@]}"; do
+  dataset=$OUT/$recipe
+  "$BIN/sylva" run "$ROOT/recipes/$recipe.yaml" -o "$dataset" -q >"$OUT/$recipe.run.log" 2>&1 ||
+    { echo "sylva run $recipe failed: $OUT/$recipe.run.log" >&2; exit 1; }
+  mib=$(du -sbL --exclude=render "$dataset/" | awk '{printf "%.1f", $1 / 1048576}')
+  for q in high low; do
+    shot=$dataset/render/bench-$q
+    rm -rf "$shot"
+    log=$OUT/$recipe-$q.log
+    start=$(date +%s.%N)
+    (cd "$dataset" && /usr/bin/time -v -o "$OUT/$recipe-$q.time" "$BIN/sylva-render" \
+      --recipe recipe.lock.yaml --scene quadtree/scene.sylvascene --materials materials/materials.json \
+      --frames "$FRAMES" --set render.quality=$q -o "render/bench-$q" >"$log" 2>&1) ||
+      { echo "sylva-render failed: $log" >&2; exit 1; }
+    first=$(stat -c '%.6Y' "$shot/frame.0001.exr")
+    ttff=$(awk -v a="$start" -v b="$first" 'BEGIN {printf "%.2f", b - a}')
+    rss=$(awk -F': ' '/Maximum resident set size/ {printf "%.0f", $2 / 1024}' "$OUT/$recipe-$q.time")
+    steady=$(grep -o 'frame [0-9]*: [0-9]* ms' "$log" | awk '$2 != "1:" {print $3}' | median)
+    stream=$(grep 'stream:' "$log" | tail -1 | sed 's/.*stream: //')
+    printf '%-10s %-5s %10s %10s %10s %12s %s\n' "$recipe" "$q" "$rss" "$ttff" "$steady" "$mib" "$stream"
+    if [ -z "${base_rss[$q]:-}" ]; then
+      base_rss[$q]=$rss base_ttff[$q]=$ttff base_steady[$q]=$steady
+    else
+      awk -v r="$rss" -v t="$ttff" -v s="$steady" -v R="${base_rss[$q]}" -v T="${base_ttff[$q]}" -v S="${base_steady[$q]}" \
+        'BEGIN {printf "%-10s %-5s %10.2fx %9.2fx %9.2fx   (vs %s)\n", "  ratio", "", r / R, t / T, s / S, "the first recipe"}'
+    fi
+  done
+done

@@ -1,0 +1,493 @@
+// Cascaded shadow maps around the camera (renderer.h fit_cascades): the fit as pure geometry
+// (texel size independent of the scene, split depths, bounding-sphere boxes that enclose
+// their slice, texel snapping), then analytic renders in process: the shadow of a box pole
+// on a plane under a known sun falls where the geometry says, in the first cascade and in a
+// far one, and nowhere beyond shadow_distance; the per-cascade cache keeps what it may.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/packing.hpp>
+
+#include "stages/render/camera.h"
+#include "stages/render/environment.h"
+#include "stages/render/gl_context.h"
+#include "stages/render/renderer.h"
+
+using namespace sylva;
+using namespace sylva::render;
+
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+RenderSettings settings_for(const std::string& quality, int width = 1400, int height = 780) {
+  RenderParams p;
+  p.quality = quality;
+  p.width = width, p.height = height;
+  return RenderSettings::from(p);
+}
+
+CameraView view_of(const RenderSettings& s, glm::dvec3 eye, double yaw, double pitch) {
+  CameraPose pose;
+  pose.position = eye, pose.yaw = yaw, pose.pitch = pitch, pose.fov = s.fov;
+  return make_view(pose, s.width, s.height, s.near, s.far);
+}
+
+size_t cascade_at(const std::vector<ShadowCascade>& cs, double depth) {
+  for (size_t c = 0; c < cs.size(); ++c)
+    if (depth <= cs[c].far) return c;
+  return cs.size();
+}
+
+glm::dvec3 light_point(const ShadowCascade& c, const glm::dvec3& p) {
+  return glm::dvec3(c.light_from_world * glm::dvec4(p, 1.0));
+}
+
+// Light-space axes of a cascade (unit, world): rows of its matrix times the box size.
+glm::dvec3 light_axis(const ShadowCascade& c, int row) {
+  glm::dvec3 a(c.light_from_world[0][row], c.light_from_world[1][row], c.light_from_world[2][row]);
+  return a * (row == 2 ? -c.depth_range : c.radius);
+}
+
+// The 8 corners of the view frustum between planar depths z0 and z1 (world).
+std::vector<glm::dvec3> slice_corners(const CameraView& v, double z0, double z1) {
+  const glm::dmat4 world_from_camera = v.world_from_camera_gl();
+  const double tx = 1 / v.clip_from_camera[0][0], ty = 1 / v.clip_from_camera[1][1];
+  std::vector<glm::dvec3> out;
+  for (double z : {z0, z1})
+    for (int sx : {-1, 1})
+      for (int sy : {-1, 1})
+        out.push_back(glm::dvec3(world_from_camera * glm::dvec4(sx * tx * z, sy * ty * z, -z, 1.0)));
+  return out;
+}
+
+}  // namespace
+
+// ---- the fit ---------------------------------------------------------------------------
+
+// The texel at a view depth is that of the cascade holding it, whose sphere depends on the
+// view only; a cascade whose sphere would hold the whole scene takes the scene's box instead
+// (finer: the low preset's far cascade in a 1 ha scene), never a coarser one.
+TEST(render_shadow_cascades, texel_near_the_camera_does_not_depend_on_the_scene_size) {
+  for (const char* quality : {"high", "low"})
+    for (double depth : {5.0, 10.0}) {
+      const RenderSettings s = settings_for(quality);
+      const CameraView v = view_of(s, {3, 1.7, -2}, 30, -5);
+      std::vector<double> texels;
+      std::vector<bool> fits;
+      for (double width : {100.0, 1000.0, 10000.0}) {
+        const glm::dvec3 lo(-width / 2, -2, -width / 2), hi(width / 2, 30, width / 2);
+        const auto cs = fit_cascades(v, s, lo, hi);
+        ASSERT_EQ(cs.size(), static_cast<size_t>(s.shadow_cascades));
+        const size_t c = cascade_at(cs, depth);
+        ASSERT_LT(c, cs.size());
+        texels.push_back(cs[c].texel), fits.push_back(cs[c].fits_scene);
+        // the old single map: the scene box's bounding sphere on a 4096² (high) / 2048² (low) map
+        const double old_texel = 2 * std::max(0.5 * glm::length(hi - lo), 1.0) / (std::string(quality) == "high" ? 4096 : 2048);
+        std::printf("%s, %5.0f m box: texel at %2.0f m %.4f m (cascade %zu of %zu%s; whole-scene map %.4f m)\n",
+                    quality, width, depth, cs[c].texel, c, cs.size(), cs[c].fits_scene ? ", the scene's box" : "",
+                    old_texel);
+        // finer than the old map near the camera: both presets at 5 m, high at 10 m (low's
+        // second cascade starts at 9 m and is the scene's 1024² box in a 1 ha scene)
+        if (width == 100.0 && (depth < 6 || std::string(quality) == "high")) {
+          EXPECT_LT(cs[c].texel, old_texel);
+        }
+      }
+      EXPECT_FALSE(fits[1] || fits[2]);
+      EXPECT_EQ(texels[1], texels[2]);
+      if (fits[0]) {
+        EXPECT_LT(texels[0], texels[1]);
+      } else {
+        EXPECT_EQ(texels[0], texels[1]);
+      }
+      // the high preset's cascade at 10 m is a sphere's even in a 1 ha scene
+      if (std::string(quality) == "high") {
+        EXPECT_FALSE(fits[0]);
+      }
+    }
+}
+
+TEST(render_shadow_cascades, splits_are_monotonic_and_cover_near_to_shadow_distance) {
+  RenderSettings s = settings_for("high", 640, 360);
+  const CameraView v = view_of(s, {0, 2, 0}, 0, 0);
+  const glm::dvec3 lo(-50, 0, -50), hi(50, 25, 50);
+  for (int n = 1; n <= kMaxShadowCascades; ++n)
+    for (double lambda : {0.0, 0.5, 0.75, 1.0})
+      for (double distance : {50.0, 200.0, 1000.0}) {
+        s.shadow_cascades = n, s.shadow_split_lambda = lambda, s.shadow_distance = distance;
+        const auto cs = fit_cascades(v, s, lo, hi);
+        ASSERT_EQ(cs.size(), static_cast<size_t>(n));
+        const double end = std::min(distance, s.far);
+        EXPECT_EQ(cs.front().near, s.near);
+        EXPECT_EQ(cs.back().far, end);
+        for (int c = 0; c < n; ++c) {
+          EXPECT_LT(cs[c].near, cs[c].far);
+          if (c + 1 < n) {
+            EXPECT_EQ(cs[c].far, cs[c + 1].near);
+          }
+          if (c > 0) {
+            EXPECT_GE(cs[c].radius, cs[c - 1].radius);
+          }
+          if (c > 0 && cs[c - 1].fits_scene) {
+            EXPECT_TRUE(cs[c].fits_scene);
+          }
+          // the scheme's end points: uniform and logarithmic
+          const double t = static_cast<double>(c + 1) / n;
+          if (lambda == 0.0) {
+            EXPECT_NEAR(cs[c].far, s.near + (end - s.near) * t, 1e-9 * end);
+          }
+          if (lambda == 1.0) {
+            EXPECT_NEAR(cs[c].far, s.near * std::pow(end / s.near, t), 1e-9 * end);
+          }
+        }
+      }
+  // Each light box encloses its slice (with the band where the previous cascade blends into
+  // it), and reaches towards the sun up to the scene's top above every point of the slice.
+  s.shadow_cascades = 3, s.shadow_split_lambda = 0.75, s.shadow_distance = 200;
+  for (double yaw : {0.0, 77.0, 200.0})
+    for (double pitch : {-40.0, 0.0, 35.0}) {
+      const CameraView w = view_of(s, {12, 3, -7}, yaw, pitch);
+      const auto cs = fit_cascades(w, s, lo, hi);
+      const glm::dvec3 sun = glm::normalize(s.sun_direction);
+      for (size_t c = 0; c < cs.size(); ++c) {
+        const double z0 = c == 0 ? cs[c].near : cs[c].near - kCascadeBlend * (cs[c].near - cs[c - 1].near);
+        std::vector<glm::dvec3> points = slice_corners(w, z0, cs[c].far);
+        if (cs[c].fits_scene) {  // the scene's box: every corner of the scene instead
+          points.clear();
+          for (int k = 0; k < 8; ++k)
+            points.push_back({(k & 1) ? hi.x : lo.x, (k & 2) ? hi.y : lo.y, (k & 4) ? hi.z : lo.z});
+        }
+        for (const glm::dvec3& p : points) {
+          const glm::dvec3 l = light_point(cs[c], p);
+          EXPECT_LE(std::abs(l.x), 1.0) << "cascade " << c;
+          EXPECT_LE(std::abs(l.y), 1.0) << "cascade " << c;
+          EXPECT_GE(l.z, 0.0) << "cascade " << c;
+          EXPECT_LE(l.z, 1.0) << "cascade " << c;
+          // a caster at the scene's top on the way to the sun (where that is inside the scene)
+          const glm::dvec3 top = p + sun * ((hi.y - p.y) / sun.y);
+          if (p.y < hi.y && top.x >= lo.x && top.x <= hi.x && top.z >= lo.z && top.z <= hi.z) {
+            EXPECT_GE(light_point(cs[c], top).z, 0.0) << "cascade " << c << ": the caster above is cut off";
+          }
+        }
+      }
+    }
+}
+
+TEST(render_shadow_cascades, snapped_boxes_stay_put_under_sub_texel_moves_and_keep_their_size_when_turning) {
+  const RenderSettings s = settings_for("high");
+  const glm::dvec3 lo(-50, 0, -50), hi(50, 25, 50);
+  const double yaw = 40, pitch = -10;
+  glm::dvec3 eye(1.3, 1.7, 2.1);
+  // centre cascade 0 in its texel cell: moves of less than half a texel across the light
+  // (perpendicular to the sun) then keep every box identical
+  auto cs = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
+  {
+    const ShadowCascade& c0 = cs[0];
+    const glm::dvec3 ax = light_axis(c0, 0), ay = light_axis(c0, 1);
+    // the unsnapped centre (the sphere's, on the axis) in texels: shift the eye by its residual
+    const CameraView v0 = view_of(s, eye, yaw, pitch);
+    const double tx = 1 / v0.clip_from_camera[0][0], ty = 1 / v0.clip_from_camera[1][1];
+    const double k2 = tx * tx + ty * ty, lo0 = c0.near, hi0 = c0.far;
+    const double zc = std::min(hi0, 0.5 * (hi0 + lo0) * (1 + k2));
+    const glm::dvec3 raw = eye + forward_of(v0.pose) * zc;
+    const double rx = glm::dot(raw, ax) / c0.texel, ry = glm::dot(raw, ay) / c0.texel;
+    eye -= ax * ((rx - std::round(rx)) * c0.texel) + ay * ((ry - std::round(ry)) * c0.texel);
+  }
+  cs = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
+  const glm::dvec3 ax = light_axis(cs[0], 0), ay = light_axis(cs[0], 1);
+  for (double fx : {-0.4, 0.0, 0.4})
+    for (double fy : {-0.4, 0.0, 0.4}) {
+      const glm::dvec3 moved = eye + (fx * ax + fy * ay) * cs[0].texel;
+      const auto m = fit_cascades(view_of(s, moved, yaw, pitch), s, lo, hi);
+      EXPECT_TRUE(m[0].same_box(cs[0])) << fx << ", " << fy;
+      EXPECT_EQ(m[0].light_from_world, cs[0].light_from_world);
+    }
+  // Any sub-texel move: each box is the same or moved by whole texels of its own grid
+  // (at most one per axis), never by a fraction (which would make its texels crawl).
+  int same = 0, total = 0;
+  for (int i = 0; i < 100; ++i) {
+    const glm::dvec3 step(0.9 * std::sin(i * 1.7), 0.3 * std::cos(i * 0.9), 0.9 * std::cos(i * 2.3));
+    const glm::dvec3 moved = eye + step * (cs[0].texel * 0.5);
+    const auto m = fit_cascades(view_of(s, moved, yaw, pitch), s, lo, hi);
+    for (size_t c = 0; c < cs.size(); ++c) {
+      ++total;
+      if (m[c].same_box(cs[c])) { ++same; continue; }
+      const glm::dvec3 shift = (m[c].centre - cs[c].centre) / cs[c].texel;
+      const double sx = glm::dot(shift, light_axis(cs[c], 0)), sy = glm::dot(shift, light_axis(cs[c], 1));
+      EXPECT_NEAR(sx, std::round(sx), 1e-6) << "cascade " << c;
+      EXPECT_NEAR(sy, std::round(sy), 1e-6) << "cascade " << c;
+      EXPECT_LE(std::abs(sx), 1.0 + 1e-6);
+      EXPECT_LE(std::abs(sy), 1.0 + 1e-6);
+      EXPECT_EQ(m[c].radius, cs[c].radius);
+    }
+  }
+  std::printf("sub-texel moves: %d of %d cascade boxes unchanged\n", same, total);
+  EXPECT_GE(same, total / 2);
+  // turning: every cascade keeps its size (and texel), whatever the direction
+  for (double y = 0; y < 360; y += 23)
+    for (double p = -60; p <= 60; p += 30) {
+      const auto m = fit_cascades(view_of(s, eye, y, p), s, lo, hi);
+      for (size_t c = 0; c < cs.size(); ++c) {
+        EXPECT_EQ(m[c].radius, cs[c].radius);
+        EXPECT_EQ(m[c].texel, cs[c].texel);
+      }
+    }
+  // A far cascade whose sphere would hold the whole (small) scene uses the scene's box: finer
+  // than the sphere's, and the same for every view (rendered once).
+  RenderSettings far = s;
+  far.shadow_distance = 200;
+  const auto a = fit_cascades(view_of(far, eye, yaw, pitch), far, lo, hi);
+  const auto b = fit_cascades(view_of(far, eye + glm::dvec3(20, 0, -13), yaw + 100, pitch + 20), far, lo, hi);
+  ASSERT_EQ(a.size(), 3u);
+  EXPECT_FALSE(a[0].fits_scene);
+  EXPECT_TRUE(a[2].fits_scene);
+  EXPECT_TRUE(a[2].same_box(b[2]));
+  EXPECT_FALSE(a[0].same_box(b[0]));
+  // a big scene: the sphere's box, whose texel does not depend on the scene's size
+  const auto big = fit_cascades(view_of(far, eye, yaw, pitch), far, 100.0 * lo, 100.0 * hi);
+  EXPECT_FALSE(big[2].fits_scene);
+  EXPECT_GT(big[2].texel, a[2].texel);
+  // no cascades without shadows
+  RenderSettings off = s;
+  off.shadow_map_size = 0;
+  EXPECT_TRUE(fit_cascades(view_of(off, eye, yaw, pitch), off, lo, hi).empty());
+}
+
+// ---- analytic renders ------------------------------------------------------------------
+
+namespace {
+
+GlContext& gl() {
+  static GlContext context(Backend::kOsmesa);
+  return context;
+}
+
+EquirectImage grey_sky() {
+  EquirectImage sky;
+  sky.width = 16, sky.height = 8;
+  sky.rgb.assign(static_cast<size_t>(sky.width) * sky.height * 3, 0.5f);
+  return sky;
+}
+
+// A box pole of half width `hw` and height `h` standing on the ground at (x, z).
+struct Pole {
+  double x, z, hw, h;
+};
+
+void add_box(MeshPrimitive& p, glm::vec3 lo, glm::vec3 hi) {
+  const glm::vec3 c[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z}, {lo.x, hi.y, lo.z},
+                          {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z}, {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
+  // faces (counter-clockwise from outside) with their normals
+  const int f[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 4, 7, 3}, {1, 2, 6, 5}, {3, 7, 6, 2}, {0, 1, 5, 4}};
+  const glm::vec3 n[6] = {{0, 0, -1}, {0, 0, 1}, {-1, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}};
+  for (int i = 0; i < 6; ++i) {
+    const uint32_t base = static_cast<uint32_t>(p.positions.size());
+    for (int k = 0; k < 4; ++k) p.positions.push_back(c[f[i][k]]), p.normals.push_back(n[i]);
+    for (uint32_t k : {0u, 1u, 2u, 0u, 2u, 3u}) p.indices.push_back(base + k);
+  }
+}
+
+// A 4 km "plain" ground at y = 0 (a shadow caster too: it must not shade itself) and the poles
+// (plant ids 1, 2, ...), untextured grey.
+RenderScene pole_scene(const std::vector<Pole>& poles) {
+  RenderScene s;
+  MeshPrimitive ground;
+  ground.material = "plain";
+  const float h = 2000;
+  ground.positions = {{-h, 0, -h}, {h, 0, -h}, {h, 0, h}, {-h, 0, h}};
+  ground.normals.assign(4, glm::vec3(0, 1, 0));
+  ground.indices = {0, 2, 1, 0, 3, 2};
+  RenderMesh gm;
+  gm.mesh.name = "ground";
+  gm.mesh.primitives.push_back(ground);
+  s.meshes.push_back(gm);
+  DrawBatch gb;
+  gb.kind = BatchKind::kTerrain;
+  gb.lods = {0};
+  gb.world_from_object = {glm::mat4(1)};
+  gb.instance_ids = {kTerrainIdBase};
+  s.batches.push_back(gb);
+  for (size_t i = 0; i < poles.size(); ++i) {
+    const Pole& p = poles[i];
+    MeshPrimitive box;
+    box.material = "plain";
+    add_box(box, glm::vec3(p.x - p.hw, 0, p.z - p.hw), glm::vec3(p.x + p.hw, p.h, p.z + p.hw));
+    RenderMesh m;
+    m.mesh.name = "pole" + std::to_string(i);
+    m.mesh.primitives.push_back(box);
+    s.meshes.push_back(m);
+    DrawBatch b;
+    b.kind = BatchKind::kTree;
+    b.lods = {static_cast<uint32_t>(s.meshes.size() - 1)};
+    b.world_from_object = {glm::mat4(1)};
+    b.instance_ids = {static_cast<uint32_t>(i + 1)};
+    s.batches.push_back(b);
+  }
+  s.finalize();
+  return s;
+}
+
+// Where the ray from ground point p towards the sun meets the pole grown by `margin` (m).
+bool shaded_by(const Pole& pole, const glm::dvec3& p, const glm::dvec3& sun, double margin) {
+  const glm::dvec3 lo(pole.x - pole.hw - margin, -1, pole.z - pole.hw - margin);
+  const glm::dvec3 hi(pole.x + pole.hw + margin, pole.h + margin, pole.z + pole.hw + margin);
+  double t0 = 0, t1 = 1e9;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(sun[a]) < 1e-12) {
+      if (p[a] < lo[a] || p[a] > hi[a]) return false;
+      continue;
+    }
+    double ta = (lo[a] - p[a]) / sun[a], tb = (hi[a] - p[a]) / sun[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+  }
+  return t0 <= t1;
+}
+
+struct GroundStats {
+  int shadow = 0, lit = 0;
+  double shadow_worst = 0, lit_worst = 0;  // largest |R - expected| / expected
+  double shadow_mean = 0, lit_mean = 0;    // mean R
+  size_t cascade_min = 99, cascade_max = 0;  // of the shadowed pixels
+};
+
+// Renders `view` and compares every ground pixel's red channel with the analytic value: lit
+// (ambient + n·l) where no pole is within `margin` of the ray to the sun, ambient only where
+// the ray meets the pole shrunk by `margin`; pixels between are skipped.
+GroundStats measure(Renderer& r, const CameraView& view, const std::vector<Pole>& poles,
+                    double margin, bool expect_shadow) {
+  FrameImage img;
+  r.render(view, img);
+  const RenderSettings& s = r.settings();
+  const glm::dvec3 sun = glm::normalize(s.sun_direction);
+  const double albedo = 0.5;
+  const double lit_value = albedo * (s.ambient + sun.y * s.sun_colour.r);
+  const double shadow_value = albedo * s.ambient;
+  const glm::dmat4 world_from_camera = view.world_from_camera_gl();
+  const glm::dvec3 eye = view.pose.position;
+  const auto& cs = r.shadow_cascades();
+  GroundStats g;
+  for (int y = 0; y < view.height; ++y)
+    for (int x = 0; x < view.width; ++x) {
+      const size_t i = static_cast<size_t>(y) * view.width + x;
+      if (img.instance[i] != kTerrainIdBase) continue;
+      const glm::dvec3 dir = glm::dvec3(world_from_camera * glm::dvec4((x + 0.5 - view.cx) / view.fx,
+                                                                       -(y + 0.5 - view.cy) / view.fy, -1, 0));
+      if (dir.y >= 0) continue;
+      const glm::dvec3 p = eye + dir * (-eye.y / dir.y);  // planar depth = the ray parameter
+      const double depth = -eye.y / dir.y;
+      bool inside = false, near_edge = false;
+      for (const Pole& pole : poles) {
+        inside = inside || shaded_by({pole.x, pole.z, pole.hw - margin, pole.h - margin}, p, sun, 0);
+        near_edge = near_edge || shaded_by(pole, p, sun, margin);
+      }
+      const double red = glm::unpackHalf1x16(img.rgba[i * 4]);
+      if (inside && expect_shadow) {
+        ++g.shadow;
+        g.shadow_mean += red;
+        g.shadow_worst = std::max(g.shadow_worst, std::abs(red - shadow_value) / shadow_value);
+        const size_t c = cascade_at(cs, depth);
+        g.cascade_min = std::min(g.cascade_min, c), g.cascade_max = std::max(g.cascade_max, c);
+      } else if (!near_edge || (inside && !expect_shadow)) {
+        if (depth > 0.85 * s.far) continue;
+        ++g.lit;
+        g.lit_mean += red;
+        g.lit_worst = std::max(g.lit_worst, std::abs(red - lit_value) / lit_value);
+      }
+    }
+  if (g.shadow) g.shadow_mean /= g.shadow;
+  if (g.lit) g.lit_mean /= g.lit;
+  std::printf("  %d shadow pixels (mean R %.4f, expected %.4f, worst %.3f, cascades %zu-%zu), "
+              "%d lit (mean %.4f, expected %.4f, worst %.3f)\n",
+              g.shadow, g.shadow_mean, shadow_value, g.shadow_worst, g.cascade_min, g.cascade_max,
+              g.lit, g.lit_mean, lit_value, g.lit_worst);
+  return g;
+}
+
+RenderSettings analytic_settings(int width, int height) {
+  RenderParams p;
+  p.quality = "high";
+  p.width = width, p.height = height;
+  p.ssao.enabled = p.scattering.enabled = p.translucency.enabled = "false";
+  p.sun_direction = {0.5, 1.0, -0.3};
+  RenderSettings s = RenderSettings::from(p);
+  s.terrain_haze = 0;
+  return s;
+}
+
+}  // namespace
+
+TEST(render_shadow_cascades, a_pole_casts_its_shadow_where_geometry_says_in_the_first_cascade) {
+  gl();
+  const RenderSettings s = analytic_settings(320, 180);
+  const std::vector<Pole> poles = {{0.0, 6.0, 0.3, 3.0}};
+  const RenderScene scene = pole_scene(poles);
+  Renderer r(s, scene, grey_sky());
+  const CameraView view = view_of(s, {0.5, 3, 0}, 0, -25);
+  // a band of a few texels of cascade 0 (plus the depth bias along the ground) is ambiguous
+  std::printf("first cascade:\n");
+  const GroundStats g = measure(r, view, poles, 0.08, true);
+  EXPECT_GT(g.shadow, 200);
+  EXPECT_GT(g.lit, 10000);
+  EXPECT_EQ(g.cascade_max, 0u);
+  EXPECT_LT(g.shadow_worst, 0.02) << "light leaks into the shadow (peter-panning or holes)";
+  EXPECT_LT(g.lit_worst, 0.01) << "lit ground is shadowed (acne)";
+}
+
+TEST(render_shadow_cascades, a_pole_casts_its_shadow_in_a_far_cascade_and_none_beyond_shadow_distance) {
+  gl();
+  RenderSettings s = analytic_settings(480, 270);
+  const std::vector<Pole> poles = {{0.0, 110.0, 3.0, 25.0}};
+  const RenderScene scene = pole_scene(poles);
+  const CameraView view = view_of(s, {0, 40, 0}, 0, -20);
+  {
+    Renderer r(s, scene, grey_sky());
+    std::printf("far cascade:\n");
+    const GroundStats g = measure(r, view, poles, 0.6, true);
+    EXPECT_GT(g.shadow, 100);
+    EXPECT_GT(g.lit, 10000);
+    EXPECT_GE(g.cascade_min, 1u) << "the shadow lies in a far cascade";
+    EXPECT_EQ(g.cascade_max, r.shadow_cascades().size() - 1);
+    EXPECT_LT(g.shadow_worst, 0.02);
+    EXPECT_LT(g.lit_worst, 0.01);
+  }
+  {
+    // the same view with the cascades ending at 80 m: the pole's shadow (at ~117 m of view
+    // depth) is gone, and the ground there is exactly as bright as lit ground
+    s.shadow_distance = 80;
+    Renderer r(s, scene, grey_sky());
+    std::printf("beyond shadow_distance:\n");
+    const GroundStats g = measure(r, view, poles, 0.6, false);
+    EXPECT_EQ(g.shadow, 0);
+    EXPECT_GT(g.lit, 10000);
+    EXPECT_LT(g.lit_worst, 0.01) << "shadow beyond shadow_distance";
+  }
+}
+
+TEST(render_shadow_cascades, cascades_are_re_rendered_only_when_their_box_moves) {
+  gl();
+  const RenderSettings s = analytic_settings(160, 90);
+  const std::vector<Pole> poles = {{0.0, 6.0, 0.3, 3.0}, {-5.0, 30.0, 1.0, 8.0}};
+  const RenderScene scene = pole_scene(poles);
+  Renderer r(s, scene, grey_sky());
+  const CameraView a = view_of(s, {0.5, 3, 0}, 0, -25), b = view_of(s, {0.5, 3, 0}, 60, -10);
+  FrameImage first, img;
+  PassTimes t;
+  r.render(a, first, &t);
+  EXPECT_EQ(t.shadow_cascades_drawn, static_cast<uint32_t>(s.shadow_cascades));
+  EXPECT_GT(t.shadow_triangles, 0u);
+  r.render(a, img, &t);  // the same view: every map is kept
+  EXPECT_EQ(t.shadow_cascades_drawn, 0u);
+  EXPECT_EQ(t.shadow_triangles, 0u);
+  EXPECT_TRUE(img.rgba == first.rgba);
+  r.render(b, img, &t);  // turned: the spheres' centres move
+  EXPECT_EQ(t.shadow_cascades_drawn, static_cast<uint32_t>(s.shadow_cascades));
+  r.render(a, img, &t);  // back: re-rendered maps give the same frame as the first
+  EXPECT_TRUE(img.rgba == first.rgba);
+  EXPECT_EQ(r.light_from_world(), glm::mat4(r.shadow_cascades()[0].light_from_world));
+}
