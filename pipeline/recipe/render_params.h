@@ -161,7 +161,7 @@ struct RenderParams {
   // frame's nodes or shadow casters need them and released, least recently used first,
   // beyond these limits (never one the current frame uses).
   int max_resident_pages = 4096;      // scene pages held in memory at once
-  double memory_budget_mb = 1536;     // MiB of pages + meshes (CPU and GPU copies) kept resident
+  double memory_budget_mb = 1024;     // MiB of pages + meshes (CPU and GPU copies) kept resident
   double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
   double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high: by the quadtree only)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset

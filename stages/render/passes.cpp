@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
+#include <glm/gtc/type_precision.hpp>
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/rng.h"
@@ -16,13 +17,19 @@ namespace sylva::render {
 
 namespace {
 
+// 36 bytes: directions as snorm16 (the GPU normalises them to [-1, 1]; the mesh files hold
+// normals to 12 bits, so nothing is lost), a quarter less vertex memory than float32 —
+// llvmpipe keeps buffers in the process's memory, which a streaming scene budgets.
 struct Vertex {
   glm::vec3 position;
-  glm::vec3 normal;
-  glm::vec4 tangent;
+  glm::i16vec4 normal;   // xyz, w unused
+  glm::i16vec4 tangent;  // xyz, w = handedness
   glm::vec2 uv;
 };
-static_assert(sizeof(Vertex) == 48);
+glm::i16vec4 snorm16(const glm::vec4& v) {
+  return glm::i16vec4(glm::round(glm::clamp(v, -1.0f, 1.0f) * 32767.0f));
+}
+static_assert(sizeof(Vertex) == 36);
 static_assert(sizeof(InstanceRecord) == 80);
 
 constexpr int kTextureSize = kMaterialLayerSize;
@@ -140,8 +147,9 @@ void GpuScene::upload_mesh(uint32_t index, const RenderMesh& rm) {
     for (size_t i = 0; i < p.positions.size(); ++i) {
       Vertex v;
       v.position = p.positions[i];
-      v.normal = p.normals.empty() ? glm::vec3(0, 1, 0) : p.normals[i];
-      v.tangent = p.tangents.size() == p.positions.size() ? p.tangents[i] : fallback_tangent(v.normal);
+      const glm::vec3 n = p.normals.empty() ? glm::vec3(0, 1, 0) : p.normals[i];
+      v.normal = snorm16(glm::vec4(n, 0.0f));
+      v.tangent = snorm16(p.tangents.size() == p.positions.size() ? p.tangents[i] : fallback_tangent(n));
       v.uv = p.uvs.size() == p.positions.size() ? p.uvs[i] : glm::vec2(0);
       vertices.push_back(v);
     }
@@ -162,8 +170,10 @@ void GpuScene::upload_mesh(uint32_t index, const RenderMesh& rm) {
                              offsetof(Vertex, tangent), offsetof(Vertex, uv)};
   const GLint sizes[4] = {3, 3, 4, 2};
   for (GLuint a = 0; a < 4; ++a) {
+    const bool direction = a == 1 || a == 2;
     glEnableVertexArrayAttrib(vao, a);
-    glVertexArrayAttribFormat(vao, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+    glVertexArrayAttribFormat(vao, a, sizes[a], direction ? GL_SHORT : GL_FLOAT, direction ? GL_TRUE : GL_FALSE,
+                              offsets[a]);
     glVertexArrayAttribBinding(vao, a, 0);
   }
   glVertexArrayVertexBuffer(vao, 1, instances_.get(), 0, sizeof(InstanceRecord));

@@ -81,7 +81,7 @@ struct RenderSettings {
          scatter_max_brightness = 100;
   bool sun_from_hdri = false;
   // streaming (render.memory_budget_mb): pages + meshes, CPU and GPU copies
-  uint64_t memory_budget_bytes = uint64_t{1536} << 20;
+  uint64_t memory_budget_bytes = uint64_t{1024} << 20;
 
   // Throws InputError naming the keys when constraints across fields fail (near < far).
   static RenderSettings from(const RenderParams& p);
