@@ -156,42 +156,36 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   // Reads the files of `slots` in parallel (the decoders and tangent derivation are the cost
   // of a frame that meets new models), then resolves their materials in slot order.
   void prefetch(const RenderScene& scene, const std::vector<uint32_t>& slots) override {
-    std::vector<uint32_t> todo;
+    std::vector<uint32_t> unread;
     for (uint32_t s : slots)
       if (!pinned.at(s) && store.at(s).mesh.primitives.empty() &&
-          std::find(todo.begin(), todo.end(), s) == todo.end())
-        todo.push_back(s);
-    if (todo.size() < 2) return;  // mesh() reads a single one
-    std::vector<Mesh> read(todo.size());
-    tbb::parallel_for(size_t{0}, todo.size(), [&](size_t k) {
-      read[k] = read_mesh_glb(dir / scene.meshes[todo[k]].mesh.name);
+          std::find(unread.begin(), unread.end(), s) == unread.end())
+        unread.push_back(s);
+    if (unread.size() < 2) return;  // mesh() reads a single one
+    std::vector<Mesh> read(unread.size());
+    tbb::parallel_for(size_t{0}, unread.size(), [&](size_t k) {
+      read[k] = read_mesh_glb(dir / scene.meshes[unread[k]].mesh.name);
     });
-    for (size_t k = 0; k < todo.size(); ++k) {
-      RenderMesh& rm = store[todo[k]];
-      rm.mesh = std::move(read[k]);
-      rm.mesh.name = scene.meshes[todo[k]].mesh.name;
-      rm.species = scene.meshes[todo[k]].species;
-      rm.layers.clear();
-      scene.resolve_mesh(rm);
-      handed.push_back(todo[k]);
-      ++stats.meshes_loaded;
-    }
+    for (size_t k = 0; k < unread.size(); ++k) adopt(scene, unread[k], std::move(read[k]));
   }
 
   const RenderMesh& mesh(const RenderScene& scene, uint32_t slot) override {
     if (pinned.at(slot)) return scene.meshes.at(slot);
-    RenderMesh& rm = store.at(slot);
-    if (rm.mesh.primitives.empty()) {
-      const std::string rel = scene.meshes[slot].mesh.name;
-      rm.mesh = read_mesh_glb(dir / rel);
-      rm.mesh.name = rel;
-      rm.species = scene.meshes[slot].species;
-      rm.layers.clear();
-      scene.resolve_mesh(rm);
-      handed.push_back(slot);
-      ++stats.meshes_loaded;
-    }
-    return rm;
+    if (store.at(slot).mesh.primitives.empty())
+      adopt(scene, slot, read_mesh_glb(dir / scene.meshes[slot].mesh.name));
+    return store[slot];
+  }
+
+  // A mesh file read for `slot`: named, its materials resolved, handed out until the frame ends.
+  void adopt(const RenderScene& scene, uint32_t slot, Mesh mesh) {
+    RenderMesh& rm = store[slot];
+    rm.mesh = std::move(mesh);
+    rm.mesh.name = scene.meshes[slot].mesh.name;
+    rm.species = scene.meshes[slot].species;
+    rm.layers.clear();
+    scene.resolve_mesh(rm);
+    handed.push_back(slot);
+    ++stats.meshes_loaded;
   }
 
   void uploaded(uint32_t slot) override {

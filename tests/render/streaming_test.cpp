@@ -149,13 +149,16 @@ TEST(render_streaming, a_missing_or_corrupt_page_is_an_io_error_naming_it) {
   ASSERT_TRUE(fs::exists(page)) << page;
   const std::string bytes = read_bytes(page);
 
+  // exit 3, the page named in the log, no frame
+  auto expect_io_error_naming_the_page = [&](const std::string& shot) {
+    const fs::path log = dir / (shot + ".log");
+    EXPECT_EQ(run_render("--scene " + scene.string() + kShot + " -o " + (dir / shot).string(), "", log), 3)
+        << read_bytes(log);
+    EXPECT_NE(read_bytes(log).find(index.pages[k].file), std::string::npos) << read_bytes(log);
+    EXPECT_FALSE(fs::exists(dir / shot / "frame.0001.exr"));
+  };
   fs::remove(page);
-  EXPECT_EQ(run_render("--scene " + scene.string() + kShot + " -o " + (dir / "missing").string(), "",
-                       dir / "missing.log"), 3)
-      << read_bytes(dir / "missing.log");
-  EXPECT_NE(read_bytes(dir / "missing.log").find(index.pages[k].file), std::string::npos)
-      << read_bytes(dir / "missing.log");
-  EXPECT_FALSE(fs::exists(dir / "missing/frame.0001.exr"));
+  expect_io_error_naming_the_page("missing");
 
   std::string damaged = bytes;
   damaged[damaged.size() / 2] ^= 0x5a;
@@ -163,12 +166,7 @@ TEST(render_streaming, a_missing_or_corrupt_page_is_an_io_error_naming_it) {
     std::ofstream out(page, std::ios::binary);
     out << damaged;
   }
-  EXPECT_EQ(run_render("--scene " + scene.string() + kShot + " -o " + (dir / "corrupt").string(), "",
-                       dir / "corrupt.log"), 3)
-      << read_bytes(dir / "corrupt.log");
-  EXPECT_NE(read_bytes(dir / "corrupt.log").find(index.pages[k].file), std::string::npos)
-      << read_bytes(dir / "corrupt.log");
-  EXPECT_FALSE(fs::exists(dir / "corrupt/frame.0001.exr"));
+  expect_io_error_naming_the_page("corrupt");
 }
 
 // A version-1 scene (one file holding every instance, the text twin) still renders, as one
