@@ -103,4 +103,24 @@ std::string frame_preview_path(std::string_view shot, int frame) {
 }
 std::string cameras_path(std::string_view shot) { return cat(shot_dir(shot), kCamerasName); }
 
+std::string colmap_sparse_name() { return cat(kColmapDir, kColmapSparseDir); }
+std::string colmap_image_name(int frame) { return frame_preview_name(frame); }
+std::string colmap_images_name() { return cat(kColmapDir, kColmapImagesDir); }
+namespace {
+std::string numbered(std::string_view dir, std::string_view stem, int frame, std::string_view ext) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, ".%04d", frame);
+  return cat(dir, std::string(stem) + buf + std::string(ext));
+}
+}  // namespace
+std::string depth_png_name(int frame) { return numbered(kDepthDir, "depth", frame, ".png"); }
+std::string depth_exr_name(int frame) { return numbered(kDepthDir, "depth", frame, ".exr"); }
+std::string semantic_mask_name(int frame) { return numbered(kMasksDir, "semantic", frame, ".png"); }
+std::string instance_mask_name(int frame) { return numbered(kMasksDir, "instance", frame, ".png"); }
+std::string instances_json_name() { return cat(kMasksDir, kInstancesName); }
+std::string flow_name(int frame) { return numbered(kFlowDir, "flow", frame, ".exr"); }
+std::string writer_temp_name(std::string_view folder, long pid, int n) {
+  return std::string(folder) + kWriterTempInfix + std::to_string(pid) + "-" + num(n);
+}
+
 }  // namespace sylva::dataset

@@ -15,7 +15,11 @@
 //     materials/materials.json (+ maps)
 //     export/forest.glb (+ tiles)
 //     render/<shot>/frame.####.exr, frame.####.png, cameras.json, classes.json,
-//                   checkpoints/frame.####.yaml
+//                   checkpoints/frame.####.yaml,
+//                   (sylva-dataset) colmap/sparse/0/{cameras,images,points3D}.{txt,bin},
+//                   colmap/images/frame.####.png, transforms.json, depth/depth.####.{png,exr},
+//                   masks/semantic.####.png, masks/instance.####.png, masks/instances.json,
+//                   coco.json, flow/flow.####.exr
 //     <stage>/_stage.json, <stage>/.manifest.lock
 //     logs/, logs/.lock, reports/<name>.json, farm/
 //
@@ -146,6 +150,37 @@ int frame_of_file(std::string_view name);
 std::string frame_exr_path(std::string_view shot, int frame);
 std::string frame_preview_path(std::string_view shot, int frame);
 std::string cameras_path(std::string_view shot);                      // "render/<shot>/cameras.json"
+
+// ---- dataset writers (sylva-dataset), inside a shot folder ---------------------------------
+// Each folder below is written whole into a temporary sibling "<folder>.tmp-<pid>-<n>" and
+// swapped in; the two JSON files are written atomically.
+inline constexpr const char* kColmapDir = "colmap";
+inline constexpr const char* kColmapSparseDir = "sparse/0";        // inside colmap/
+inline constexpr const char* kColmapImagesDir = "images";          // inside colmap/
+inline constexpr const char* kColmapCamerasText = "cameras.txt";   // inside colmap/sparse/0/
+inline constexpr const char* kColmapImagesText = "images.txt";
+inline constexpr const char* kColmapPointsText = "points3D.txt";
+inline constexpr const char* kColmapCamerasBinary = "cameras.bin";
+inline constexpr const char* kColmapImagesBinary = "images.bin";
+inline constexpr const char* kColmapPointsBinary = "points3D.bin";
+inline constexpr const char* kTransformsName = "transforms.json";  // nerfstudio
+inline constexpr const char* kDepthDir = "depth";
+inline constexpr const char* kMasksDir = "masks";
+inline constexpr const char* kInstancesName = "instances.json";    // inside masks/
+inline constexpr const char* kCocoName = "coco.json";
+inline constexpr const char* kFlowDir = "flow";
+inline constexpr const char* kWriterTempInfix = ".tmp-";
+std::string colmap_sparse_name();               // "colmap/sparse/0"
+std::string colmap_image_name(int frame);       // "frame.0001.png" (images.txt NAME, in colmap/images/)
+std::string colmap_images_name();               // "colmap/images"
+std::string depth_png_name(int frame);          // "depth/depth.0001.png"
+std::string depth_exr_name(int frame);          // "depth/depth.0001.exr"
+std::string semantic_mask_name(int frame);      // "masks/semantic.0001.png"
+std::string instance_mask_name(int frame);      // "masks/instance.0001.png"
+std::string instances_json_name();              // "masks/instances.json"
+std::string flow_name(int frame);               // "flow/flow.0001.exr"
+// "<folder>.tmp-<pid>-<n>": the temporary a writer fills before it swaps the folder in.
+std::string writer_temp_name(std::string_view folder, long pid, int n);
 
 // ---- names that become path components (pipeline/core/path_names.h) --------------------
 using sylva::component_problem;

@@ -16,6 +16,7 @@
 
 #include "pipeline/core/params.h"
 #include "pipeline/materials/material_params.h"
+#include "pipeline/recipe/dataset_params.h"
 #include "pipeline/recipe/ecosystem_params.h"
 #include "pipeline/recipe/export_params.h"
 #include "pipeline/recipe/lsystem_params.h"
@@ -41,6 +42,7 @@ struct Recipe {
   RenderParams render;
   ExportParams exporter;  // YAML key `export`
   MaterialParams materials;  // read by sylva-materials; species without an entry get defaults
+  DatasetParams dataset;     // read by sylva-dataset: the writers run after a shot's render
   std::vector<Species> species;  // loaded from `use:` files by load_recipe()
   // Twig grammars meshed for the ground cover (terrain.ground_cover.twigs), e.g.
   // `twig_species: [{use: species/twig.yaml}]`: growth stage 0, every variant.
@@ -58,6 +60,7 @@ struct Recipe {
     v.section("render", render, "headless renderer");
     v.section("export", exporter, "glTF export");
     v.section("materials", materials, "procedural textures (bark, leaves, cards, ground)");
+    v.section("dataset", dataset, "dataset writers after rendering (COLMAP, nerfstudio, masks, COCO, flow)");
     // The species list is read by load_recipe() (it loads each `use:` file); every other
     // visitor (lock file, hashing, help) sees the resolved entries.
     if constexpr (std::is_same_v<V, params::Reader>) {
