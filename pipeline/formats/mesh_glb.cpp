@@ -36,6 +36,28 @@ size_t Mesh::triangle_count() const {
   return n;
 }
 
+void optimize_vertex_order(Mesh& mesh) {
+  for (MeshPrimitive& p : mesh.primitives) {
+    const size_t n = p.positions.size();
+    if (n == 0 || p.indices.empty()) continue;
+    meshopt_optimizeVertexCache(p.indices.data(), p.indices.data(), p.indices.size(), n);
+    std::vector<unsigned int> remap(n);
+    const size_t used = meshopt_optimizeVertexFetchRemap(remap.data(), p.indices.data(), p.indices.size(), n);
+    meshopt_remapIndexBuffer(p.indices.data(), p.indices.data(), p.indices.size(), remap.data());
+    auto apply = [&](auto& attribute) {
+      if (attribute.empty()) return;
+      auto old = std::move(attribute);
+      attribute.resize(used);
+      for (size_t i = 0; i < n; ++i)
+        if (remap[i] != ~0u) attribute[remap[i]] = old[i];
+    };
+    apply(p.positions);
+    apply(p.normals);
+    apply(p.tangents);
+    apply(p.uvs);
+  }
+}
+
 namespace {
 
 using json = nlohmann::json;

@@ -105,6 +105,7 @@ TreeModel make_tree(const Species& species, const ModuleString& modules, uint64_
     m.extras["lod"] = l;
     m.extras["units"] = "metres";
     m.extras["species_scale"] = species.params.growth.scale;
+    optimize_vertex_order(m);
   }
   return t;
 }

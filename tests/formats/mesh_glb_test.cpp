@@ -10,6 +10,9 @@
 #include <fstream>
 #include <limits>
 #include <numbers>
+#include <numeric>
+#include <algorithm>
+#include <array>
 
 #include <unistd.h>
 
@@ -356,4 +359,68 @@ TEST(sizes_table, round_trip_and_errors) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.diagnostics()[0].loc.line, 3);
   }
+}
+
+// optimize_vertex_order: the same triangles (vertex values and winding), fewer bytes. The
+// leaves of a canopy scattered in a shuffled vertex order (as merged leaf cards may come)
+// are what the vertex codec compresses badly until vertices follow the triangles.
+TEST(mesh_glb, optimised_vertex_order_keeps_every_triangle_and_shrinks_the_file) {
+  Mesh m = tube(60);
+  MeshPrimitive& p = m.primitives[0];
+  // Shuffle the vertices deterministically and add one no triangle uses.
+  const size_t n = p.positions.size();
+  std::vector<uint32_t> perm(n);
+  for (size_t i = 0; i < n; ++i) perm[i] = static_cast<uint32_t>((i * 7919) % n);
+  ASSERT_EQ(std::gcd(size_t{7919}, n), 1u);
+  MeshPrimitive s = p;
+  for (size_t i = 0; i < n; ++i) {
+    s.positions[perm[i]] = p.positions[i];
+    s.normals[perm[i]] = p.normals[i];
+    s.tangents[perm[i]] = p.tangents[i];
+    s.uvs[perm[i]] = p.uvs[i];
+  }
+  for (auto& i : s.indices) i = perm[i];
+  s.positions.push_back({5, 5, 5});
+  s.normals.push_back({0, 1, 0});
+  s.tangents.push_back({1, 0, 0, 1});
+  s.uvs.push_back({0, 0});
+  p = s;
+  Mesh o = m;
+  optimize_vertex_order(o);
+  // Every triangle as its three corners (position, normal, uv), rotated to start at its
+  // smallest corner: a multiset that must not change.
+  auto corners = [](const MeshPrimitive& q) {
+    using Corner = std::array<float, 8>;
+    std::vector<std::array<Corner, 3>> tris;
+    for (size_t t = 0; t < q.indices.size(); t += 3) {
+      std::array<Corner, 3> c;
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = q.indices[t + static_cast<size_t>(k)];
+        c[static_cast<size_t>(k)] = {q.positions[v].x, q.positions[v].y, q.positions[v].z, q.normals[v].x,
+                                     q.normals[v].y,   q.normals[v].z,   q.uvs[v].x,       q.uvs[v].y};
+      }
+      std::rotate(c.begin(), std::min_element(c.begin(), c.end()), c.end());
+      tris.push_back(c);
+    }
+    std::sort(tris.begin(), tris.end());
+    return tris;
+  };
+  const MeshPrimitive& q = o.primitives[0];
+  EXPECT_EQ(corners(q), corners(p));
+  EXPECT_EQ(q.positions.size(), n);  // the unused vertex is gone
+  EXPECT_EQ(q.normals.size(), n);
+  EXPECT_EQ(q.tangents.size(), n);
+  EXPECT_EQ(q.uvs.size(), n);
+  // Vertices in order of first use.
+  uint32_t next = 0;
+  for (uint32_t i : q.indices) {
+    ASSERT_LE(i, next);
+    if (i == next) ++next;
+  }
+  const size_t before = encode_mesh_glb(m).size(), after = encode_mesh_glb(o).size();
+  EXPECT_LT(after, before * 9 / 10) << before << " -> " << after;
+  // Idempotent in content: optimising again keeps the triangles.
+  Mesh twice = o;
+  optimize_vertex_order(twice);
+  EXPECT_EQ(corners(twice.primitives[0]), corners(q));
 }
