@@ -10,7 +10,7 @@ function(sylva_add_test name)
                        PROPERTIES ENVIRONMENT "SYLVA_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
 endfunction()
 
-foreach(area core formats dataset lsystem mesh terrain ecosystem quadtree render export farm e2e materials)
+foreach(area core formats dataset lsystem mesh terrain ecosystem quadtree render export farm e2e materials writers)
   set(_on TRUE)
   if(NOT area MATCHES "^(core|formats|dataset)$")
     sylva_area_enabled(${area} _on)

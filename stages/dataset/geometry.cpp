@@ -153,6 +153,32 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
     const bool row_grid = ((y % S) + S) % S == 0;
     if (!row_in && !row_grid) continue;
     const glm::dvec3 d0 = rwc[1] * ((y + 0.5 - cam.cy) / cam.fy) + rwc[2] + du * (0.5 - cam.cx);
+    // Columns whose rays meet the infinite cylinders at all: with d(x) = d0 + du·x the
+    // discriminant of the ray-cylinder quadratic is itself quadratic in x, so the columns
+    // form an interval per cylinder (the whole row when the camera is inside one).
+    int xa = rx1 + 1, xb = rx0 - 1;
+    for (const double r : {env.trunk_radius, env.crown_radius}) {
+      if (!(r > 0)) continue;
+      const double ox = o.x - env.base.x, oz = o.z - env.base.z;
+      const double c = ox * ox + oz * oz - r * r;
+      // a(x) = a0 + a1 x + a2 x², b(x) = b0 + b1 x, disc = b² - 4ac
+      const double a0 = d0.x * d0.x + d0.z * d0.z, a1 = 2 * (d0.x * du.x + d0.z * du.z),
+                   a2 = du.x * du.x + du.z * du.z;
+      const double b0 = 2 * (ox * d0.x + oz * d0.z), b1 = 2 * (ox * du.x + oz * du.z);
+      const double q2 = b1 * b1 - 4 * c * a2, q1 = 2 * b0 * b1 - 4 * c * a1, q0 = b0 * b0 - 4 * c * a0;
+      int lo = rx0, hi = rx1;
+      if (c > 0 && q2 < 0) {
+        const double disc = q1 * q1 - 4 * q2 * q0;
+        if (disc < 0) continue;  // no column of this row meets the cylinder
+        const double s = std::sqrt(disc);
+        double x0 = (-q1 + s) / (2 * q2), x1 = (-q1 - s) / (2 * q2);
+        if (x0 > x1) std::swap(x0, x1);
+        lo = static_cast<int>(std::max<double>(rx0, std::floor(x0) - 1));
+        hi = static_cast<int>(std::min<double>(rx1, std::ceil(x1) + 1));
+      }
+      xa = std::min(xa, lo), xb = std::max(xb, hi);
+    }
+    if (xa > xb) continue;
     auto outside = [&](int x) {  // a grid sample beyond the frame: S² pixels of projection
       if (entry(d0 + du * static_cast<double>(x)) >= 0) vis.envelope_pixels += S * S;
     };
@@ -167,12 +193,12 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
     };
     if (row_in) {
       if (row_grid)
-        for (int x = first_grid(rx0); x <= std::min(rx1, -1); x += S) outside(x);
-      for (int x = std::max(rx0, 0); x <= std::min(rx1, W - 1); ++x) inside(x);
+        for (int x = first_grid(xa); x <= std::min(xb, -1); x += S) outside(x);
+      for (int x = std::max(xa, 0); x <= std::min(xb, W - 1); ++x) inside(x);
       if (row_grid)
-        for (int x = first_grid(std::max(rx0, W)); x <= rx1; x += S) outside(x);
+        for (int x = first_grid(std::max(xa, W)); x <= xb; x += S) outside(x);
     } else {
-      for (int x = first_grid(rx0); x <= rx1; x += S) outside(x);
+      for (int x = first_grid(xa); x <= xb; x += S) outside(x);
     }
   }
   return vis;

@@ -140,6 +140,22 @@ bool depth_agrees(double expected, double found, const DatasetParams& p) {
          std::abs(found - expected) <= std::max(p.depth_tolerance_min, p.depth_tolerance * expected);
 }
 
+// Whether frame `f` sees, at pixel coordinates (u, v) (inside the frame), a surface at planar
+// depth `z`: the depth of the pixel holding (u, v) agrees, and so does the bilinear
+// interpolation of inverse depth over the four pixel centres around it (exact on planes,
+// however slanted; a mix of two surfaces at an occlusion edge, or of sky, disagrees).
+bool sees(const FrameData& f, double u, double v, double z, const DatasetParams& p) {
+  if (!depth_agrees(z, f.z[f.at(static_cast<int>(u), static_cast<int>(v))], p)) return false;
+  const double gx = std::clamp(u - 0.5, 0.0, f.width - 1.0), gy = std::clamp(v - 0.5, 0.0, f.height - 1.0);
+  const int x0 = std::min(static_cast<int>(gx), f.width - 1), y0 = std::min(static_cast<int>(gy), f.height - 1);
+  const int x1 = std::min(x0 + 1, f.width - 1), y1 = std::min(y0 + 1, f.height - 1);
+  const double ax = gx - x0, ay = gy - y0;
+  auto inv = [&](int x, int y) { return 1.0 / static_cast<double>(f.z[f.at(x, y)]); };  // 0 on sky
+  const double iz = (1 - ay) * ((1 - ax) * inv(x0, y0) + ax * inv(x1, y0)) +
+                    ay * ((1 - ax) * inv(x0, y1) + ax * inv(x1, y1));
+  return iz > 0 && depth_agrees(z, 1.0 / iz, p);
+}
+
 // Points sampled on a stratified grid: nx × ny <= points_per_frame cells, one pixel per cell
 // chosen by a hash of (frame, cell); sky pixels give no point.
 std::vector<SampledPoint> sample_points(int pos, const std::vector<ShotCamera>& cams,
@@ -179,7 +195,7 @@ std::vector<SampledPoint> sample_points(int pos, const std::vector<ShotCamera>& 
         if (!(c.z > 1e-6)) continue;
         const double u = cg.fx * c.x / c.z + cg.cx, v = cg.fy * c.y / c.z + cg.cy;
         if (!(u >= 0 && u < fg.width && v >= 0 && v < fg.height)) continue;
-        if (!depth_agrees(c.z, fg.z[fg.at(static_cast<int>(u), static_cast<int>(v))], p)) continue;
+        if (!sees(fg, u, v, c.z, p)) continue;
         sp.track.push_back({g, u, v});
       }
       out.push_back(std::move(sp));
