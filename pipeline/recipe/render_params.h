@@ -20,9 +20,56 @@ inline constexpr int kMaxSsaoKernelSize = 128;
 // Largest number of volumetric scattering samples per pixel.
 inline constexpr int kMaxScatteringSamples = 1024;
 
+// Path cameras (render.camera.mode path; stages/render/camera.h): a spline through the
+// keyframes of render.camera.file, or without a file an automatic walk that keeps
+// `clearance` from every trunk and rock. Metres, seconds, degrees.
+struct RenderCameraPathParams {
+  double speed = 1.2;              // m/s along the path (a walking pace)
+  double height = 1.6;             // walk: metres above the terrain (eye level)
+  double pitch = 0;                // degrees added to the view's pitch (walk: its pitch)
+  double clearance = 0.5;          // walk: metres kept from every trunk's radius and rock's bounds
+  double margin = 5;               // metres kept from the terrain's edge (walk and file)
+  double look_ahead = 2;           // file: the view looks at the path this far ahead (m); 0 = tangent
+  double smoothing = 0.5;          // walk: time constant of the view's yaw behind the heading (s)
+  double turn_rate = 45;           // walk: largest yaw rate (deg/s)
+  double turn_acceleration = 90;   // walk: largest change of the yaw rate (deg/s²)
+  double acceleration = 0.6;       // walk: largest change of speed (m/s²)
+  double horizon = 3;              // walk: seconds of motion it plans ahead
+
+  template <class V> void visit(V& v) {
+    v.field("speed", speed, "path cameras: speed along the path (m/s)", params::between(1e-3, 1e3));
+    v.field("height", height, "automatic walk: camera height above the terrain (m)",
+            params::between(0, 1e4));
+    v.field("pitch", pitch, "path cameras: degrees added to the view's pitch (the walk's pitch)",
+            params::between(-89.9, 89.9));
+    v.field("clearance", clearance,
+            "automatic walk: distance kept from every trunk's radius and every rock's bounds (m)",
+            params::between(0, 1e3));
+    v.field("margin", margin,
+            "path cameras: distance kept from the terrain's edge (m); a keyframe path beyond it "
+            "is an input error",
+            params::between(0, 1e6));
+    v.field("look_ahead", look_ahead,
+            "keyframe paths: the view looks at the point of the path this far ahead (m; smooths "
+            "the view); 0 = along the tangent",
+            params::between(0, 1e3));
+    v.field("smoothing", smoothing,
+            "automatic walk: time constant of the view's yaw following the heading (s); 0 = none",
+            params::between(0, 60));
+    v.field("turn_rate", turn_rate, "automatic walk: largest yaw rate (deg/s)",
+            params::between(1, 720));
+    v.field("turn_acceleration", turn_acceleration,
+            "automatic walk: largest change of the yaw rate (deg/s^2)", params::between(1, 1e4));
+    v.field("acceleration", acceleration, "automatic walk: largest change of speed (m/s^2)",
+            params::between(0.01, 100));
+    v.field("horizon", horizon, "automatic walk: seconds of motion it plans ahead",
+            params::between(0.2, 30));
+  }
+};
+
 struct RenderCameraParams {
-  std::string mode = "random";       // file | random | fixed
-  std::string file;                  // camera keyframe file (mode file), relative to the recipe
+  std::string mode = "random";       // file | random | fixed | path
+  std::string file;                  // camera keyframe file (modes file, path), relative to the recipe
   double fps = 30;                   // frame rate at which keyframes are interpolated
   glm::dvec3 start_position{0, 3.3, 0};
   double start_yaw = 0;              // degrees; 0 looks along +z, 90 along +x
@@ -41,12 +88,17 @@ struct RenderCameraParams {
   // stdin mode (the seed's controls: 7 m/s at 30 fps, 1° per look step)
   double move_step = 7.0 / 30.0;     // metres per W/A/S/D/space/- character
   double look_step = 1;              // degrees per I/J/K/L character
+  RenderCameraPathParams path;
 
   template <class V> void visit(V& v) {
-    v.field("mode", mode, "camera source when not in stdin mode: file | random | fixed",
-            params::one_of({"file", "random", "fixed"}));
-    v.field("file", file, "camera keyframe file (YAML) for mode file, relative to the recipe");
-    v.field("fps", fps, "frame rate at which the keyframes are interpolated",
+    v.field("mode", mode,
+            "camera source when not in stdin mode: file (keyframes, linear) | random | fixed | "
+            "path (a smooth path: a spline through render.camera.file, or an automatic walk)",
+            params::one_of({"file", "random", "fixed", "path"}));
+    v.field("file", file,
+            "camera keyframe file (YAML) for mode file, or for mode path (else it walks), relative "
+            "to the recipe");
+    v.field("fps", fps, "frame rate of file and path cameras (a keyframe file's fps wins)",
             params::greater_than(0));
     v.field("start_position", start_position, "fixed/stdin start position [x, y, z] (m)");
     v.field("start_yaw", start_yaw, "fixed/stdin start yaw (deg; 0 = +z, 90 = +x)");
@@ -73,6 +125,7 @@ struct RenderCameraParams {
             params::greater_than(0));
     v.field("look_step", look_step, "stdin mode: degrees per I/J/K/L character",
             params::greater_than(0));
+    v.section("path", path, "path cameras (mode path)");
   }
 };
 

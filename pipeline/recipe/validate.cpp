@@ -63,6 +63,12 @@ void check_render(const LoadedRecipe& lr, DiagnosticSink& sink) {
     sink.error(pair_loc(lr, "render.camera.mode", "render.camera.file"),
                "'render.camera.mode' is 'file' but 'render.camera.file' names no camera file; give "
                "one (relative to the recipe) or choose the mode random or fixed");
+  if (c.mode == "path" && 2 * c.path.margin >= lr.recipe.terrain.width)
+    sink.error(pair_loc(lr, "render.camera.path.margin", "render.camera.mode"),
+               "'render.camera.path.margin' (" + format_double(c.path.margin) +
+                   " m) leaves no terrain for the path camera on a terrain of " +
+                   format_double(lr.recipe.terrain.width) + " m (terrain.width); give less than " +
+                   format_double(lr.recipe.terrain.width / 2) + " m");
   try {
     parse_frames(p.frames, "render.frames");
   } catch (const InputError& e) {

@@ -139,6 +139,12 @@ struct Stage {
   Hash128 frame_base;  // fingerprint of everything but the pose and frame number
   RandomCameraSpec random_spec;
   std::optional<CameraPath> path;
+  // mode path: the keyframes (read before the scene, so that a bad file fails early), then
+  // the spline or the walk, made when the first pose is asked (they need the scene)
+  PathCameraSpec path_spec;
+  std::optional<PathKeyframes> path_keys;
+  std::optional<SplinePath> spline;
+  std::optional<PathWalk> walk;
 
   explicit Stage(const RunOptions& o) : opt(o) {}
 
@@ -157,7 +163,27 @@ struct Stage {
     fs::path camera_file = dataset::camera_file(loaded);
     if (!opt.camera_file.empty()) mode = "file", camera_file = opt.camera_file;
     if (mode == "file" && !opt.stdin_mode) path = read_camera_path(camera_file, p.camera.fps, p.fov);
+    if (mode == "path") {
+      const RenderCameraPathParams& c = p.camera.path;
+      path_spec = {p.camera.fps, p.fov, c.speed, c.height, c.pitch, c.clearance, c.margin, c.look_ahead,
+                   c.smoothing, c.turn_rate, c.turn_acceleration, c.acceleration, c.horizon};
+      if (!camera_file.empty() && !opt.stdin_mode) path_keys = read_path_keyframes(camera_file);
+    }
     p.camera.mode = mode;
+  }
+
+  CameraPose path_pose(int frame) {
+    if (path_keys) {
+      if (!spline) {
+        spline.emplace(*path_keys, scene, path_spec);
+        log::info("camera path: ", format_double(spline->length()), " m through ", path_keys->keys.size(),
+                  " keyframes, ", spline->frame_count(), " frames at ", format_double(path_spec.speed),
+                  " m/s; later frames hold its end");
+      }
+      return spline->at_frame(frame);
+    }
+    if (!walk) walk.emplace(scene, path_spec, seed);
+    return walk->at_frame(frame);
   }
 
   CameraPose start_pose() {
@@ -173,6 +199,7 @@ struct Stage {
     const std::string& mode = params().camera.mode;
     if (mode == "file") return path->at_frame(frame);
     if (mode == "random") return random_camera(scene, random_spec, seed, frame);
+    if (mode == "path") return path_pose(frame);
     return start_pose();
   }
 

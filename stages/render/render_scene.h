@@ -137,7 +137,10 @@ struct DrawBatch {
   bool in_bounds = true;
 };
 
-// Trunk cylinder (for random cameras: never inside a trunk).
+// Trunk cylinder (for random and path cameras: never inside a trunk). Path cameras also keep
+// clear of rocks and other imported ground-cover models (class rock) as such cylinders: base
+// = the centre of their world box at its lowest y, radius = the box's horizontal reach from
+// that centre, height = the box's.
 struct Trunk {
   glm::vec3 base{0};
   float radius = 0.2f;
@@ -160,6 +163,9 @@ class TrunkQuery {
   virtual ~TrunkQuery() = default;
   // Appends every trunk whose base lies within `radius` (plus its own radius) of (x, z).
   virtual void trunks_near(double x, double z, double radius, std::vector<Trunk>& out) = 0;
+  // Appends every rock or other imported ground-cover model (as a cylinder, see Trunk) that
+  // comes within `radius` of (x, z). The default: a scene without any.
+  virtual void rocks_near(double /*x*/, double /*z*/, double /*radius*/, std::vector<Trunk>& /*out*/) {}
 };
 
 struct RenderScene {
@@ -169,13 +175,14 @@ struct RenderScene {
   // and content_hash starts from `source_hash` (the scene index, which hashes every file).
   bool streamed = false;
   Hash128 source_hash;
-  TrunkQuery* trunk_query = nullptr;  // when set, random cameras ask it instead of `trunks`
+  TrunkQuery* trunk_query = nullptr;  // when set, cameras ask it instead of `trunks` and `rocks`
   // The material-set layer of a primitive slot of a mesh of `species` ("" for non-trees), or
   // -1 (set by attach_material_set: streamed meshes are resolved when they are loaded).
   std::function<int32_t(const std::string& slot, const std::string& species)> layer_of_slot;
   std::vector<RenderMesh> meshes;
   std::vector<DrawBatch> batches;
   std::vector<Trunk> trunks;
+  std::vector<Trunk> rocks;                // rocks and imported models (held scenes; streamed: trunk_query)
   std::vector<MaterialLayer> layers;       // material-set maps (attach_material_set())
   Heightfield ground;
   glm::vec3 bounds_min{0}, bounds_max{0};  // world box of everything (finalize(); streamed: the adapter)

@@ -55,10 +55,11 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     bool trees = false, cover = false;  // which parts are loaded
     std::vector<Placed> placed_trees, placed_cover;
     std::vector<Trunk> trunks;
+    std::vector<Trunk> rocks;  // the page's rock-class cover instances (path cameras)
     uint64_t last_used = 0;
     uint64_t bytes() const {
       return (placed_trees.capacity() + placed_cover.capacity()) * sizeof(Placed) +
-             trunks.capacity() * sizeof(Trunk);
+             (trunks.capacity() + rocks.capacity()) * sizeof(Trunk);
     }
   };
 
@@ -67,7 +68,8 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   scene::LodSettings lod;
   StreamLimits limits;
   std::vector<std::vector<uint32_t>> model_lods;  // mesh slot per model LOD
-  std::vector<MeshBounds> model_box;              // trees: coarsest LOD's local box
+  std::vector<MeshBounds> model_box;              // trees: coarsest LOD's local box; rocks: LOD 0's
+  std::vector<bool> rock_model;                   // per model: ground cover of class rock
   std::vector<int64_t> tile_mesh;                 // per node: mesh slot or -1
   int64_t apron_mesh = -1;                        // ground beyond the edge (terrain_apron.h)
   std::vector<bool> pinned;                       // per slot: held in RenderScene::meshes
@@ -96,6 +98,9 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         rp.placed_trees.push_back({glm::mat4(m), t.plant_id, t.model});
         rp.trunks.push_back({glm::vec3(t.position), trunk_radius(t.height), t.height});
       }
+      rp.rocks.clear();
+      for (const scene::CoverInstance& c : p.cover)
+        if (c.model < rock_model.size() && rock_model[c.model]) rp.rocks.push_back(rock_cylinder(c));
       rp.trees = true;
     }
     if (with_cover) {
@@ -111,6 +116,24 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     if (fresh) ++pages_resident;
     ++stats.pages_loaded;
     return rp;
+  }
+
+  // A rock-class cover instance as a vertical cylinder around its world box.
+  Trunk rock_cylinder(const scene::CoverInstance& c) const {
+    glm::quat q(c.rotation.w, c.rotation.x, c.rotation.y, c.rotation.z);
+    glm::mat4 m = glm::translate(glm::mat4(1), c.position) * glm::mat4_cast(q) * glm::scale(glm::mat4(1), c.scale);
+    const MeshBounds& b = model_box[c.model];
+    glm::vec3 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+    glm::vec3 corners[8];
+    for (int k = 0; k < 8; ++k) {
+      glm::vec3 l((k & 1) ? b.max.x : b.min.x, (k & 2) ? b.max.y : b.min.y, (k & 4) ? b.max.z : b.min.z);
+      corners[k] = glm::vec3(m * glm::vec4(l, 1));
+      lo = glm::min(lo, corners[k]), hi = glm::max(hi, corners[k]);
+    }
+    const glm::vec3 centre = (lo + hi) * 0.5f;
+    float reach = 0;
+    for (const glm::vec3& p : corners) reach = std::max(reach, std::hypot(p.x - centre.x, p.z - centre.z));
+    return {glm::vec3(centre.x, lo.y, centre.z), reach, hi.y - lo.y};
   }
 
   // First instance index of page k's node (its instances are [first, first + count) of the
@@ -366,6 +389,31 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
           }
       }
   }
+
+  // Rocks can be any size: the pages are those whose node's box (every instance's bounds)
+  // comes within `radius`, found down the quadtree from the root.
+  void rocks_near(double x, double z, double radius, std::vector<Trunk>& out) override {
+    if (std::none_of(rock_model.begin(), rock_model.end(), [](bool b) { return b; })) return;
+    const scene::Scene& sc = index.scene;
+    auto visit = [&](auto&& self, int level, int i, int j) -> void {
+      const uint32_t node = static_cast<uint32_t>(scene::Scene::index(level, i, j));
+      const scene::QuadNode& q = sc.nodes[node];
+      if (q.cover_count == 0 || q.bounds.empty()) return;
+      const double dx = std::max({q.bounds.min.x - x, 0.0, x - q.bounds.max.x});
+      const double dz = std::max({q.bounds.min.z - z, 0.0, z - q.bounds.max.z});
+      if (dx * dx + dz * dz > radius * radius) return;
+      if (level < index.page_level) {
+        for (int c = 0; c < 4; ++c) self(self, level + 1, 2 * i + (c & 1), 2 * j + (c >> 1));
+        return;
+      }
+      for (uint32_t k : index.pages_of_node(node))
+        for (const Trunk& t : page(k, false).rocks) {
+          const double ex = x - t.base.x, ez = z - t.base.z, d = radius + t.radius;
+          if (ex * ex + ez * ez < d * d) out.push_back(t);
+        }
+    };
+    visit(visit, 0, 0, 0);
+  }
 };
 
 // Ground heights for cameras and the apron from the index's grid (version 2).
@@ -471,8 +519,10 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
   v.pinned.assign(rs.meshes.size(), false);
 
   // Ground-cover models are few and small, and the ground tint needs their textures: held.
-  // Trees: the coarsest LOD's box, for culling shadow casters, then released.
+  // Trees: the coarsest LOD's box, for culling shadow casters, then released. Rocks (a cover
+  // model with a rock-class material: the imported models): LOD 0's box, for path cameras.
   std::vector<DrawBatch> cover_batches(sc.models.size());
+  v.rock_model.assign(sc.models.size(), false);
   for (size_t m = 0; m < sc.models.size(); ++m) {
     const scene::PooledModel& pm = sc.models[m];
     if (pm.kind == scene::ModelKind::kGroundCover) {
@@ -481,6 +531,12 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
         rs.meshes[s].mesh = read_mesh_glb(v.dir / pm.lods[l]);
         rs.meshes[s].mesh.name = pm.lods[l];
         v.pinned[s] = true;
+      }
+      if (!pm.lods.empty()) {
+        const RenderMesh& lod0 = rs.meshes[v.model_lods[m][0]];
+        for (const MeshPrimitive& p : lod0.mesh.primitives)
+          if (material_for_slot(p, lod0.mesh.name).cls == SemanticClass::kRock) v.rock_model[m] = true;
+        if (v.rock_model[m]) v.model_box[m] = box_of(lod0.mesh);
       }
       cover_batches[m].kind = BatchKind::kCover;
       cover_batches[m].lods = v.model_lods[m];

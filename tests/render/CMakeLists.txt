@@ -40,3 +40,13 @@ sylva_add_test(render_scene_tests
   SOURCES render_helpers.cpp scene_adapter_test.cpp mesh_format_image_test.cpp streaming_test.cpp
   LIBS sylva::render sylva::scene sylva::formats sylva_test_scenes OpenImageIO::OpenImageIO)
 add_dependencies(render_scene_tests sylva-render)
+# Path cameras (issue 18): the walk and the spline in-process, sylva-render with a path
+# shot, and the walk on the real recipes/ci.yaml scene (skipped when the stages are not built).
+sylva_add_test(render_camera_path_tests
+  SOURCES render_helpers.cpp camera_path_test.cpp
+  LIBS sylva::render sylva_test_scenes OpenImageIO::OpenImageIO OpenEXR::OpenEXR nlohmann_json::nlohmann_json)
+foreach(exe sylva-render sylva sylva-lsystem sylva-mesh sylva-terrain sylva-ecosystem sylva-quadtree)
+  if(TARGET ${exe})
+    add_dependencies(render_camera_path_tests ${exe})
+  endif()
+endforeach()
