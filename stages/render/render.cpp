@@ -161,7 +161,8 @@ struct Stage {
                    static_cast<double>(p.width) / static_cast<double>(p.height)};
     std::string mode = p.camera.mode;
     fs::path camera_file = dataset::camera_file(loaded);
-    if (!opt.camera_file.empty()) mode = "file", camera_file = opt.camera_file;
+    // --camera FILE: keyframes of mode file (linear), or of mode path (a spline) when the recipe walks
+    if (!opt.camera_file.empty()) mode = mode == "path" ? mode : "file", camera_file = opt.camera_file;
     if (mode == "file" && !opt.stdin_mode) path = read_camera_path(camera_file, p.camera.fps, p.fov);
     if (mode == "path") {
       const RenderCameraPathParams& c = p.camera.path;

@@ -29,6 +29,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/rng.h"
 #include "pipeline/dataset/layout.h"
+#include "pipeline/recipe/recipe.h"
 #include "stages/render/camera.h"
 #include "stages/render/scene_adapter.h"
 #include "tests/support/render_scenes.h"
@@ -170,8 +171,8 @@ TEST(render_camera_path, walk_keeps_clear_of_trunks_and_rocks_in_a_dense_forest)
     const std::vector<CameraPose> poses = walk_frames(scene, spec, seed, 300);
     const WalkCheck c = check_walk(poses, scene.trunks, scene.rocks, spec, lo, hi);
     EXPECT_EQ(c.violations, 0) << "seed " << seed << ": " << c.first;
-    // it walks (10 s at 1.2 m/s, starting at rest: 11.2 m at most) and steers
-    EXPECT_GT(c.length, 6.0) << "seed " << seed;
+    // it walks (10 s at 1.2 m/s, starting at rest: 10.8 m at most; 10.4-10.7 measured) and steers
+    EXPECT_GT(c.length, 8.0) << "seed " << seed;
     least = std::min(least, c.min_margin);
     // heights: `height` above the smoothed terrain
     for (const CameraPose& p : poses)
@@ -197,7 +198,8 @@ TEST(render_camera_path, long_walk_stays_clear_and_keeps_moving) {
   }
   const WalkCheck c = check_walk(poses, scene.trunks, scene.rocks, spec, lo, hi);
   EXPECT_EQ(c.violations, 0) << c.first;
-  EXPECT_GT(c.length, 0.4 * spec.speed * 100) << "the walk got stuck";
+  // 89.8 m measured of the 120 m at full speed: it is not stuck behind obstacles
+  EXPECT_GT(c.length, 0.6 * spec.speed * 100) << "the walk got stuck";
   EXPECT_LE(vmax, spec.speed);
   EXPECT_LE(wmax, spec.turn_rate + 1e-9);
 }
@@ -264,7 +266,27 @@ TEST(render_camera_path, walk_on_the_ci_scene_keeps_clear_of_its_trunks_and_rock
     const std::vector<CameraPose> poses = walk_frames(ls.scene, spec, seed, 300);
     const WalkCheck c = check_walk(poses, trunks, rocks, spec, lo, hi);
     EXPECT_EQ(c.violations, 0) << "seed " << seed << ": " << c.first;
-    EXPECT_GT(c.length, 5.0) << "seed " << seed;
+    EXPECT_GT(c.length, 6.0) << "seed " << seed;  // 8.0 and 10.4 m measured
+  }
+}
+
+TEST(render_camera_path, the_shipped_path_recipe_walks) {
+  const LoadedRecipe lr = load_recipe(fs::path(SYLVA_SOURCE_DIR) / "recipes/path.yaml");
+  const RenderCameraParams& c = lr.recipe.render.camera;
+  EXPECT_EQ(c.mode, "path");
+  EXPECT_TRUE(c.file.empty());  // the automatic walk
+  EXPECT_LT(2 * c.path.margin, lr.recipe.terrain.width);
+  EXPECT_GT(lr.recipe.render.frames.size(), 0u);
+  // a margin leaving no terrain is refused at its line
+  const fs::path dir = temp("recipe");
+  write(dir / "r.yaml", "sylva_recipe: 1\ninclude: " + (fs::path(SYLVA_SOURCE_DIR) / "recipes/path.yaml").string() +
+                            "\nrender:\n  camera:\n    path:\n      margin: 50\n");
+  try {
+    load_recipe(dir / "r.yaml");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("r.yaml:6:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("leaves no terrain"), std::string::npos) << e.what();
   }
 }
 
@@ -449,6 +471,28 @@ TEST(render_camera_path, sylva_render_renders_the_walk_and_chunks_agree) {
   // a frame was rendered: the EXR is there and sees something
   const render_test::ExrFrame fr = render_test::read_exr(dir / "all" / "frame.0006.exr");
   EXPECT_EQ(fr.width, 64);
+  size_t terrain = 0;
+  for (uint32_t c : fr.cls) terrain += c == static_cast<uint32_t>(SemanticClass::kTerrain);
+  EXPECT_GT(terrain, 0u);
+  // a keyframe spline (render.camera.file, and --camera): frame 1 at the first keyframe,
+  // heights above the terrain
+  write(dir / "keys.yaml", "heights: above_terrain\nkeyframes:\n  - position: [-8, 1.5, -8]\n"
+                           "  - position: [0, 1.5, -6]\n  - position: [8, 1.5, 0]\n");
+  for (const auto& [name, how] : std::vector<std::pair<std::string, std::string>>{
+           {"spline", "--set render.camera.file="}, {"spline-cli", "--camera "}}) {
+    const fs::path shot = dir / name;
+    ASSERT_EQ(render_test::run_render(render_args(shot) + " --frames 1-2 " + how + (dir / "keys.yaml").string(), "",
+                                      dir / "spline.log"),
+              0)
+        << render_test::read_bytes(dir / "spline.log");
+    const auto sp = poses_of(shot);
+    ASSERT_EQ(sp.size(), 2u);
+    EXPECT_NEAR(sp[0]["position"][0].get<double>(), -8, 1e-9);
+    EXPECT_NEAR(sp[0]["position"][2].get<double>(), -8, 1e-9);
+    const double ground = smooth_ground(ls.scene.ground, -8, -8);
+    EXPECT_NEAR(sp[0]["position"][1].get<double>(), ground + 1.5, 1e-9);
+    EXPECT_NEAR(sp[1]["position"][0].get<double>() - sp[0]["position"][0].get<double>(), 1.2 / 30 * 0.97, 0.01);
+  }
 }
 
 TEST(render_camera_path, sylva_render_refuses_bad_path_inputs_with_exit_2) {
