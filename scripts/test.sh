@@ -13,7 +13,7 @@ ROOT=$(pwd)
 
 scripts/setup.sh
 
-# ---- test-only packages: Node.js for the JS validators, Chromium for three.js
+# ---- test-only packages: Node.js for the JS validators, Chromium for three.js, COLMAP
 SUDO=""
 [ "$(id -u)" -eq 0 ] || SUDO="sudo"
 need=()
@@ -23,6 +23,9 @@ if ls tests/export/package.json >/dev/null 2>&1; then
   command -v chromium >/dev/null 2>&1 || need+=(chromium)
 fi
 command -v clang++ >/dev/null 2>&1 || need+=(clang)
+# COLMAP 3.8 (CPU SIFT, headless with QT_QPA_PLATFORM=offscreen) reads and re-triangulates the
+# COLMAP models of the dataset writers (tests/writers).
+command -v colmap >/dev/null 2>&1 || need+=(colmap)
 dpkg-query -W -f='${Status}' libclang-rt-14-dev 2>/dev/null | grep -q "install ok installed" || need+=(libclang-rt-14-dev)
 if [ ${#need[@]} -gt 0 ]; then
   echo "test: installing ${need[*]}"

@@ -29,9 +29,16 @@ std::string farm_jobs_path() { return cat(kFarmDir, "jobs.json"); }
 std::string farm_chunks_path() { return cat(kFarmDir, "chunks.txt"); }
 std::string farm_generate_script() { return cat(kFarmDir, "generate.sbatch"); }
 std::string farm_render_script() { return cat(kFarmDir, "render.sbatch"); }
+std::string farm_writers_script() { return cat(kFarmDir, "dataset.sbatch"); }
 
-std::string manifest_path(std::string_view stage) { return cat(stage, kManifestName); }
-std::string manifest_lock_path(std::string_view stage) { return cat(stage, kManifestLockName); }
+// The writers write inside the shot folders, so their manifest lives beside the render
+// stage's instead of in a folder of its own.
+std::string manifest_path(std::string_view stage) {
+  return stage == kWritersStage ? cat(kRenderDir, kWritersManifestName) : cat(stage, kManifestName);
+}
+std::string manifest_lock_path(std::string_view stage) {
+  return stage == kWritersStage ? cat(kRenderDir, kWritersManifestLockName) : cat(stage, kManifestLockName);
+}
 
 std::string module_string_name(int g, int v) { return "s" + num(g) + "_v" + num(v) + ".mods"; }
 std::string module_string_path(std::string_view sp, int g, int v) {

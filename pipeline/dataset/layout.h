@@ -58,10 +58,16 @@ std::string farm_jobs_path();          // "farm/jobs.json": submitted jobs and c
 std::string farm_chunks_path();        // "farm/chunks.txt": "<index> <frames>" per line
 std::string farm_generate_script();    // "farm/generate.sbatch"
 std::string farm_render_script();      // "farm/render.sbatch"
+std::string farm_writers_script();     // "farm/dataset.sbatch": the dataset writers' job
 
 // ---- stage bookkeeping -----------------------------------------------------------------
 inline constexpr const char* kManifestName = "_stage.json";
 inline constexpr const char* kManifestLockName = ".manifest.lock";
+// The dataset writers' stage ("dataset", sylva-dataset) keeps its manifest in the render
+// folder, whose shot folders it writes into: "render/_dataset_stage.json".
+inline constexpr const char* kWritersStage = "dataset";
+inline constexpr const char* kWritersManifestName = "_dataset_stage.json";
+inline constexpr const char* kWritersManifestLockName = ".dataset_manifest.lock";
 std::string manifest_path(std::string_view stage);     // "<stage>/_stage.json"
 std::string manifest_lock_path(std::string_view stage);
 

@@ -219,7 +219,7 @@ struct Engine::Impl {
     };
     if (opt.dry_run) return apply();
     std::error_code ec;
-    fs::create_directories(opt.dataset / stage, ec);
+    fs::create_directories((opt.dataset / dataset::manifest_lock_path(stage)).parent_path(), ec);
     int fd = ::open((opt.dataset / dataset::manifest_lock_path(stage)).c_str(),
                     O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd >= 0) ::flock(fd, LOCK_EX);

@@ -1,6 +1,7 @@
 // `sylva view` and `sylva farm submit|status|resume` (pipeline/farm does the work).
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -99,6 +100,9 @@ int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
   so.time_limit = f.time;
   so.cpus_per_task = f.cpus_per_task;
   so.dry_run = f.dry_run;
+  so.writers = !d.recipe.recipe.dataset.formats.empty() &&
+               std::find(o.skip.begin(), o.skip.end(), "dataset") == o.skip.end() &&
+               ::access((o.bin_dir / "sylva-dataset").c_str(), X_OK) == 0;
   return with_scheduler([&] {
     farm::Submission s = farm::submit(so, farm::system_runner());
     std::printf("dataset %s: shot '%s', %zu frames in %zu chunks of up to %d\n", d.dataset.c_str(),
@@ -109,6 +113,7 @@ int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
     } else {
       std::printf("generate job %s\nrender array job %s\n", s.generate_job.c_str(),
                   s.render_job.c_str());
+      if (!s.writers_job.empty()) std::printf("dataset writers job %s\n", s.writers_job.c_str());
     }
     return 0;
   });
@@ -146,6 +151,7 @@ int cmd_farm_resume(const DriverOptions& o, bool dry_run) {
       print_commands(s);
     } else {
       std::printf("render array job %s\n", s.render_job.c_str());
+      if (!s.writers_job.empty()) std::printf("dataset writers job %s\n", s.writers_job.c_str());
     }
     return 0;
   });

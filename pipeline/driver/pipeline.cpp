@@ -48,6 +48,8 @@ const std::vector<StageInfo>& stage_table() {
        "materials/materials.json (+ PNG maps)"},
       {"export", "sylva-export", "scene, meshes", "export/forest.glb"},
       {"render", "sylva-render", "scene, HDRI", "render/<shot>/frame.####.exr (+ .png)"},
+      {"dataset", "sylva-dataset", "a shot's frames, cameras, plants",
+       "render/<shot>/colmap/, transforms.json, depth/, masks/, coco.json, flow/"},
   };
   return t;
 }
@@ -393,6 +395,8 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
       frames = wanted;
     }
     fs::path sky = r.render.hdri.empty() ? fs::path() : fs::absolute(dataset::sky_file(lr));
+    const bool whole_shot = frames == parse_frames(r.render.frames, "render.frames");
+    std::vector<std::string> chunk_ids;
     for (const auto& chunk : chunk_frames(frames, std::max(1, opts.render_chunk))) {
       std::string spec = format_frames(chunk.frames);
       Node n;
@@ -415,7 +419,45 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
         if (r.render.preview) n.outputs.push_back(dataset::frame_preview_path(r.render.shot, f));
       }
       n.incremental = true;
+      chunk_ids.push_back(n.id);
       nodes.push_back(std::move(n));
+    }
+    // The dataset writers: once per shot, after every frame of it, and only when this run
+    // renders the whole shot: their files list every frame, so a `--frames` subset would
+    // replace them with a model of part of the shot. Their inputs are the frames by
+    // content, so a rerendered frame makes them stale however the shot was chunked.
+    if (has("dataset") && !r.dataset.formats.empty() && whole_shot) {
+      fs::path dexe = bin_dir / stage("dataset").program;
+      const std::string shot = r.render.shot, dir = dataset::shot_dir(shot);
+      Node w;
+      w.id = "dataset/" + shot;
+      w.stage = "dataset";
+      w.argv = {dexe.string(), "--recipe", lock, "--plants", dataset::plants_path(), "--frames",
+                format_frames(frames), "-o", dir};
+      w.tool = tool_version(exe) + "\n" + tool_version(dexe);
+      RenderParams rp = r.render;
+      if (!sky.empty()) rp.hdri = "<input>";
+      w.params = text_of(r.dataset, "dataset") + text_of(rp, "render");
+      w.inputs = {dataset::plants_path(), dataset::cameras_path(shot), dir + "/" + dataset::kClassesName};
+      for (int f : frames) {
+        w.inputs.push_back(dataset::frame_exr_path(shot, f));
+        if (r.render.preview) w.inputs.push_back(dataset::frame_preview_path(shot, f));
+      }
+      w.deps = chunk_ids;
+      auto wants = [&](const char* f) {
+        return std::find(r.dataset.formats.begin(), r.dataset.formats.end(), f) != r.dataset.formats.end();
+      };
+      if (wants("colmap")) w.outputs.push_back(dir + "/" + dataset::kColmapDir);
+      if (wants("nerf")) {
+        w.outputs.push_back(dir + "/" + dataset::kTransformsName);
+        w.outputs.push_back(dir + "/" + dataset::kDepthDir);
+      }
+      if (wants("masks")) w.outputs.push_back(dir + "/" + dataset::kMasksDir);
+      if (wants("coco")) w.outputs.push_back(dir + "/" + dataset::kCocoName);
+      // Random cameras have no flow: consecutive frames are unrelated views.
+      if (wants("flow") && r.render.camera.mode != "random" && frames.size() > 1)
+        w.outputs.push_back(dir + "/" + dataset::kFlowDir);
+      nodes.push_back(std::move(w));
     }
   }
   return nodes;

@@ -32,11 +32,15 @@ struct SubmitOptions {
   int cpus_per_task = 2;
   bool dry_run = false;
   bool generate = true;            // submit the generation job (false: frames only)
+  // Submit the dataset writers' job (`sylva run --only dataset`) after the whole array:
+  // the recipe asks for dataset.formats and sylva-dataset is built.
+  bool writers = false;
 };
 
 struct Submission {
   std::string generate_job;            // job id ("" when not submitted)
   std::string render_job;              // array job id
+  std::string writers_job;             // dataset writers' job id ("" when not submitted)
   std::vector<std::string> commands;   // the sbatch command lines (printed by --dry-run)
   std::vector<FrameChunk> chunks;
 };
@@ -45,8 +49,11 @@ struct Submission {
 using CommandRunner = std::function<std::string(const std::vector<std::string>& argv)>;
 CommandRunner system_runner();
 
-// Writes farm/bin/, farm/chunks.txt, farm/generate.sbatch, farm/render.sbatch and
-// farm/jobs.json, then (unless dry_run) submits. Throws InputError/IoError.
+// Writes farm/bin/, farm/chunks.txt, farm/generate.sbatch, farm/render.sbatch,
+// farm/dataset.sbatch (with `writers`) and farm/jobs.json, then (unless dry_run) submits.
+// The writers' job depends on the whole array (afterok), so the COLMAP model, COCO file
+// and transforms list every frame of the shot however it was chunked. Throws
+// InputError/IoError.
 Submission submit(const SubmitOptions& options, const CommandRunner& run);
 
 struct FrameStatus {
@@ -59,8 +66,9 @@ struct FrameStatus {
 FrameStatus status(const std::filesystem::path& dataset,
                    const std::function<bool(int frame)>& is_done, const CommandRunner& run);
 
-// Resubmits, as one new array, only the chunks that have missing frames. Returns the
-// submission (render_job empty when nothing was missing).
+// Resubmits, as one new array, only the chunks that have missing frames, and the writers'
+// job after it when the submission had one. Returns the submission (render_job empty when
+// nothing was missing).
 Submission resume(const std::filesystem::path& dataset,
                   const std::function<bool(int frame)>& is_done, const CommandRunner& run,
                   bool dry_run);
@@ -70,10 +78,12 @@ Submission resume(const std::filesystem::path& dataset,
 // resume), so one script serves both.
 std::string generate_script(const SubmitOptions& o);
 std::string render_script(const SubmitOptions& o);
+std::string writers_script(const SubmitOptions& o);
 
 // The driver arguments a generation job and a render task run (after `sylva run
 // recipe.lock.yaml -o .`).
 inline const char* const kGenerateArgs[] = {"--skip", "render"};
 inline const char* const kRenderArgs[] = {"--only", "render"};
+inline const char* const kWritersArgs[] = {"--only", "dataset"};
 
 }  // namespace sylva::farm

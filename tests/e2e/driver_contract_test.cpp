@@ -19,6 +19,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/hash.h"
+#include "pipeline/dataset/layout.h"
 #include "pipeline/driver/pipeline.h"
 
 namespace fs = std::filesystem;
@@ -101,7 +102,9 @@ std::map<std::string, std::string> contents(const fs::path& ds) {
     if (!e.is_regular_file()) continue;
     std::string rel = fs::relative(e.path(), ds).generic_string();
     if (rel.rfind("logs/", 0) == 0 || rel.rfind("reports/", 0) == 0 || rel == "recipe.lock.yaml" ||
-        e.path().filename() == "_stage.json" || e.path().filename() == ".manifest.lock")
+        e.path().filename() == dataset::kManifestName || e.path().filename() == dataset::kManifestLockName ||
+        e.path().filename() == dataset::kWritersManifestName ||
+        e.path().filename() == dataset::kWritersManifestLockName)
       continue;
     out[rel] = hash_file(e.path()).hex();
   }

@@ -17,6 +17,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/hash.h"
 #include "pipeline/driver/engine.h"
+#include "pipeline/dataset/layout.h"
 #include "pipeline/driver/pipeline.h"
 
 namespace fs = std::filesystem;
@@ -113,7 +114,9 @@ std::map<std::string, std::string> contents(const fs::path& ds) {
     if (!e.is_regular_file()) continue;
     std::string rel = fs::relative(e.path(), ds).generic_string();
     if (rel.rfind("logs/", 0) == 0 || rel.rfind("reports/", 0) == 0 ||
-        e.path().filename() == "_stage.json" || e.path().filename() == ".manifest.lock")
+        e.path().filename() == dataset::kManifestName || e.path().filename() == dataset::kManifestLockName ||
+        e.path().filename() == dataset::kWritersManifestName ||
+        e.path().filename() == dataset::kWritersManifestLockName)
       continue;
     out[rel] = hash_file(e.path()).hex();
   }
@@ -302,13 +305,23 @@ TEST(e2e_pipeline, parameter_changes_rerun_exactly_what_reads_them) {
   nlohmann::json render_manifest = driver::read_manifest(ds, "render");
   for (auto& [id, rec] : render_manifest["nodes"].items()) render_nodes.insert(id);
   EXPECT_EQ(render_nodes, (std::set<std::string>{"render/ci/1-4"}));
-  EXPECT_EQ(ran(ds), render_nodes) << r.output;
+  // The dataset writers read the frames: they follow.
+  std::set<std::string> render_and_writers = render_nodes;
+  render_and_writers.insert("dataset/ci");
+  EXPECT_EQ(ran(ds), render_and_writers) << r.output;
   EXPECT_NE(read_file(ds / "render/ci/frame.0001.exr"), frame1);
+  // A writers-only parameter: only the writers.
+  std::string coco = read_file(ds / "render/ci/coco.json");
+  r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "render.exposure=0.9", "--set",
+                 "dataset.formats=[colmap, coco]"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ran(ds), (std::set<std::string>{"dataset/ci"})) << r.output;
+  EXPECT_EQ(read_file(ds / "render/ci/coco.json"), coco);
   // Materials-only parameter: the materials node and its consumers (export, render).
   r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--set", "render.exposure=0.9", "--set",
                  "materials.bark_size=32"});
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_EQ(ran(ds), (std::set<std::string>{"materials", "export", "render/ci/1-4"})) << r.output;
+  EXPECT_EQ(ran(ds), (std::set<std::string>{"materials", "export", "render/ci/1-4", "dataset/ci"})) << r.output;
   // Ecosystem-only parameter: the ecosystem and what depends on it; never the L-systems of
   // variant 0, the sizes tables or the terrain.
   Result st = run_sylva({"status", kCi.string(), "-o", ds.string(), "--set", "ecosystem.steps=20"});

@@ -116,6 +116,48 @@ TEST(farm, status_and_resume_only_chunks_with_missing_frames) {
   EXPECT_EQ(st2.missing, (std::vector<int>{3, 4}));
 }
 
+// The dataset writers run once after the whole array (afterok), with the farm's chunking,
+// so that the driver finds every render task's node; a resume queues them again after the
+// new array.
+TEST(farm, writers_job_follows_the_whole_array_and_resume) {
+  fs::path d = dataset("writers");
+  FakeSlurm slurm;
+  auto o = options(d);
+  o.writers = true;
+  auto sub = farm::submit(o, slurm.runner());
+  ASSERT_EQ(slurm.calls.size(), 3u);
+  EXPECT_EQ(sub.writers_job, "102");
+  std::string wr = join(slurm.calls[2], " ");
+  EXPECT_NE(wr.find("--dependency=afterok:101"), std::string::npos) << wr;
+  EXPECT_NE(wr.find("farm/dataset.sbatch"), std::string::npos) << wr;
+  EXPECT_EQ(wr.find("--array"), std::string::npos) << wr;
+  std::string script = read_file(d / "farm/dataset.sbatch");
+  EXPECT_NE(script.find("--only dataset --render-chunk 2"), std::string::npos) << script;
+  EXPECT_EQ(script.find(d.string()), std::string::npos);
+  EXPECT_EQ(std::system(("bash -n " + (d / "farm/dataset.sbatch").string()).c_str()), 0);
+  std::string render = read_file(d / "farm/render.sbatch");
+  EXPECT_NE(render.find("--only render --render-chunk 2 --frames \"$frames\""), std::string::npos) << render;
+  // Frames 3-4 missing: the chunk again, then the writers after it.
+  slurm.calls.clear();
+  std::set<int> done = {1, 2, 5};
+  auto again = farm::resume(d, [&](int f) { return done.count(f) > 0; }, slurm.runner(), false);
+  std::vector<std::string> sbatch;
+  for (const auto& c : slurm.calls)
+    if (c[0] == "sbatch") sbatch.push_back(join(c, " "));
+  ASSERT_EQ(sbatch.size(), 2u);
+  EXPECT_EQ(again.render_job, "103");
+  EXPECT_EQ(again.writers_job, "104");
+  EXPECT_NE(sbatch[0].find("--array=1 "), std::string::npos) << sbatch[0];
+  const std::string& wr2 = sbatch[1];
+  EXPECT_NE(wr2.find("--dependency=afterok:103"), std::string::npos) << wr2;
+  // Without writers (no dataset.formats, or sylva-dataset not built) there is no third job.
+  fs::path d2 = dataset("no_writers");
+  FakeSlurm s2;
+  farm::submit(options(d2), s2.runner());
+  EXPECT_EQ(s2.calls.size(), 2u);
+  EXPECT_FALSE(fs::exists(d2 / "farm/dataset.sbatch"));
+}
+
 TEST(farm, bad_options_are_input_errors) {
   fs::path d = dataset("bad");
   FakeSlurm slurm;
