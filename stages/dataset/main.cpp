@@ -1,8 +1,14 @@
 // sylva-dataset: the dataset writers of a rendered shot (see writers.h).
+#include <malloc.h>
+
 #include "pipeline/core/cli.h"
 #include "stages/dataset/writers.h"
 
 int main(int argc, char** argv) {
+  // Every frame allocates and frees some 40 MB of image buffers; keeping freed memory in the
+  // heap instead of unmapping it saves their page faults (a tenth of the run, measured).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   sylva::cli::Common common;
   sylva::dataset_writers::RunOptions opt;
   CLI::App app{"Writes a rendered shot as COLMAP, nerfstudio, masks, COCO and optical flow",

@@ -26,8 +26,11 @@ namespace sylva::dataset_writers::detail {
 namespace fs = std::filesystem;
 
 // zlib level of every PNG: 1 (fastest) packs these flat label and depth images within a few
-// per cent of level 6 at a third of the time (measured by tests/bench/writers_bench.sh).
+// per cent of level 6 at a third of the time; one fixed filter (Up) instead of libpng's
+// per-row choice among five saves a tenth more and makes the files no larger (default shot:
+// masks 1.22 vs 1.23 MB, depth 4.26 vs 4.34 MB; tests/bench/writers_bench.sh).
 constexpr int kPngCompressionLevel = 1;
+constexpr int kPngFilterUp = 0x20;  // PNG_FILTER_UP
 
 void write_png(const fs::path& file, int width, int height, int channels, int bits,
                const void* data) {
@@ -37,22 +40,28 @@ void write_png(const fs::path& file, int width, int height, int channels, int bi
   OIIO::ImageSpec spec(width, height, channels, type);
   spec.attribute("Software", kGenerator);
   spec.attribute("png:compressionLevel", kPngCompressionLevel);
+  spec.attribute("png:filter", kPngFilterUp);
   if (!png->open(file.string(), spec) || !png->write_image(type, data) || !png->close())
     throw IoError("cannot write " + file.string() + ": " + png->geterror());
 }
 
-void write_float_exr(const fs::path& file, int width, int height,
-                     const std::vector<std::pair<std::string, const float*>>& channels,
-                     const std::string& description) {
+void write_exr(const fs::path& file, int width, int height, const std::vector<ExrChannel>& channels,
+               const std::string& description, ExrCodec codec) {
   Imf::Header header(width, height);
-  header.compression() = Imf::ZIP_COMPRESSION;
-  for (const auto& [name, data] : channels) header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+  header.compression() = codec == ExrCodec::kRle ? Imf::RLE_COMPRESSION : Imf::ZIP_COMPRESSION;
+  // deflate level 1 (OpenEXR's default is 4): lossless all the same, and faster
+  header.zipCompressionLevel() = 1;
+  for (const ExrChannel& c : channels)
+    header.channels().insert(c.name, Imf::Channel(c.half ? Imf::HALF : Imf::FLOAT));
   header.insert("sylva:generator", Imf::StringAttribute(kGenerator));
   header.insert("sylva:description", Imf::StringAttribute(description));
   Imf::FrameBuffer fb;
-  for (const auto& [name, data] : channels)
-    fb.insert(name, Imf::Slice(Imf::FLOAT, const_cast<char*>(reinterpret_cast<const char*>(data)),
-                               4, 4 * static_cast<size_t>(width)));
+  for (const ExrChannel& c : channels) {
+    const size_t bytes = c.half ? 2 : 4;
+    fb.insert(c.name, Imf::Slice(c.half ? Imf::HALF : Imf::FLOAT,
+                                 const_cast<char*>(static_cast<const char*>(c.data)), bytes,
+                                 bytes * static_cast<size_t>(width)));
+  }
   try {
     Imf::OutputFile out(file.c_str(), header);
     out.setFrameBuffer(fb);

@@ -13,10 +13,19 @@ namespace sylva::dataset_writers::detail {
 // temporary folder) with a fixed zlib level, so the bytes depend on the pixels only.
 void write_png(const std::filesystem::path& file, int width, int height, int channels, int bits,
                const void* data);
-// Scanline EXR, ZIP, FLOAT channels named `names` over planar arrays (w·h floats each).
-void write_float_exr(const std::filesystem::path& file, int width, int height,
-                     const std::vector<std::pair<std::string, const float*>>& channels,
-                     const std::string& description);
+// One channel of write_exr: planar w·h values, 32-bit float, or 16-bit half (its bits).
+struct ExrChannel {
+  std::string name;
+  const void* data = nullptr;
+  bool half = false;
+};
+// Lossless EXR codecs: ZIP (deflate level 1), or RLE where deflate buys little for its time
+// (flow: 15.1 vs 16.2 MB on the default shot for 110 ms more per frame).
+enum class ExrCodec { kZip, kRle };
+// Scanline EXR, the channels in the given order.
+void write_exr(const std::filesystem::path& file, int width, int height,
+               const std::vector<ExrChannel>& channels, const std::string& description,
+               ExrCodec codec = ExrCodec::kZip);
 
 // A folder filled under a temporary name beside its final place ("<name>.tmp-<pid>-<n>")
 // and swapped in by commit(); removed by the destructor when not committed.

@@ -232,9 +232,8 @@ std::vector<Annotation> annotate(const FrameData& f, const ShotCamera& cam,
 
 void write_depth(const FrameData& f, const fs::path& dir, const Plan& plan) {
   if (plan.p.depth_format == "exr") {
-    detail::write_float_exr(dir / fs::path(dataset::depth_exr_name(f.frame)).filename(), f.width,
-                            f.height, {{"Z", f.z.data()}},
-                            "planar depth in metres along the optical axis; +inf on sky");
+    detail::write_exr(dir / fs::path(dataset::depth_exr_name(f.frame)).filename(), f.width, f.height,
+                      {{"Z", f.z.data()}}, "planar depth in metres along the optical axis; +inf on sky");
     return;
   }
   std::vector<uint16_t> mm(f.z.size());
@@ -256,11 +255,14 @@ void write_semantic(const FrameData& f, const fs::path& dir) {
 }
 
 void write_flow(const FlowImage& fl, int frame, const fs::path& dir) {
-  std::vector<float> valid(fl.valid.begin(), fl.valid.end());
-  detail::write_float_exr(dir / fs::path(dataset::flow_name(frame)).filename(), fl.width, fl.height,
-                          {{"flow.u", fl.u.data()}, {"flow.v", fl.v.data()}, {"flow.valid", valid.data()}},
-                          "forward flow to the next frame of the shot in pixels (u right, v down); "
-                          "flow.valid 0 on sky, where the point leaves the next frame or is occluded there");
+  // flow.valid as half: 0 and 1 are exact (0x0000, 0x3c00)
+  std::vector<uint16_t> valid(fl.valid.size());
+  for (size_t i = 0; i < valid.size(); ++i) valid[i] = fl.valid[i] ? 0x3c00 : 0;
+  detail::write_exr(dir / fs::path(dataset::flow_name(frame)).filename(), fl.width, fl.height,
+                    {{"flow.u", fl.u.data()}, {"flow.v", fl.v.data()}, {"flow.valid", valid.data(), true}},
+                    "forward flow to the next frame of the shot in pixels (u right, v down); "
+                    "flow.valid (half) 0 on sky, where the point leaves the next frame or is occluded there",
+                    detail::ExrCodec::kRle);
 }
 
 void link_or_copy(const fs::path& from, const fs::path& to) {
