@@ -182,6 +182,20 @@ TEST(render_camera_path, walk_keeps_clear_of_trunks_and_rocks_in_a_dense_forest)
   EXPECT_LT(least, 0.5);
 }
 
+// A myopic planner (0.2 s horizon) walks into obstacles' way: the braking rule alone keeps
+// every frame clear (with admissible() always true this test fails).
+TEST(render_camera_path, braking_keeps_a_myopic_walk_clear) {
+  PathCameraSpec spec = walk_spec();
+  spec.horizon = 0.2;
+  for (uint64_t seed : {1, 2, 3}) {
+    const RenderScene scene = dense_forest(seed, 260, 90);
+    glm::dvec2 lo, hi;
+    terrain_square(scene, lo, hi);
+    const WalkCheck c = check_walk(walk_frames(scene, spec, seed, 900), scene.trunks, scene.rocks, spec, lo, hi);
+    EXPECT_EQ(c.violations, 0) << "seed " << seed << ": " << c.first;
+  }
+}
+
 TEST(render_camera_path, long_walk_stays_clear_and_keeps_moving) {
   // 3000 frames (100 s): several goals, tight spots, stops and turns on the spot
   const PathCameraSpec spec = walk_spec();
@@ -335,10 +349,12 @@ TEST(render_camera_path, spline_passes_through_keyframes_at_constant_speed) {
     worst = std::max(worst, std::abs(step - spec.speed) / spec.speed);
   }
   EXPECT_LT(worst, 0.005) << "speed deviates by " << worst * 100 << " %";
-  // no loops: every segment is at most 1.5 x its chord, and the direction never reverses
+  // no loops: every segment is at most 1.2 x its chord (centripetal: 1.013-1.025 here; a
+  // uniform Catmull-Rom spline through the same keyframes loops on the short segment, 2.19x),
+  // and the direction never turns by more than 10° between frames
   for (size_t k = 1; k < keys.keys.size(); ++k) {
     const double arc = path.keyframe_distance(k) - path.keyframe_distance(k - 1);
-    EXPECT_LT(arc, 1.5 * glm::length(keys.keys[k].position - keys.keys[k - 1].position)) << "segment " << k;
+    EXPECT_LT(arc, 1.2 * glm::length(keys.keys[k].position - keys.keys[k - 1].position)) << "segment " << k;
   }
   for (int f = 3; f <= frames; ++f) {
     const glm::dvec3 a = path.at_frame(f - 1).position - path.at_frame(f - 2).position;
@@ -510,6 +526,10 @@ TEST(render_camera_path, sylva_render_refuses_bad_path_inputs_with_exit_2) {
   EXPECT_NE(render_test::read_bytes(dir / "b.log").find("out.yaml:3:"), std::string::npos)
       << render_test::read_bytes(dir / "b.log");
   EXPECT_FALSE(fs::exists(dir / "b" / "frame.0001.exr"));
+  // no free start for the walk: a LimitError, exit 4, naming the limit
+  ASSERT_EQ(render_test::run_render(render_args(dir / "d") + " --set render.camera.path.clearance=100", "", dir / "d.log"), 4);
+  EXPECT_NE(render_test::read_bytes(dir / "d.log").find("256 tries"), std::string::npos)
+      << render_test::read_bytes(dir / "d.log");
   // a margin that leaves no terrain (the default recipe's 100 m): the recipe check, exit 2
   ASSERT_EQ(render_test::run_render(render_args(dir / "c") + " --set render.camera.path.margin=50", "", dir / "c.log"), 2);
   EXPECT_NE(render_test::read_bytes(dir / "c.log").find("render.camera.path.margin"), std::string::npos)
