@@ -9,6 +9,10 @@
 #include <optional>
 #include <set>
 
+#include <signal.h>
+
+#include <cerrno>
+
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
@@ -131,6 +135,27 @@ std::vector<ShotCamera> check_shot(const fs::path& shot, const std::vector<int>&
     throw IoError(msg);
   }
   return out;
+}
+
+// Staged folders ("<folder>.tmp-<pid>-<n>") that a killed run left behind: removed when
+// their process is gone.
+void remove_abandoned_temporaries(const fs::path& shot) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(shot, ec)) {
+    const std::string name = e.path().filename().string();
+    const size_t at = name.find(dataset::kWriterTempInfix);
+    if (at == std::string::npos || !e.is_directory(ec)) continue;
+    const std::string folder = name.substr(0, at);
+    if (folder != dataset::kColmapDir && folder != dataset::kDepthDir && folder != dataset::kMasksDir &&
+        folder != dataset::kFlowDir)
+      continue;
+    const std::string rest = name.substr(at + std::strlen(dataset::kWriterTempInfix));
+    const auto pid = parse_int(rest.substr(0, rest.find('-')));
+    if (!pid || *pid <= 0 || (::kill(static_cast<pid_t>(*pid), 0) != 0 && errno == ESRCH)) {
+      fs::remove_all(e.path(), ec);
+      if (!ec) log::info("removed ", e.path().string(), ", left by an interrupted run");
+    }
+  }
 }
 
 // ---- per-frame work -------------------------------------------------------------------------
@@ -493,6 +518,11 @@ RunStats run(const RunOptions& opt) {
   const fs::path shot(opt.out);
   const std::vector<ShotCamera> cams = check_shot(shot, frames, plan);
   const int n = static_cast<int>(cams.size());
+  remove_abandoned_temporaries(shot);
+  if (!plan.colmap && !plan.nerf && !plan.masks && !plan.coco && !plan.flow) {
+    log::info("dataset: no format to write (dataset.formats)");
+    return stats;
+  }
 
   std::vector<PlantRow> plant_rows;
   std::map<uint32_t, const PlantRow*> plants;

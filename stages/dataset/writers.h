@@ -20,6 +20,20 @@
 // `dataset` section; frames are processed in parallel (TBB) into per-frame results that are
 // assembled in frame order, so any --threads gives byte-identical files.
 //
+// COLMAP points3D: up to dataset.points_per_frame per frame, one per cell of a stratified
+// grid at a pixel chosen by a hash of (frame, cell), unprojected from the EXR depth, coloured
+// from the preview. Its track: its own frame, and every frame within dataset.track_window
+// positions of the shot's list (the cost stays bounded for long shots: at most 2 x window
+// projections per point) where it projects in front of the camera, inside the frame, and
+// that frame's depth agrees within max(depth_tolerance_min, depth_tolerance x depth) both at
+// the pixel holding the projection and as the bilinear interpolation of inverse depth over
+// the four pixel centres around it (exact on planes; mixed surfaces at occlusion edges and
+// sky disagree). The 2D points are those exact projections, so ERROR is 0.
+//
+// Memory: frames are read in blocks of 8 plus the track window on each side; a processed
+// frame keeps only its depth while later frames may look at it; every frame's tree masks
+// (COCO RLE) are kept until coco.json and the instance masks are written.
+//
 // Atomicity: nothing is written before every frame of the list was found complete (missing
 // frames: IoError naming them). Each folder (colmap/, depth/, masks/, flow/) is filled under
 // a temporary name and swapped in whole (renameat2 RENAME_EXCHANGE, or a rename when there
@@ -35,6 +49,7 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
+#include "pipeline/formats/plants_csv.h"
 #include "pipeline/recipe/dataset_params.h"
 
 namespace sylva::dataset_writers {
@@ -83,8 +98,8 @@ FrameData read_frame(const std::filesystem::path& exr, const std::filesystem::pa
 
 // ---- writers' building blocks (public for the tests) -----------------------------------
 
-// Instance ids of trees (the EXR instanceId range [0, 2^30)).
-inline constexpr uint32_t kTreeIdLimit = 1u << 30;
+// Instance ids of trees (the EXR instanceId range [0, 2^30): plant ids of plants.csv).
+inline constexpr uint32_t kTreeIdLimit = kPlantIdLimit;
 // Distinct trees a shot's 16-bit instance masks can name (value 0 = no tree).
 inline constexpr size_t kMaxMaskTrees = 65535;
 

@@ -2,6 +2,9 @@
 // independent of the writers and compared with the scene that was ray-cast.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -672,13 +675,24 @@ TEST(writers_determinism, outputs_are_byte_identical_for_one_and_two_threads_and
     ++files;
   }
   EXPECT_GT(files, 40u);
-  // a rerun swaps whole folders in: no temporary is left, a file of the old run does not survive
+  // a rerun swaps whole folders in: no temporary is left, a file of the old run does not
+  // survive, and a staged folder of a killed run (its process gone) is removed
   std::ofstream(a.dir / "masks" / "stale.txt") << "old";
+  const pid_t dead = ::fork();
+  if (dead == 0) ::_exit(0);
+  ::waitpid(dead, nullptr, 0);
+  const fs::path abandoned = a.dir / ("colmap.tmp-" + std::to_string(dead) + "-0");
+  fs::create_directories(abandoned / "sparse" / "0");
+  const fs::path live = a.dir / ("colmap.tmp-" + std::to_string(::getpid()) + "-7");
+  fs::create_directories(live);
   EXPECT_EQ(run_dataset("--recipe " + (a.dir.parent_path() / "recipe.yaml").string() + " --plants " +
                             (a.dir.parent_path() / "plants.csv").string() + " -o " + a.dir.string(),
                         a.root / "log2.txt"),
             0);
   EXPECT_FALSE(fs::exists(a.dir / "masks" / "stale.txt"));
+  EXPECT_FALSE(fs::exists(abandoned));
+  EXPECT_TRUE(fs::exists(live)) << "a running process's staged folder is left alone";
+  fs::remove_all(live);
   for (const auto& e : fs::directory_iterator(a.dir))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
 }
