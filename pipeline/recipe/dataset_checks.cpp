@@ -33,7 +33,8 @@ void check_dataset(const LoadedRecipe& lr, DiagnosticSink& sink) {
     sink.error(lr.locate("render.preview"),
                "'render.preview': dataset.formats lists " + join(need, " and ") +
                    ", whose images are the tone-mapped previews: set render.preview: true, or "
-                   "remove " + join(need, " and ") + " from dataset.formats");
+                   "remove " +
+                   join(need, " and ") + " from dataset.formats");
 }
 
 }  // namespace sylva

@@ -31,13 +31,14 @@ inline constexpr int kMaxTrackWindow = 100;
 struct DatasetParams {
   // Writers to run, in any order; each at most once. Default: all of them.
   std::vector<std::string> formats = {"colmap", "nerf", "masks", "coco", "flow"};
-  int points_per_frame = 2000;          // COLMAP points3D sampled per frame (stratified grid)
-  std::string depth_format = "png16";   // nerfstudio depth: png16 (mm) | exr (float metres)
-  int track_window = 10;                // frames before/after a point's frame searched for it
-  double depth_tolerance = 0.01;        // relative depth agreement for tracks and flow
-  double depth_tolerance_min = 0.02;    // metres: absolute floor of that tolerance
+  int points_per_frame = 2000;         // COLMAP points3D sampled per frame (stratified grid)
+  std::string depth_format = "png16";  // nerfstudio depth: png16 (mm) | exr (float metres)
+  int track_window = 10;               // frames before/after a point's frame searched for it
+  double depth_tolerance = 0.01;       // relative depth agreement for tracks and flow
+  double depth_tolerance_min = 0.02;   // metres: absolute floor of that tolerance
 
-  template <class V> void visit(V& v) {
+  template <class V>
+  void visit(V& v) {
     v.field("formats", formats,
             "writers to run: any of colmap, nerf, masks, coco, flow (each at most once)");
     v.field("points_per_frame", points_per_frame,
@@ -51,9 +52,10 @@ struct DatasetParams {
             params::between(0, kMaxTrackWindow));
     v.field("depth_tolerance", depth_tolerance,
             "relative depth agreement that makes a point seen in another frame (tracks, flow "
-            "occlusion)", params::between(0, 1, /*lo_open=*/true));
-    v.field("depth_tolerance_min", depth_tolerance_min,
-            "absolute floor of that agreement (m)", params::at_least(0));
+            "occlusion)",
+            params::between(0, 1, /*lo_open=*/true));
+    v.field("depth_tolerance_min", depth_tolerance_min, "absolute floor of that agreement (m)",
+            params::at_least(0));
   }
 };
 

@@ -2,10 +2,9 @@
 // flow from depth and two poses, rotation → quaternion.
 #include <algorithm>
 #include <cmath>
+#include <glm/mat3x3.hpp>
 #include <limits>
 #include <unordered_map>
-
-#include <glm/mat3x3.hpp>
 
 #include "pipeline/core/error.h"
 #include "stages/dataset/writers.h"
@@ -124,14 +123,17 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
         break;
       }
       const double u = cam.fx * c.x / c.z + cam.cx, v = cam.fy * c.y / c.z + cam.cy;
-      ux0 = std::min(ux0, u), ux1 = std::max(ux1, u), vy0 = std::min(vy0, v), vy1 = std::max(vy1, v);
+      ux0 = std::min(ux0, u), ux1 = std::max(ux1, u), vy0 = std::min(vy0, v),
+      vy1 = std::max(vy1, v);
     }
     if (!behind) {
       auto clampi = [](double v, int lo, int hi) {
         return static_cast<int>(std::clamp(v, static_cast<double>(lo), static_cast<double>(hi)));
       };
-      rx0 = clampi(std::floor(ux0 - 1), ext_x0, ext_x1), rx1 = clampi(std::ceil(ux1 + 1), ext_x0, ext_x1);
-      ry0 = clampi(std::floor(vy0 - 1), ext_y0, ext_y1), ry1 = clampi(std::ceil(vy1 + 1), ext_y0, ext_y1);
+      rx0 = clampi(std::floor(ux0 - 1), ext_x0, ext_x1),
+      rx1 = clampi(std::ceil(ux1 + 1), ext_x0, ext_x1);
+      ry0 = clampi(std::floor(vy0 - 1), ext_y0, ext_y1),
+      ry1 = clampi(std::ceil(vy1 + 1), ext_y0, ext_y1);
     }
   }
   // ---- rays through pixel centres: d = R_wc · ((u - cx)/fx, (v - cy)/fy, 1), whose
@@ -147,7 +149,9 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
     return t;
   };
   const int S = kOutsideStride;
-  auto first_grid = [S](int v) { return v + ((S - v % S) % S + S) % S; };  // smallest x >= v, x ≡ 0 (mod S)
+  auto first_grid = [S](int v) {
+    return v + ((S - v % S) % S + S) % S;
+  };  // smallest x >= v, x ≡ 0 (mod S)
   for (int y = ry0; y <= ry1; ++y) {
     const bool row_in = y >= 0 && y < H;
     const bool row_grid = ((y % S) + S) % S == 0;
@@ -165,7 +169,8 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
       const double a0 = d0.x * d0.x + d0.z * d0.z, a1 = 2 * (d0.x * du.x + d0.z * du.z),
                    a2 = du.x * du.x + du.z * du.z;
       const double b0 = 2 * (ox * d0.x + oz * d0.z), b1 = 2 * (ox * du.x + oz * du.z);
-      const double q2 = b1 * b1 - 4 * c * a2, q1 = 2 * b0 * b1 - 4 * c * a1, q0 = b0 * b0 - 4 * c * a0;
+      const double q2 = b1 * b1 - 4 * c * a2, q1 = 2 * b0 * b1 - 4 * c * a1,
+                   q0 = b0 * b0 - 4 * c * a0;
       int lo = rx0, hi = rx1;
       if (c > 0 && q2 < 0) {
         const double disc = q1 * q1 - 4 * q2 * q0;
@@ -250,16 +255,20 @@ std::array<double, 4> quaternion_of(const glm::dmat3& r) {
   double w, x, y, z;
   if (tr > 0) {
     const double s = std::sqrt(tr + 1.0) * 2;
-    w = 0.25 * s, x = (m(2, 1) - m(1, 2)) / s, y = (m(0, 2) - m(2, 0)) / s, z = (m(1, 0) - m(0, 1)) / s;
+    w = 0.25 * s, x = (m(2, 1) - m(1, 2)) / s, y = (m(0, 2) - m(2, 0)) / s,
+    z = (m(1, 0) - m(0, 1)) / s;
   } else if (m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2)) {
     const double s = std::sqrt(1.0 + m(0, 0) - m(1, 1) - m(2, 2)) * 2;
-    w = (m(2, 1) - m(1, 2)) / s, x = 0.25 * s, y = (m(0, 1) + m(1, 0)) / s, z = (m(0, 2) + m(2, 0)) / s;
+    w = (m(2, 1) - m(1, 2)) / s, x = 0.25 * s, y = (m(0, 1) + m(1, 0)) / s,
+    z = (m(0, 2) + m(2, 0)) / s;
   } else if (m(1, 1) > m(2, 2)) {
     const double s = std::sqrt(1.0 + m(1, 1) - m(0, 0) - m(2, 2)) * 2;
-    w = (m(0, 2) - m(2, 0)) / s, x = (m(0, 1) + m(1, 0)) / s, y = 0.25 * s, z = (m(1, 2) + m(2, 1)) / s;
+    w = (m(0, 2) - m(2, 0)) / s, x = (m(0, 1) + m(1, 0)) / s, y = 0.25 * s,
+    z = (m(1, 2) + m(2, 1)) / s;
   } else {
     const double s = std::sqrt(1.0 + m(2, 2) - m(0, 0) - m(1, 1)) * 2;
-    w = (m(1, 0) - m(0, 1)) / s, x = (m(0, 2) + m(2, 0)) / s, y = (m(1, 2) + m(2, 1)) / s, z = 0.25 * s;
+    w = (m(1, 0) - m(0, 1)) / s, x = (m(0, 2) + m(2, 0)) / s, y = (m(1, 2) + m(2, 1)) / s,
+    z = 0.25 * s;
   }
   const double n = std::sqrt(w * w + x * x + y * y + z * z);
   const double sign = w < 0 ? -1.0 : 1.0;

@@ -1,5 +1,11 @@
 #include "stages/dataset/outputs.h"
 
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenImageIO/imageio.h>
 #include <fcntl.h>
 #include <linux/fs.h>
 #include <stdio.h>
@@ -9,13 +15,6 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
-
-#include <OpenEXR/ImfChannelList.h>
-#include <OpenEXR/ImfFrameBuffer.h>
-#include <OpenEXR/ImfHeader.h>
-#include <OpenEXR/ImfOutputFile.h>
-#include <OpenEXR/ImfStringAttribute.h>
-#include <OpenImageIO/imageio.h>
 
 #include "pipeline/core/error.h"
 #include "pipeline/dataset/layout.h"
@@ -71,7 +70,8 @@ void write_exr(const fs::path& file, int width, int height, const std::vector<Ex
   }
 }
 
-StagedFolder::StagedFolder(const fs::path& parent, const std::string& name) : final_(parent / name) {
+StagedFolder::StagedFolder(const fs::path& parent, const std::string& name)
+    : final_(parent / name) {
   static std::atomic<int> counter{0};
   temp_ = parent / dataset::writer_temp_name(name, static_cast<long>(::getpid()), counter++);
   std::error_code ec;
@@ -90,7 +90,9 @@ void StagedFolder::commit() {
   std::error_code ec;
   if (!fs::exists(fs::symlink_status(final_, ec))) {
     fs::rename(temp_, final_, ec);
-    if (ec) throw IoError("cannot rename " + temp_.string() + " to " + final_.string() + ": " + ec.message());
+    if (ec)
+      throw IoError("cannot rename " + temp_.string() + " to " + final_.string() + ": " +
+                    ec.message());
   } else {
     // Swap the two folders in one step, so that the old outputs stay whole until the new
     // ones are in place; then the old ones (now under the temporary name) go.
@@ -105,7 +107,9 @@ void StagedFolder::commit() {
       fs::rename(final_, aside, ec);
       if (ec) throw IoError("cannot move " + final_.string() + " aside: " + ec.message());
       fs::rename(temp_, final_, ec);
-      if (ec) throw IoError("cannot rename " + temp_.string() + " to " + final_.string() + ": " + ec.message());
+      if (ec)
+        throw IoError("cannot rename " + temp_.string() + " to " + final_.string() + ": " +
+                      ec.message());
       fs::remove_all(aside, ec);
       committed_ = true;
       return;

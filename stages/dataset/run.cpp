@@ -1,24 +1,22 @@
 // sylva-dataset's run(): check the shot, process its frames in parallel blocks, assemble the
 // per-frame results in frame order, write every format into staged folders, swap them in.
-#include <algorithm>
-#include <chrono>
-#include <cmath>
-#include <cstring>
-#include <map>
-#include <memory>
-#include <optional>
-#include <set>
-
-#include <signal.h>
-
-#include <cerrno>
-
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
-#include <glm/mat3x3.hpp>
-#include <nlohmann/json.hpp>
+#include <signal.h>
 #include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <glm/mat3x3.hpp>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -54,7 +52,7 @@ struct Plan {
 
 // One COLMAP point3D sampled from a frame, with the frames that see it.
 struct Observation {
-  int pos = 0;        // position of the frame in the shot's list
+  int pos = 0;  // position of the frame in the shot's list
   double u = 0, v = 0;
 };
 struct SampledPoint {
@@ -91,8 +89,10 @@ std::vector<ShotCamera> check_shot(const fs::path& shot, const std::vector<int>&
   const fs::path cameras_file = shot / dataset::kCamerasName;
   std::error_code ec;
   if (!fs::is_regular_file(cameras_file, ec))
-    throw IoError(cameras_file.string() + " is missing: render the shot first (sylva run, or "
-                  "sylva-render -o " + shot.string() + ")");
+    throw IoError(cameras_file.string() +
+                  " is missing: render the shot first (sylva run, or "
+                  "sylva-render -o " +
+                  shot.string() + ")");
   std::map<int, ShotCamera> by_frame;
   for (ShotCamera& c : read_cameras_json(cameras_file)) by_frame[c.frame] = std::move(c);
   std::vector<int> missing, stale;
@@ -124,8 +124,7 @@ std::vector<ShotCamera> check_shot(const fs::path& shot, const std::vector<int>&
     if (!stale.empty())
       msg += std::string(missing.empty() ? "" : ";") + " frame(s) " + format_frames(stale) +
              " do not match their cameras.json records (unreadable, or rendered by another run)";
-    msg += ": render them (sylva run, or sylva-render --frames " +
-           format_frames([&] {
+    msg += ": render them (sylva run, or sylva-render --frames " + format_frames([&] {
              std::vector<int> all = missing;
              all.insert(all.end(), stale.begin(), stale.end());
              std::sort(all.begin(), all.end());
@@ -146,8 +145,8 @@ void remove_abandoned_temporaries(const fs::path& shot) {
     const size_t at = name.find(dataset::kWriterTempInfix);
     if (at == std::string::npos || !e.is_directory(ec)) continue;
     const std::string folder = name.substr(0, at);
-    if (folder != dataset::kColmapDir && folder != dataset::kDepthDir && folder != dataset::kMasksDir &&
-        folder != dataset::kFlowDir)
+    if (folder != dataset::kColmapDir && folder != dataset::kDepthDir &&
+        folder != dataset::kMasksDir && folder != dataset::kFlowDir)
       continue;
     const std::string rest = name.substr(at + std::strlen(dataset::kWriterTempInfix));
     const auto pid = parse_int(rest.substr(0, rest.find('-')));
@@ -161,8 +160,8 @@ void remove_abandoned_temporaries(const fs::path& shot) {
 // ---- per-frame work -------------------------------------------------------------------------
 
 bool depth_agrees(double expected, double found, const DatasetParams& p) {
-  return std::isfinite(found) &&
-         std::abs(found - expected) <= std::max(p.depth_tolerance_min, p.depth_tolerance * expected);
+  return std::isfinite(found) && std::abs(found - expected) <=
+                                     std::max(p.depth_tolerance_min, p.depth_tolerance * expected);
 }
 
 // Whether frame `f` sees, at pixel coordinates (u, v) (inside the frame), a surface at planar
@@ -171,8 +170,10 @@ bool depth_agrees(double expected, double found, const DatasetParams& p) {
 // however slanted; a mix of two surfaces at an occlusion edge, or of sky, disagrees).
 bool sees(const FrameData& f, double u, double v, double z, const DatasetParams& p) {
   if (!depth_agrees(z, f.z[f.at(static_cast<int>(u), static_cast<int>(v))], p)) return false;
-  const double gx = std::clamp(u - 0.5, 0.0, f.width - 1.0), gy = std::clamp(v - 0.5, 0.0, f.height - 1.0);
-  const int x0 = std::min(static_cast<int>(gx), f.width - 1), y0 = std::min(static_cast<int>(gy), f.height - 1);
+  const double gx = std::clamp(u - 0.5, 0.0, f.width - 1.0),
+               gy = std::clamp(v - 0.5, 0.0, f.height - 1.0);
+  const int x0 = std::min(static_cast<int>(gx), f.width - 1),
+            y0 = std::min(static_cast<int>(gy), f.height - 1);
   const int x1 = std::min(x0 + 1, f.width - 1), y1 = std::min(y0 + 1, f.height - 1);
   const double ax = gx - x0, ay = gy - y0;
   auto inv = [&](int x, int y) { return 1.0 / static_cast<double>(f.z[f.at(x, y)]); };  // 0 on sky
@@ -191,7 +192,9 @@ std::vector<SampledPoint> sample_points(int pos, const std::vector<ShotCamera>& 
   std::vector<SampledPoint> out;
   const int n = p.points_per_frame;
   if (n <= 0) return out;
-  const int nx = std::clamp(static_cast<int>(std::lround(std::sqrt(double(n) * f.width / f.height))), 1, std::min(n, f.width));
+  const int nx =
+      std::clamp(static_cast<int>(std::lround(std::sqrt(double(n) * f.width / f.height))), 1,
+                 std::min(n, f.width));
   const int ny = std::clamp(n / nx, 1, f.height);
   const RandomStream rng(0x5eed'd47a'5e7ULL, {static_cast<uint64_t>(cam.frame)});
   const int lo = std::max(0, pos - p.track_window);
@@ -257,37 +260,43 @@ std::vector<Annotation> annotate(const FrameData& f, const ShotCamera& cam,
 
 void write_depth(const FrameData& f, const fs::path& dir, const Plan& plan) {
   if (plan.p.depth_format == "exr") {
-    detail::write_exr(dir / fs::path(dataset::depth_exr_name(f.frame)).filename(), f.width, f.height,
-                      {{"Z", f.z.data()}}, "planar depth in metres along the optical axis; +inf on sky");
+    detail::write_exr(dir / fs::path(dataset::depth_exr_name(f.frame)).filename(), f.width,
+                      f.height, {{"Z", f.z.data()}},
+                      "planar depth in metres along the optical axis; +inf on sky");
     return;
   }
   std::vector<uint16_t> mm(f.z.size());
   for (size_t i = 0; i < f.z.size(); ++i) {
     const double z = f.z[i];
     // 0 = no depth: sky, or beyond 65.535 m (depth_format exr keeps every depth)
-    if (!std::isfinite(z) || !(z > 0) || z * 1000 > 65535.0) { mm[i] = 0; continue; }
+    if (!std::isfinite(z) || !(z > 0) || z * 1000 > 65535.0) {
+      mm[i] = 0;
+      continue;
+    }
     mm[i] = static_cast<uint16_t>(std::clamp(std::lround(z * 1000), 1L, 65535L));
   }
-  detail::write_png(dir / fs::path(dataset::depth_png_name(f.frame)).filename(), f.width, f.height, 1, 16,
-                    mm.data());
+  detail::write_png(dir / fs::path(dataset::depth_png_name(f.frame)).filename(), f.width, f.height,
+                    1, 16, mm.data());
 }
 
 void write_semantic(const FrameData& f, const fs::path& dir) {
   std::vector<uint8_t> c(f.cls.size());
-  for (size_t i = 0; i < c.size(); ++i) c[i] = static_cast<uint8_t>(std::min<uint32_t>(f.cls[i], 255));
-  detail::write_png(dir / fs::path(dataset::semantic_mask_name(f.frame)).filename(), f.width, f.height, 1,
-                    8, c.data());
+  for (size_t i = 0; i < c.size(); ++i)
+    c[i] = static_cast<uint8_t>(std::min<uint32_t>(f.cls[i], 255));
+  detail::write_png(dir / fs::path(dataset::semantic_mask_name(f.frame)).filename(), f.width,
+                    f.height, 1, 8, c.data());
 }
 
 void write_flow(const FlowImage& fl, int frame, const fs::path& dir) {
   // flow.valid as half: 0 and 1 are exact (0x0000, 0x3c00)
   std::vector<uint16_t> valid(fl.valid.size());
   for (size_t i = 0; i < valid.size(); ++i) valid[i] = fl.valid[i] ? 0x3c00 : 0;
-  detail::write_exr(dir / fs::path(dataset::flow_name(frame)).filename(), fl.width, fl.height,
-                    {{"flow.u", fl.u.data()}, {"flow.v", fl.v.data()}, {"flow.valid", valid.data(), true}},
-                    "forward flow to the next frame of the shot in pixels (u right, v down); "
-                    "flow.valid (half) 0 on sky, where the point leaves the next frame or is occluded there",
-                    detail::ExrCodec::kRle);
+  detail::write_exr(
+      dir / fs::path(dataset::flow_name(frame)).filename(), fl.width, fl.height,
+      {{"flow.u", fl.u.data()}, {"flow.v", fl.v.data()}, {"flow.valid", valid.data(), true}},
+      "forward flow to the next frame of the shot in pixels (u right, v down); "
+      "flow.valid (half) 0 on sky, where the point leaves the next frame or is occluded there",
+      detail::ExrCodec::kRle);
 }
 
 void link_or_copy(const fs::path& from, const fs::path& to) {
@@ -295,7 +304,9 @@ void link_or_copy(const fs::path& from, const fs::path& to) {
   fs::create_hard_link(from, to, ec);
   if (!ec) return;
   fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
-  if (ec) throw IoError("cannot link or copy " + from.string() + " to " + to.string() + ": " + ec.message());
+  if (ec)
+    throw IoError("cannot link or copy " + from.string() + " to " + to.string() + ": " +
+                  ec.message());
 }
 
 // ---- COLMAP ---------------------------------------------------------------------------------
@@ -307,16 +318,27 @@ struct Intrinsics {
 };
 
 struct ColmapModel {
-  std::vector<Intrinsics> cameras;         // camera id = index + 1
-  std::vector<uint32_t> image_camera;      // per position
-  struct Point2D { double x, y; uint64_t point3d; };
+  std::vector<Intrinsics> cameras;     // camera id = index + 1
+  std::vector<uint32_t> image_camera;  // per position
+  struct Point2D {
+    double x, y;
+    uint64_t point3d;
+  };
   std::vector<std::vector<Point2D>> points2d;  // per position (image id = position + 1)
-  struct Track { uint32_t image; uint32_t index; };
-  struct Point3D { glm::dvec3 xyz; std::array<uint8_t, 3> rgb; std::vector<Track> track; };
-  std::vector<Point3D> points3d;           // point id = index + 1
+  struct Track {
+    uint32_t image;
+    uint32_t index;
+  };
+  struct Point3D {
+    glm::dvec3 xyz;
+    std::array<uint8_t, 3> rgb;
+    std::vector<Track> track;
+  };
+  std::vector<Point3D> points3d;  // point id = index + 1
 };
 
-ColmapModel build_colmap(const std::vector<ShotCamera>& cams, const std::vector<FrameResult>& results) {
+ColmapModel build_colmap(const std::vector<ShotCamera>& cams,
+                         const std::vector<FrameResult>& results) {
   ColmapModel m;
   std::map<std::tuple<int, int, double, double, double, double>, uint32_t> ids;
   for (const ShotCamera& c : cams) {
@@ -340,12 +362,15 @@ ColmapModel build_colmap(const std::vector<ShotCamera>& cams, const std::vector<
   return m;
 }
 
-void write_colmap(const ColmapModel& m, const std::vector<ShotCamera>& cams, const fs::path& sparse) {
+void write_colmap(const ColmapModel& m, const std::vector<ShotCamera>& cams,
+                  const fs::path& sparse) {
   auto num = [](double v) { return format_double(v); };
   // ---- text
-  std::string cam_txt = "# Camera list with one line of data per camera:\n"
-                        "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
-                        "# Number of cameras: " + std::to_string(m.cameras.size()) + "\n";
+  std::string cam_txt =
+      "# Camera list with one line of data per camera:\n"
+      "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
+      "# Number of cameras: " +
+      std::to_string(m.cameras.size()) + "\n";
   for (size_t i = 0; i < m.cameras.size(); ++i) {
     const Intrinsics& c = m.cameras[i];
     cam_txt += std::to_string(i + 1) + " PINHOLE " + std::to_string(c.width) + " " +
@@ -354,13 +379,17 @@ void write_colmap(const ColmapModel& m, const std::vector<ShotCamera>& cams, con
   }
   size_t observations = 0;
   for (const auto& l : m.points2d) observations += l.size();
-  std::string img_txt = "# Image list with two lines of data per image:\n"
-                        "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
-                        "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
-                        "# Number of images: " + std::to_string(cams.size()) +
-                        ", mean observations per image: " +
-                        num(cams.empty() ? 0.0 : double(observations) / double(cams.size())) + "\n";
-  struct Pose { std::array<double, 4> q; glm::dvec3 t; };
+  std::string img_txt =
+      "# Image list with two lines of data per image:\n"
+      "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
+      "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
+      "# Number of images: " +
+      std::to_string(cams.size()) + ", mean observations per image: " +
+      num(cams.empty() ? 0.0 : double(observations) / double(cams.size())) + "\n";
+  struct Pose {
+    std::array<double, 4> q;
+    glm::dvec3 t;
+  };
   std::vector<Pose> poses;
   for (const ShotCamera& c : cams) {
     const glm::dmat3 r(c.cv_from_world);
@@ -370,7 +399,8 @@ void write_colmap(const ColmapModel& m, const std::vector<ShotCamera>& cams, con
     const Pose& p = poses[i];
     img_txt += std::to_string(i + 1) + " " + num(p.q[0]) + " " + num(p.q[1]) + " " + num(p.q[2]) +
                " " + num(p.q[3]) + " " + num(p.t.x) + " " + num(p.t.y) + " " + num(p.t.z) + " " +
-               std::to_string(m.image_camera[i]) + " " + dataset::colmap_image_name(cams[i].frame) + "\n";
+               std::to_string(m.image_camera[i]) + " " + dataset::colmap_image_name(cams[i].frame) +
+               "\n";
     std::string line;
     for (const auto& pt : m.points2d[i]) {
       if (!line.empty()) line += ' ';
@@ -380,17 +410,19 @@ void write_colmap(const ColmapModel& m, const std::vector<ShotCamera>& cams, con
   }
   size_t track_sum = 0;
   for (const auto& p : m.points3d) track_sum += p.track.size();
-  std::string pts_txt = "# 3D point list with one line of data per point:\n"
-                        "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
-                        "# Number of points: " + std::to_string(m.points3d.size()) +
-                        ", mean track length: " +
-                        num(m.points3d.empty() ? 0.0 : double(track_sum) / double(m.points3d.size())) + "\n";
+  std::string pts_txt =
+      "# 3D point list with one line of data per point:\n"
+      "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
+      "# Number of points: " +
+      std::to_string(m.points3d.size()) + ", mean track length: " +
+      num(m.points3d.empty() ? 0.0 : double(track_sum) / double(m.points3d.size())) + "\n";
   for (size_t i = 0; i < m.points3d.size(); ++i) {
     const auto& p = m.points3d[i];
-    pts_txt += std::to_string(i + 1) + " " + num(p.xyz.x) + " " + num(p.xyz.y) + " " + num(p.xyz.z) +
-               " " + std::to_string(p.rgb[0]) + " " + std::to_string(p.rgb[1]) + " " +
-               std::to_string(p.rgb[2]) + " 0";
-    for (const auto& t : p.track) pts_txt += " " + std::to_string(t.image) + " " + std::to_string(t.index);
+    pts_txt += std::to_string(i + 1) + " " + num(p.xyz.x) + " " + num(p.xyz.y) + " " +
+               num(p.xyz.z) + " " + std::to_string(p.rgb[0]) + " " + std::to_string(p.rgb[1]) +
+               " " + std::to_string(p.rgb[2]) + " 0";
+    for (const auto& t : p.track)
+      pts_txt += " " + std::to_string(t.image) + " " + std::to_string(t.index);
     pts_txt += "\n";
   }
   write_file_atomic(sparse / dataset::kColmapCamerasText, cam_txt);
@@ -496,7 +528,8 @@ RunStats run(const RunOptions& opt) {
   RunStats stats;
   if (opt.out.empty())
     throw InputError(SourceLoc{"-o", 0, 0}, "-o/--out: give the shot folder (render/<shot>)");
-  const LoadedRecipe lr = opt.recipe.empty() ? default_recipe("adhoc", opt.sets) : load_recipe(opt.recipe, opt.sets);
+  const LoadedRecipe lr =
+      opt.recipe.empty() ? default_recipe("adhoc", opt.sets) : load_recipe(opt.recipe, opt.sets);
   {
     DiagnosticSink sink;
     check_dataset(lr, sink);
@@ -518,6 +551,8 @@ RunStats run(const RunOptions& opt) {
   const fs::path shot(opt.out);
   const std::vector<ShotCamera> cams = check_shot(shot, frames, plan);
   const int n = static_cast<int>(cams.size());
+  if (plan.flow_skipped)
+    log::info("flow: skipped (render.camera.mode random: consecutive frames are unrelated views)");
   remove_abandoned_temporaries(shot);
   if (!plan.colmap && !plan.nerf && !plan.masks && !plan.coco && !plan.flow) {
     log::info("dataset: no format to write (dataset.formats)");
@@ -529,8 +564,9 @@ RunStats run(const RunOptions& opt) {
   std::vector<std::string> species;
   if (plan.needs_plants()) {
     if (opt.plants.empty())
-      throw InputError(SourceLoc{"--plants", 0, 0},
-                       "--plants: give the shot's ecosystem/plants.csv (masks and coco name the trees)");
+      throw InputError(
+          SourceLoc{"--plants", 0, 0},
+          "--plants: give the shot's ecosystem/plants.csv (masks and coco name the trees)");
     plant_rows = read_plants_csv(opt.plants);
     std::set<std::string> names;
     for (const PlantRow& r : plant_rows) plants[r.id] = &r, names.insert(r.species);
@@ -567,7 +603,6 @@ RunStats run(const RunOptions& opt) {
   if (plan.nerf) depth_dir.emplace(shot, dataset::kDepthDir);
   if (plan.masks) masks_dir.emplace(shot, dataset::kMasksDir);
   if (plan.flow) flow_dir.emplace(shot, dataset::kFlowDir);
-  if (plan.flow_skipped) log::info("flow: skipped (render.camera.mode random: consecutive frames are unrelated views)");
 
   // ---- frames in blocks; the cache holds the frames a block's tracks and flow look at
   const int window = std::max(plan.colmap ? plan.p.track_window : 0, plan.flow ? 1 : 0);
@@ -586,13 +621,14 @@ RunStats run(const RunOptions& opt) {
     tbb::parallel_for(size_t{0}, load.size(), [&](size_t i) {
       const int k = load[i];
       const int f = cams[k].frame;
-      auto d = std::make_shared<FrameData>(read_frame(
-          shot / dataset::frame_exr_name(f),
-          need_rgb ? shot / dataset::frame_preview_name(f) : fs::path(), f));
+      auto d = std::make_shared<FrameData>(
+          read_frame(shot / dataset::frame_exr_name(f),
+                     need_rgb ? shot / dataset::frame_preview_name(f) : fs::path(), f));
       if (d->width != cams[k].width || d->height != cams[k].height)
-        throw IoError((shot / dataset::frame_exr_name(f)).string() + " is " + std::to_string(d->width) +
-                      "x" + std::to_string(d->height) + ", its cameras.json record says " +
-                      std::to_string(cams[k].width) + "x" + std::to_string(cams[k].height));
+        throw IoError((shot / dataset::frame_exr_name(f)).string() + " is " +
+                      std::to_string(d->width) + "x" + std::to_string(d->height) +
+                      ", its cameras.json record says " + std::to_string(cams[k].width) + "x" +
+                      std::to_string(cams[k].height));
       cache[k] = std::move(d);
     });
     tbb::parallel_for(b, e, [&](int k) {
@@ -600,10 +636,12 @@ RunStats run(const RunOptions& opt) {
       const ShotCamera& cam = cams[k];
       if (plan.nerf) write_depth(f, depth_dir->path(), plan);
       if (plan.masks) write_semantic(f, masks_dir->path());
-      if (plan.masks || plan.coco) results[k].trees = annotate(f, cam, plants, opt.plants, plan.coco);
+      if (plan.masks || plan.coco)
+        results[k].trees = annotate(f, cam, plants, opt.plants, plan.coco);
       if (plan.colmap) {
         results[k].points = sample_points(k, cams, cache, plan.p);
-        link_or_copy(shot / dataset::frame_preview_name(cam.frame), images / dataset::colmap_image_name(cam.frame));
+        link_or_copy(shot / dataset::frame_preview_name(cam.frame),
+                     images / dataset::colmap_image_name(cam.frame));
       }
       if (plan.flow && k + 1 < n) {
         write_flow(compute_flow(f, cam, *cache[k + 1], cams[k + 1], plan.p.depth_tolerance,
@@ -632,13 +670,17 @@ RunStats run(const RunOptions& opt) {
   }
   stats.trees = trees.size();
   auto mask_value = [&](uint32_t id) {
-    return static_cast<uint16_t>(std::lower_bound(trees.begin(), trees.end(), id) - trees.begin() + 1);
+    return static_cast<uint16_t>(std::lower_bound(trees.begin(), trees.end(), id) - trees.begin() +
+                                 1);
   };
   if (plan.masks) {
     if (trees.size() > kMaxMaskTrees)
-      throw LimitError("the shot shows " + std::to_string(trees.size()) + " distinct trees; its 16-bit "
-                       "instance masks name at most " + std::to_string(kMaxMaskTrees) +
-                       " (kMaxMaskTrees): split the shot (render.frames) or drop masks from dataset.formats");
+      throw LimitError(
+          "the shot shows " + std::to_string(trees.size()) +
+          " distinct trees; its 16-bit "
+          "instance masks name at most " +
+          std::to_string(kMaxMaskTrees) +
+          " (kMaxMaskTrees): split the shot (render.frames) or drop masks from dataset.formats");
     tbb::parallel_for(0, n, [&](int k) {
       const ShotCamera& c = cams[k];
       std::vector<uint16_t> img(static_cast<size_t>(c.width) * c.height, 0);
@@ -649,21 +691,27 @@ RunStats run(const RunOptions& opt) {
           const uint64_t len = a.mask.counts[r];
           if (r % 2 == 1)
             for (uint64_t q = pos; q < pos + len; ++q)
-              img[static_cast<size_t>(q % c.height) * c.width + static_cast<size_t>(q / c.height)] = v;
+              img[static_cast<size_t>(q % c.height) * c.width + static_cast<size_t>(q / c.height)] =
+                  v;
           pos += len;
         }
       }
-      detail::write_png(masks_dir->path() / fs::path(dataset::instance_mask_name(c.frame)).filename(),
-                        c.width, c.height, 1, 16, img.data());
+      detail::write_png(
+          masks_dir->path() / fs::path(dataset::instance_mask_name(c.frame)).filename(), c.width,
+          c.height, 1, 16, img.data());
     });
     json inst;
     inst["generator"] = kGenerator;
-    inst["encoding"] = "instance.NNNN.png: 16-bit, 0 = no tree, value v = the v-th tree of the shot in "
-                       "ascending plant id; semantic.NNNN.png: 8-bit class ids of classes.json";
+    inst["encoding"] =
+        "instance.NNNN.png: 16-bit, 0 = no tree, value v = the v-th tree of the shot in "
+        "ascending plant id; semantic.NNNN.png: 8-bit class ids of classes.json";
     json list = json::array();
     for (size_t i = 0; i < trees.size(); ++i) {
       const PlantRow& row = *plants.at(trees[i]);
-      list.push_back({{"value", i + 1}, {"instance_id", trees[i]}, {"species", row.species}, {"class", "tree"}});
+      list.push_back({{"value", i + 1},
+                      {"instance_id", trees[i]},
+                      {"species", row.species},
+                      {"class", "tree"}});
     }
     inst["instances"] = list;
     write_file_atomic(masks_dir->path() / dataset::kInstancesName, inst.dump(2) + "\n");
@@ -681,14 +729,17 @@ RunStats run(const RunOptions& opt) {
   for (auto* d : {&colmap_dir, &depth_dir, &masks_dir, &flow_dir})
     if (*d) (*d)->commit();
   if (plan.colmap) {
-    for (const char* f : {dataset::kColmapCamerasText, dataset::kColmapImagesText, dataset::kColmapPointsText,
-                          dataset::kColmapCamerasBinary, dataset::kColmapImagesBinary, dataset::kColmapPointsBinary})
+    for (const char* f : {dataset::kColmapCamerasText, dataset::kColmapImagesText,
+                          dataset::kColmapPointsText, dataset::kColmapCamerasBinary,
+                          dataset::kColmapImagesBinary, dataset::kColmapPointsBinary})
       stats.written.push_back(dataset::colmap_sparse_name() + "/" + f);
     for (const ShotCamera& c : cams)
-      stats.written.push_back(dataset::colmap_images_name() + "/" + dataset::colmap_image_name(c.frame));
+      stats.written.push_back(dataset::colmap_images_name() + "/" +
+                              dataset::colmap_image_name(c.frame));
   }
   if (plan.nerf) {
-    write_file_atomic(shot / dataset::kTransformsName, transforms_document(cams, plan).dump(2) + "\n");
+    write_file_atomic(shot / dataset::kTransformsName,
+                      transforms_document(cams, plan).dump(2) + "\n");
     stats.written.push_back(dataset::kTransformsName);
     for (const ShotCamera& c : cams)
       stats.written.push_back(plan.p.depth_format == "exr" ? dataset::depth_exr_name(c.frame)
@@ -703,13 +754,16 @@ RunStats run(const RunOptions& opt) {
   }
   if (plan.coco) {
     json j;
-    j["info"] = {{"description", "Sylva shot " + shot.filename().string()}, {"version", "1"},
+    j["info"] = {{"description", "Sylva shot " + shot.filename().string()},
+                 {"version", "1"},
                  {"generator", std::string(kGenerator)}};
     j["licenses"] = json::array();
     json coco_images = json::array();
     for (const ShotCamera& c : cams)
-      coco_images.push_back({{"id", c.frame}, {"file_name", dataset::frame_preview_name(c.frame)},
-                        {"width", c.width}, {"height", c.height}});
+      coco_images.push_back({{"id", c.frame},
+                             {"file_name", dataset::frame_preview_name(c.frame)},
+                             {"width", c.width},
+                             {"height", c.height}});
     j["images"] = coco_images;
     json cats = json::array();
     for (size_t i = 0; i < class_names.size(); ++i)
@@ -717,7 +771,8 @@ RunStats run(const RunOptions& opt) {
     std::map<std::string, size_t> species_id;
     for (size_t i = 0; i < species.size(); ++i) {
       species_id[species[i]] = class_names.size() + 1 + i;
-      cats.push_back({{"id", class_names.size() + 1 + i}, {"name", species[i]}, {"supercategory", "tree"}});
+      cats.push_back(
+          {{"id", class_names.size() + 1 + i}, {"name", species[i]}, {"supercategory", "tree"}});
     }
     j["categories"] = cats;
     json anns = json::array();
@@ -734,9 +789,13 @@ RunStats run(const RunOptions& opt) {
         ann["area"] = a.mask.area;
         ann["bbox"] = {a.mask.x0, a.mask.y0, a.mask.x1 - a.mask.x0 + 1, a.mask.y1 - a.mask.y0 + 1};
         ann["iscrowd"] = 0;
-        ann["attributes"] = {{"instance_id", row.id}, {"species", row.species}, {"age", row.age},
-                             {"height", row.height}, {"crown_radius", row.crown_radius},
-                             {"trunk_radius", row.trunk_radius}, {"distance_to_camera", a.distance},
+        ann["attributes"] = {{"instance_id", row.id},
+                             {"species", row.species},
+                             {"age", row.age},
+                             {"height", row.height},
+                             {"crown_radius", row.crown_radius},
+                             {"trunk_radius", row.trunk_radius},
+                             {"distance_to_camera", a.distance},
                              {"visible_fraction", a.visible}};
         anns.push_back(std::move(ann));
       }
@@ -750,10 +809,10 @@ RunStats run(const RunOptions& opt) {
     if (flows[k]) stats.written.push_back(dataset::flow_name(cams[k].frame)), ++stats.flow_frames;
   stats.frames = n;
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  log::info("dataset: ", n, " frame(s) of ", shot.string(), " in ", format_double(std::round(stats.seconds * 1000) / 1000),
-            " s: ", stats.points3d, " COLMAP points (", stats.observations, " observations), ",
-            stats.annotations, " COCO annotations of ", stats.trees, " trees, ", stats.flow_frames,
-            " flow frame(s)");
+  log::info("dataset: ", n, " frame(s) of ", shot.string(), " in ",
+            format_double(std::round(stats.seconds * 1000) / 1000), " s: ", stats.points3d,
+            " COLMAP points (", stats.observations, " observations), ", stats.annotations,
+            " COCO annotations of ", stats.trees, " trees, ", stats.flow_frames, " flow frame(s)");
   return stats;
 }
 

@@ -1,14 +1,14 @@
 // Reading a rendered shot: cameras.json and the frames' ground truth.
-#include <cmath>
-#include <string>
-
 #include <Imath/ImathBox.h>
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenImageIO/imageio.h>
+
+#include <cmath>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
@@ -57,9 +57,8 @@ std::vector<ShotCamera> read_cameras_json(const fs::path& file) {
       out.push_back(std::move(c));
     }
   } catch (const std::exception& e) {
-    throw InputError(SourceLoc{file.string()},
-                     std::string("not a cameras.json of sylva-render: ") + e.what() +
-                         "; rerender the shot to rewrite it");
+    throw InputError(SourceLoc{file.string()}, std::string("not a cameras.json of sylva-render: ") +
+                                                   e.what() + "; rerender the shot to rewrite it");
   }
   return out;
 }
@@ -82,11 +81,13 @@ FrameData read_frame(const fs::path& exr, const fs::path& preview, int frame) {
     f.z.resize(n);
     f.cls.resize(n);
     f.instance.resize(n);
-    const ptrdiff_t origin = static_cast<ptrdiff_t>(dw.min.x) + static_cast<ptrdiff_t>(dw.min.y) * f.width;
+    const ptrdiff_t origin =
+        static_cast<ptrdiff_t>(dw.min.x) + static_cast<ptrdiff_t>(dw.min.y) * f.width;
     auto base = [&](auto* p) { return reinterpret_cast<char*>(p - origin); };
     Imf::FrameBuffer fb;
     fb.insert("Z", Imf::Slice(Imf::FLOAT, base(f.z.data()), 4, 4 * static_cast<size_t>(f.width)));
-    fb.insert("class", Imf::Slice(Imf::UINT, base(f.cls.data()), 4, 4 * static_cast<size_t>(f.width)));
+    fb.insert("class",
+              Imf::Slice(Imf::UINT, base(f.cls.data()), 4, 4 * static_cast<size_t>(f.width)));
     fb.insert("instanceId",
               Imf::Slice(Imf::UINT, base(f.instance.data()), 4, 4 * static_cast<size_t>(f.width)));
     in.setFrameBuffer(fb);
@@ -106,8 +107,7 @@ FrameData read_frame(const fs::path& exr, const fs::path& preview, int frame) {
                     std::to_string(spec.height) + ", its EXR " + std::to_string(f.width) + "x" +
                     std::to_string(f.height) + ": rerender the frame");
     f.rgb.resize(static_cast<size_t>(f.width) * f.height * 3);
-    if (spec.nchannels < 3 ||
-        !in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, f.rgb.data()))
+    if (spec.nchannels < 3 || !in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, f.rgb.data()))
       throw IoError("cannot read " + preview.string() + ": " + in->geterror());
     in->close();
   }

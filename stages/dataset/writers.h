@@ -43,11 +43,10 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
-#include <string>
-#include <vector>
-
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
+#include <string>
+#include <vector>
 
 #include "pipeline/formats/plants_csv.h"
 #include "pipeline/recipe/dataset_params.h"
@@ -82,10 +81,10 @@ struct ShotCamera {
 struct FrameData {
   int frame = 0;
   int width = 0, height = 0;
-  std::vector<float> z;          // planar depth (m), +inf on sky; row-major from the top row
-  std::vector<uint32_t> cls;     // SemanticClass
+  std::vector<float> z;       // planar depth (m), +inf on sky; row-major from the top row
+  std::vector<uint32_t> cls;  // SemanticClass
   std::vector<uint32_t> instance;
-  std::vector<uint8_t> rgb;      // preview RGB8 (empty when not read)
+  std::vector<uint8_t> rgb;  // preview RGB8 (empty when not read)
   size_t at(int x, int y) const { return static_cast<size_t>(y) * width + x; }
 };
 
@@ -109,7 +108,7 @@ struct TreeMask {
   // Column-major run lengths (x outer, y inner, as COCO/pycocotools), starting with a
   // background run (0 when the first pixel is the tree's), alternating; they sum to w·h.
   std::vector<uint32_t> counts;
-  uint64_t area = 0;                   // pixels
+  uint64_t area = 0;                     // pixels
   int x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // inclusive pixel bounds
 };
 // The masks of every tree in `instance` (w × h, row-major), ascending plant id.
@@ -144,8 +143,8 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
 // point's depth in b within max(tol_min, tol_rel · depth).
 struct FlowImage {
   int width = 0, height = 0;
-  std::vector<float> u, v;      // pixels
-  std::vector<uint8_t> valid;   // 0 / 1
+  std::vector<float> u, v;     // pixels
+  std::vector<uint8_t> valid;  // 0 / 1
 };
 FlowImage compute_flow(const FrameData& a, const ShotCamera& ca, const FrameData& b,
                        const ShotCamera& cb, double tol_rel, double tol_min);
@@ -156,11 +155,11 @@ std::array<double, 4> quaternion_of(const glm::dmat3& r);
 // ---- the stage -------------------------------------------------------------------------
 
 struct RunOptions {
-  std::string recipe;              // recipe.lock.yaml (empty: defaults)
-  std::string plants;              // ecosystem/plants.csv
-  std::string frames;              // frame spec (empty: render.frames)
-  std::string out;                 // the shot folder render/<shot>
-  std::vector<std::string> sets;   // --set overrides
+  std::string recipe;             // recipe.lock.yaml (empty: defaults)
+  std::string plants;             // ecosystem/plants.csv
+  std::string frames;             // frame spec (empty: render.frames)
+  std::string out;                // the shot folder render/<shot>
+  std::vector<std::string> sets;  // --set overrides
 };
 
 struct RunStats {

@@ -2,12 +2,11 @@
 // counts, and SIFT features of the written images triangulated with the written poses held
 // fixed (COLMAP FAQ "Reconstruct sparse/dense model from known camera poses").
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 
 #include <cstdlib>
-#include <iostream>
 #include <fstream>
+#include <iostream>
 #include <regex>
 #include <sstream>
 
@@ -53,7 +52,10 @@ TEST(writers_colmap_tool, model_analyzer_reads_the_text_and_the_binary_model) {
   std::vector<Camera> cams;
   for (int i = 0; i < 4; ++i) cams.push_back({{0.2 * i, 1.5, 0.3 * i}, 3.0 * i, -4});
   write_shot(dir, s, cams, "file", "  formats: [colmap]\n  points_per_frame: 400\n");
-  ASSERT_EQ(run_dataset("--recipe " + (root / "render" / "recipe.yaml").string() + " -o " + dir.string(), root / "log.txt"), 0)
+  ASSERT_EQ(
+      run_dataset("--recipe " + (root / "render" / "recipe.yaml").string() + " -o " + dir.string(),
+                  root / "log.txt"),
+      0)
       << read_text(root / "log.txt");
   const fs::path sparse = dir / "colmap" / "sparse" / "0";
   const size_t points = data_lines(sparse / "points3D.txt");
@@ -61,7 +63,8 @@ TEST(writers_colmap_tool, model_analyzer_reads_the_text_and_the_binary_model) {
   // binary (colmap reads cameras.bin when it is there) and text alone
   const fs::path text_only = root / "text";
   fs::create_directories(text_only);
-  for (const char* f : {"cameras.txt", "images.txt", "points3D.txt"}) fs::copy_file(sparse / f, text_only / f);
+  for (const char* f : {"cameras.txt", "images.txt", "points3D.txt"})
+    fs::copy_file(sparse / f, text_only / f);
   for (const fs::path& model : {sparse, text_only}) {
     const fs::path log = root / "analyzer.txt";
     ASSERT_EQ(shell("colmap model_analyzer --path " + model.string(), log), 0) << read_text(log);
@@ -70,7 +73,8 @@ TEST(writers_colmap_tool, model_analyzer_reads_the_text_and_the_binary_model) {
     EXPECT_EQ(analyzer_value(out, "Images"), 4) << model;
     EXPECT_EQ(analyzer_value(out, "Registered images"), 4) << model;
     EXPECT_EQ(analyzer_value(out, "Points"), double(points)) << model;
-    EXPECT_LT(analyzer_value(out, "Mean reprojection error"), 1e-6) << model << ": observations are exact projections";
+    EXPECT_LT(analyzer_value(out, "Mean reprojection error"), 1e-6)
+        << model << ": observations are exact projections";
     EXPECT_GT(analyzer_value(out, "Mean track length"), 1.5) << model;
   }
 }
@@ -78,32 +82,37 @@ TEST(writers_colmap_tool, model_analyzer_reads_the_text_and_the_binary_model) {
 // A 10-frame camera path over recipes/ci.yaml rendered by the pipeline at 640x360, its model
 // written by sylva-dataset; colmap's own SIFT features, matched exhaustively, triangulated
 // with our poses and intrinsics fixed: the images and the poses agree within a pixel.
-TEST(writers_colmap_tool, sift_points_triangulated_with_the_written_poses_reproject_within_a_pixel) {
+TEST(writers_colmap_tool,
+     sift_points_triangulated_with_the_written_poses_reproject_within_a_pixel) {
   if (!have_colmap()) GTEST_SKIP() << "colmap is not installed";
   const fs::path bin = bin_dir();
-  for (const char* exe : {"sylva", "sylva-lsystem", "sylva-mesh", "sylva-terrain", "sylva-ecosystem",
-                          "sylva-quadtree", "sylva-materials", "sylva-render", "sylva-dataset"})
+  for (const char* exe :
+       {"sylva", "sylva-lsystem", "sylva-mesh", "sylva-terrain", "sylva-ecosystem",
+        "sylva-quadtree", "sylva-materials", "sylva-render", "sylva-dataset"})
     if (!fs::exists(bin / exe)) GTEST_SKIP() << exe << " is not built";
   const fs::path dir = fresh_dir("sfm");
   const fs::path src = SYLVA_SOURCE_DIR;
   // an arc over the 20 m forest, looking at its middle
-  std::ofstream(dir / "keys.yaml") << "keyframes:\n"
-                                      "  - frame: 1\n    position: [-9, 7, -6]\n    look_at: [0, 1, 0]\n"
-                                      "  - frame: 10\n    position: [-6, 7, -9]\n    look_at: [0, 1, 0]\n";
-  std::ofstream(dir / "ci-path.yaml") << "sylva_recipe: 1\ninclude: " << (src / "recipes/ci.yaml").string()
-                                      << "\nname: ci-path\nrender:\n  width: 640\n  height: 360\n  frames: \"1-10\"\n"
-                                         "  shot: path\n  camera:\n    mode: file\n    file: keys.yaml\n"
-                                         "dataset:\n  formats: [colmap, nerf]\n";
+  std::ofstream(dir / "keys.yaml")
+      << "keyframes:\n"
+         "  - frame: 1\n    position: [-9, 7, -6]\n    look_at: [0, 1, 0]\n"
+         "  - frame: 10\n    position: [-6, 7, -9]\n    look_at: [0, 1, 0]\n";
+  std::ofstream(dir / "ci-path.yaml")
+      << "sylva_recipe: 1\ninclude: " << (src / "recipes/ci.yaml").string()
+      << "\nname: ci-path\nrender:\n  width: 640\n  height: 360\n  frames: \"1-10\"\n"
+         "  shot: path\n  camera:\n    mode: file\n    file: keys.yaml\n"
+         "dataset:\n  formats: [colmap, nerf]\n";
   const fs::path data = dir / "data";
   const fs::path log = dir / "log.txt";
-  ASSERT_EQ(shell(bin.string() + "/sylva run " + (dir / "ci-path.yaml").string() + " -o " + data.string() +
-                      " --skip export --threads 2 -q",
+  ASSERT_EQ(shell(bin.string() + "/sylva run " + (dir / "ci-path.yaml").string() + " -o " +
+                      data.string() + " --skip export --threads 2 -q",
                   log),
             0)
       << read_text(log);
   const fs::path shot = data / "render" / "path";
-  ASSERT_EQ(shell(bin.string() + "/sylva-dataset --recipe " + (data / "recipe.lock.yaml").string() + " --plants " +
-                      (data / "ecosystem" / "plants.csv").string() + " -o " + shot.string() + " --threads 2",
+  ASSERT_EQ(shell(bin.string() + "/sylva-dataset --recipe " + (data / "recipe.lock.yaml").string() +
+                      " --plants " + (data / "ecosystem" / "plants.csv").string() + " -o " +
+                      shot.string() + " --threads 2",
                   log),
             0)
       << read_text(log);
@@ -128,7 +137,8 @@ TEST(writers_colmap_tool, sift_points_triangulated_with_the_written_poses_reproj
   std::ofstream(known / "points3D.txt") << "";
   const std::string db = (dir / "database.db").string();
   const std::string env = "QT_QPA_PLATFORM=offscreen ";
-  ASSERT_EQ(shell(env + "colmap feature_extractor --database_path " + db + " --image_path " + images.string() +
+  ASSERT_EQ(shell(env + "colmap feature_extractor --database_path " + db + " --image_path " +
+                      images.string() +
                       " --ImageReader.camera_model PINHOLE --ImageReader.single_camera 1"
                       " --SiftExtraction.use_gpu 0 --SiftExtraction.num_threads 2",
                   log),
@@ -139,8 +149,9 @@ TEST(writers_colmap_tool, sift_points_triangulated_with_the_written_poses_reproj
                   log),
             0)
       << read_text(log);
-  ASSERT_EQ(shell(env + "colmap point_triangulator --database_path " + db + " --image_path " + images.string() +
-                      " --input_path " + known.string() + " --output_path " + tri.string() +
+  ASSERT_EQ(shell(env + "colmap point_triangulator --database_path " + db + " --image_path " +
+                      images.string() + " --input_path " + known.string() + " --output_path " +
+                      tri.string() +
                       " --Mapper.ba_refine_focal_length 0 --Mapper.ba_refine_principal_point 0"
                       " --Mapper.ba_refine_extra_params 0 --Mapper.num_threads 2",
                   log),

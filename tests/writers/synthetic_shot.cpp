@@ -1,15 +1,5 @@
 #include "synthetic_shot.h"
 
-#include <sys/wait.h>
-#include <unistd.h>
-
-#include <cmath>
-#include <cstdio>
-#include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
-
 #include <Imath/half.h>
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFrameBuffer.h>
@@ -17,8 +7,16 @@
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
 #include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <glm/glm.hpp>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace writers_test {
 
@@ -34,7 +32,8 @@ double cylinder(const glm::dvec3& o, const glm::dvec3& d, double cx, double cz, 
                 double yb) {
   double lo = 0, hi = 1e30;
   const double ox = o.x - cx, oz = o.z - cz;
-  const double a = d.x * d.x + d.z * d.z, b = 2 * (ox * d.x + oz * d.z), c = ox * ox + oz * oz - r * r;
+  const double a = d.x * d.x + d.z * d.z, b = 2 * (ox * d.x + oz * d.z),
+               c = ox * ox + oz * oz - r * r;
   if (a < 1e-15) {
     if (c > 0) return -1;
   } else {
@@ -123,7 +122,8 @@ void write_shot(const fs::path& dir, const Scene& s, const std::vector<Camera>& 
           r = static_cast<uint8_t>(40 + 37 * (h.instance % 5)), g = h.cls == 3 ? 160 : 80, b = 40;
         }
         png[3 * p] = r, png[3 * p + 1] = g, png[3 * p + 2] = b;
-        rgba[4 * p] = r / 255.f, rgba[4 * p + 1] = g / 255.f, rgba[4 * p + 2] = b / 255.f, rgba[4 * p + 3] = 1.f;
+        rgba[4 * p] = r / 255.f, rgba[4 * p + 1] = g / 255.f, rgba[4 * p + 2] = b / 255.f,
+                 rgba[4 * p + 3] = 1.f;
       }
     Imf::Header header(kWidth, kHeight);
     header.compression() = Imf::ZIP_COMPRESSION;
@@ -135,10 +135,12 @@ void write_shot(const fs::path& dir, const Scene& s, const std::vector<Camera>& 
     Imf::FrameBuffer fb;
     const char* names[4] = {"R", "G", "B", "A"};
     for (int c = 0; c < 4; ++c)
-      fb.insert(names[c], Imf::Slice(Imf::HALF, reinterpret_cast<char*>(rgba.data() + c), 8, 8 * kWidth));
+      fb.insert(names[c],
+                Imf::Slice(Imf::HALF, reinterpret_cast<char*>(rgba.data() + c), 8, 8 * kWidth));
     fb.insert("Z", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(z.data()), 4, 4 * kWidth));
     fb.insert("class", Imf::Slice(Imf::UINT, reinterpret_cast<char*>(cls.data()), 4, 4 * kWidth));
-    fb.insert("instanceId", Imf::Slice(Imf::UINT, reinterpret_cast<char*>(inst.data()), 4, 4 * kWidth));
+    fb.insert("instanceId",
+              Imf::Slice(Imf::UINT, reinterpret_cast<char*>(inst.data()), 4, 4 * kWidth));
     {
       Imf::OutputFile out((dir / (std::string(stem) + ".exr")).c_str(), header);
       out.setFrameBuffer(fb);
@@ -147,7 +149,8 @@ void write_shot(const fs::path& dir, const Scene& s, const std::vector<Camera>& 
     auto o = OIIO::ImageOutput::create("png");
     OIIO::ImageSpec spec(kWidth, kHeight, 3, OIIO::TypeDesc::UINT8);
     const std::string pf = (dir / (std::string(stem) + ".png")).string();
-    ASSERT_TRUE(o->open(pf, spec) && o->write_image(OIIO::TypeDesc::UINT8, png.data()) && o->close());
+    ASSERT_TRUE(o->open(pf, spec) && o->write_image(OIIO::TypeDesc::UINT8, png.data()) &&
+                o->close());
     nlohmann::ordered_json r;
     r["frame"] = frame;
     r["file"] = std::string(stem) + ".exr";
@@ -162,23 +165,27 @@ void write_shot(const fs::path& dir, const Scene& s, const std::vector<Camera>& 
   }
   std::ofstream(dir / "cameras.json") << nlohmann::ordered_json{{"frames", frames}}.dump(2);
   nlohmann::json classes = nlohmann::json::array();
-  const char* cn[9] = {"sky", "terrain", "bark", "leaves", "grass", "fern", "fallen_leaf", "twig", "rock"};
+  const char* cn[9] = {"sky",  "terrain",     "bark", "leaves", "grass",
+                       "fern", "fallen_leaf", "twig", "rock"};
   for (int c = 0; c < 9; ++c) classes.push_back({{"id", c}, {"name", cn[c]}});
   std::ofstream(dir / "classes.json") << nlohmann::json{{"classes", classes}}.dump(2);
   std::ostringstream csv;
   csv << "# sylva plants.csv 1\n"
-         "id,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,crown_radius,"
+         "id,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,crown_"
+         "radius,"
          "crown_bottom,crown_top,trunk_radius\n";
   std::vector<Tree> sorted = s.trees;
   std::sort(sorted.begin(), sorted.end(), [](const Tree& a, const Tree& b) { return a.id < b.id; });
   for (const Tree& t : sorted)
-    csv << t.id << "," << t.species << "," << t.x << ",0," << t.z << ",10,1,3,0,1,0,0.5," << t.crown_top << ","
-        << t.crown_radius << "," << t.crown_bottom << "," << t.crown_top << "," << t.trunk_radius << "\n";
+    csv << t.id << "," << t.species << "," << t.x << ",0," << t.z << ",10,1,3,0,1,0,0.5,"
+        << t.crown_top << "," << t.crown_radius << "," << t.crown_bottom << "," << t.crown_top
+        << "," << t.trunk_radius << "\n";
   std::ofstream(dir.parent_path() / "plants.csv") << csv.str();
   std::ofstream(dir.parent_path() / "recipe.yaml")
       << "sylva_recipe: 1\nname: t\nrender:\n  width: " << kWidth << "\n  height: " << kHeight
       << "\n  frames: \"1-" << cams.size() << "\"\n  camera:\n    mode: " << mode
-      << "\n    file: cams.yaml\ndataset:\n" << (dataset_yaml.empty() ? "  {}\n" : dataset_yaml);
+      << "\n    file: cams.yaml\ndataset:\n"
+      << (dataset_yaml.empty() ? "  {}\n" : dataset_yaml);
 }
 
 fs::path bin_dir() {
@@ -187,14 +194,16 @@ fs::path bin_dir() {
 }
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_writers_test_" + std::to_string(::getpid())) / name;
+  fs::path d =
+      fs::temp_directory_path() / ("sylva_writers_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
 }
 
 int run_dataset(const std::string& args, const fs::path& log) {
-  const std::string cmd = (bin_dir() / "sylva-dataset").string() + " " + args + " >" + log.string() + " 2>&1";
+  const std::string cmd =
+      (bin_dir() / "sylva-dataset").string() + " " + args + " >" + log.string() + " 2>&1";
   const int status = std::system(cmd.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }

@@ -7,11 +7,10 @@
 
 #include <cstdint>
 #include <filesystem>
-#include <string>
-#include <vector>
-
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
+#include <string>
+#include <vector>
 
 namespace writers_test {
 
@@ -61,7 +60,9 @@ int run_dataset(const std::string& args, const std::filesystem::path& log);
 std::string read_text(const std::filesystem::path& file);
 
 // Image readers (OIIO): PNG as 8- or 16-bit values, EXR channel by name.
-std::vector<uint32_t> read_png_values(const std::filesystem::path& file, int& w, int& h, int& channels);
-std::vector<float> read_exr_channel(const std::filesystem::path& file, const std::string& name, int& w, int& h);
+std::vector<uint32_t> read_png_values(const std::filesystem::path& file, int& w, int& h,
+                                      int& channels);
+std::vector<float> read_exr_channel(const std::filesystem::path& file, const std::string& name,
+                                    int& w, int& h);
 
 }  // namespace writers_test

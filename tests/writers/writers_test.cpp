@@ -1,7 +1,8 @@
 // The dataset writers on analytic shots (synthetic_shot.h): every format read back by code
 // independent of the writers and compared with the scene that was ray-cast.
-#include <gtest/gtest.h>
+#include "stages/dataset/writers.h"
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -9,14 +10,12 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <glm/gtc/quaternion.hpp>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
-#include <glm/gtc/quaternion.hpp>
-#include <nlohmann/json.hpp>
-
-#include "stages/dataset/writers.h"
 #include "synthetic_shot.h"
 
 namespace {
@@ -27,9 +26,9 @@ using nlohmann::json;
 
 Scene forest() {
   Scene s;
-  s.trees = {{5, "oak", -2.5, 9, 0.35, 1.6, 2.2, 6.5},   {17, "pine", 2.0, 13, 0.3, 1.2, 1.5, 8},
-             {42, "oak", 0.2, 19, 0.4, 2.0, 2.5, 7.5},   {99, "birch", -5.5, 16, 0.25, 1.0, 2, 5},
-             {230, "pine", 4.5, 8, 0.3, 1.1, 1.8, 6.0},  {231, "birch", 7.0, 25, 0.3, 1.5, 2, 6}};
+  s.trees = {{5, "oak", -2.5, 9, 0.35, 1.6, 2.2, 6.5},  {17, "pine", 2.0, 13, 0.3, 1.2, 1.5, 8},
+             {42, "oak", 0.2, 19, 0.4, 2.0, 2.5, 7.5},  {99, "birch", -5.5, 16, 0.25, 1.0, 2, 5},
+             {230, "pine", 4.5, 8, 0.3, 1.1, 1.8, 6.0}, {231, "birch", 7.0, 25, 0.3, 1.5, 2, 6}};
   return s;
 }
 
@@ -54,9 +53,9 @@ Shot make_shot(const std::string& name, const Scene& s, const std::vector<Camera
   shot.dir = shot.root / "render" / "main";
   write_shot(shot.dir, s, cams, mode, dataset_yaml);
   const fs::path log = shot.root / "log.txt";
-  shot.rc = run_dataset("--recipe " + (shot.dir.parent_path() / "recipe.yaml").string() + " --plants " +
-                            (shot.dir.parent_path() / "plants.csv").string() + " -o " + shot.dir.string() +
-                            " " + extra,
+  shot.rc = run_dataset("--recipe " + (shot.dir.parent_path() / "recipe.yaml").string() +
+                            " --plants " + (shot.dir.parent_path() / "plants.csv").string() +
+                            " -o " + shot.dir.string() + " " + extra,
                         log);
   shot.log = read_text(log);
   return shot;
@@ -64,7 +63,8 @@ Shot make_shot(const std::string& name, const Scene& s, const std::vector<Camera
 
 // The one forest shot most tests read (written once per process).
 const Shot& forest_shot() {
-  static const Shot shot = make_shot("forest", forest(), path(6), "file", "  points_per_frame: 300\n");
+  static const Shot shot =
+      make_shot("forest", forest(), path(6), "file", "  points_per_frame: 300\n");
   return shot;
 }
 
@@ -103,9 +103,11 @@ TEST(writers_coco, rle_decodes_to_the_instance_mask_pixel_for_pixel_and_bbox_are
   const json coco = read_json(shot.dir / "coco.json");
   const json inst = read_json(shot.dir / "masks" / "instances.json");
   std::map<uint32_t, uint32_t> value_of;  // plant id -> mask value
-  for (const auto& e : inst["instances"]) value_of[e["instance_id"].get<uint32_t>()] = e["value"].get<uint32_t>();
+  for (const auto& e : inst["instances"])
+    value_of[e["instance_id"].get<uint32_t>()] = e["value"].get<uint32_t>();
   std::map<std::string, int> species_cat;
-  for (const auto& c : coco["categories"]) species_cat[c["name"].get<std::string>()] = c["id"].get<int>();
+  for (const auto& c : coco["categories"])
+    species_cat[c["name"].get<std::string>()] = c["id"].get<int>();
   ASSERT_EQ(coco["images"].size(), 6u);
   std::map<int, std::vector<json>> by_image;
   for (const auto& a : coco["annotations"]) by_image[a["image_id"].get<int>()].push_back(a);
@@ -114,7 +116,8 @@ TEST(writers_coco, rle_decodes_to_the_instance_mask_pixel_for_pixel_and_bbox_are
   size_t checked = 0;
   for (int frame = 1; frame <= 6; ++frame) {
     int w = 0, h = 0, ch = 0;
-    const std::vector<uint32_t> mask = read_png_values(shot.dir / "masks" / frame_name("instance", frame, ".png"), w, h, ch);
+    const std::vector<uint32_t> mask =
+        read_png_values(shot.dir / "masks" / frame_name("instance", frame, ".png"), w, h, ch);
     ASSERT_EQ(w, kWidth);
     ASSERT_EQ(ch, 1);
     // the ground truth's trees in this frame, from the ray-cast scene
@@ -124,26 +127,32 @@ TEST(writers_coco, rle_decodes_to_the_instance_mask_pixel_for_pixel_and_bbox_are
         const Hit hit = cast(s, cams[frame - 1], x + 0.5, y + 0.5);
         if (hit.instance < (1u << 30)) ++truth[hit.instance];
       }
-    ASSERT_EQ(by_image[frame].size(), truth.size()) << "one annotation per visible tree, frame " << frame;
+    ASSERT_EQ(by_image[frame].size(), truth.size())
+        << "one annotation per visible tree, frame " << frame;
     for (const json& a : by_image[frame]) {
       const uint32_t id = a["attributes"]["instance_id"].get<uint32_t>();
       ASSERT_TRUE(truth.count(id));
       const auto& seg = a["segmentation"];
       ASSERT_EQ(seg["size"], json({kHeight, kWidth}));
-      const std::vector<uint8_t> m = decode_rle(seg["counts"].get<std::vector<uint32_t>>(), kHeight, kWidth);
+      const std::vector<uint8_t> m =
+          decode_rle(seg["counts"].get<std::vector<uint32_t>>(), kHeight, kWidth);
       int x0 = kWidth, y0 = kHeight, x1 = -1, y1 = -1;
       size_t area = 0;
       for (int y = 0; y < kHeight; ++y)
         for (int x = 0; x < kWidth; ++x) {
           const size_t p = size_t(y) * kWidth + x;
-          ASSERT_EQ(m[p] == 1, mask[p] == value_of.at(id)) << "frame " << frame << " tree " << id << " at " << x << "," << y;
-          if (m[p]) ++area, x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+          ASSERT_EQ(m[p] == 1, mask[p] == value_of.at(id))
+              << "frame " << frame << " tree " << id << " at " << x << "," << y;
+          if (m[p])
+            ++area, x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y),
+                    y1 = std::max(y1, y);
         }
       EXPECT_EQ(area, truth[id]);
       EXPECT_EQ(a["area"].get<size_t>(), area);
       EXPECT_EQ(a["bbox"], json({x0, y0, x1 - x0 + 1, y1 - y0 + 1}));
       EXPECT_EQ(a["iscrowd"], 0);
-      const Tree& t = *std::find_if(s.trees.begin(), s.trees.end(), [&](const Tree& q) { return q.id == id; });
+      const Tree& t =
+          *std::find_if(s.trees.begin(), s.trees.end(), [&](const Tree& q) { return q.id == id; });
       EXPECT_EQ(a["category_id"].get<int>(), species_cat.at(t.species));
       EXPECT_EQ(a["attributes"]["species"], t.species);
       EXPECT_NEAR(a["attributes"]["distance_to_camera"].get<double>(),
@@ -173,28 +182,33 @@ TEST(writers_masks, semantic_and_instance_masks_match_the_ground_truth) {
   std::set<uint32_t> seen;
   for (int frame = 1; frame <= 6; ++frame) {
     int w, h, ch;
-    const auto sem = read_png_values(shot.dir / "masks" / frame_name("semantic", frame, ".png"), w, h, ch);
-    const auto ins = read_png_values(shot.dir / "masks" / frame_name("instance", frame, ".png"), w, h, ch);
+    const auto sem =
+        read_png_values(shot.dir / "masks" / frame_name("semantic", frame, ".png"), w, h, ch);
+    const auto ins =
+        read_png_values(shot.dir / "masks" / frame_name("instance", frame, ".png"), w, h, ch);
     for (int y = 0; y < kHeight; ++y)
       for (int x = 0; x < kWidth; ++x) {
         const Hit hit = cast(s, cams[frame - 1], x + 0.5, y + 0.5);
         const size_t p = size_t(y) * kWidth + x;
         ASSERT_EQ(sem[p], hit.cls);
-        const uint32_t want = hit.instance < (1u << 30)
-                                  ? uint32_t(std::lower_bound(ids.begin(), ids.end(), hit.instance) - ids.begin() + 1)
-                                  : 0;
+        const uint32_t want =
+            hit.instance < (1u << 30)
+                ? uint32_t(std::lower_bound(ids.begin(), ids.end(), hit.instance) - ids.begin() + 1)
+                : 0;
         ASSERT_EQ(ins[p], want);
         if (hit.instance < (1u << 30)) seen.insert(hit.instance);
       }
   }
-  EXPECT_EQ(std::vector<uint32_t>(seen.begin(), seen.end()), ids) << "exactly the trees the shot shows";
+  EXPECT_EQ(std::vector<uint32_t>(seen.begin(), seen.end()), ids)
+      << "exactly the trees the shot shows";
 }
 
 TEST(writers_nerf, transforms_json_has_the_schema_and_reprojects_depth_onto_the_scene) {
   const Shot& shot = forest_shot();
   ASSERT_EQ(shot.rc, 0) << shot.log;
   const json t = read_json(shot.dir / "transforms.json");
-  for (const char* k : {"fl_x", "fl_y", "cx", "cy", "k1", "k2", "p1", "p2"}) ASSERT_TRUE(t[k].is_number()) << k;
+  for (const char* k : {"fl_x", "fl_y", "cx", "cy", "k1", "k2", "p1", "p2"})
+    ASSERT_TRUE(t[k].is_number()) << k;
   ASSERT_TRUE(t["w"].is_number_integer());
   ASSERT_TRUE(t["h"].is_number_integer());
   EXPECT_EQ(t["camera_model"], "OPENCV");
@@ -233,9 +247,11 @@ TEST(writers_nerf, transforms_json_has_the_schema_and_reprojects_depth_onto_the_
         // OpenGL camera: x right, y up, looking down -z
         const glm::dvec3 gl((x + 0.5 - cx) / fx * z, -(y + 0.5 - cy) / fy * z, -z);
         const glm::dvec3 world = glm::dvec3(m * glm::dvec4(gl, 1.0));
-        const glm::dvec3 via_cv = glm::dvec3(cv * glm::dvec4((x + 0.5 - cx) / fx * z, (y + 0.5 - cy) / fy * z, z, 1.0));
+        const glm::dvec3 via_cv =
+            glm::dvec3(cv * glm::dvec4((x + 0.5 - cx) / fx * z, (y + 0.5 - cy) / fy * z, z, 1.0));
         EXPECT_LT(glm::length(world - via_cv), 1e-9) << "transform_matrix and cameras.json agree";
-        EXPECT_LT(glm::length(world - hit.point), 0.002 * std::max(1.0, hit.depth)) << "onto the scene's point";
+        EXPECT_LT(glm::length(world - hit.point), 0.002 * std::max(1.0, hit.depth))
+            << "onto the scene's point";
         ++checked;
       }
   }
@@ -244,9 +260,24 @@ TEST(writers_nerf, transforms_json_has_the_schema_and_reprojects_depth_onto_the_
 
 // ---- COLMAP readers written for the test --------------------------------------------------
 struct Model {
-  struct Cam { int model; uint64_t w, h; std::vector<double> params; };
-  struct Img { double q[4], t[3]; uint32_t camera; std::string name; std::vector<std::array<double, 2>> xy; std::vector<uint64_t> pid; };
-  struct Pt { double xyz[3]; uint8_t rgb[3]; double error; std::vector<std::pair<uint32_t, uint32_t>> track; };
+  struct Cam {
+    int model;
+    uint64_t w, h;
+    std::vector<double> params;
+  };
+  struct Img {
+    double q[4], t[3];
+    uint32_t camera;
+    std::string name;
+    std::vector<std::array<double, 2>> xy;
+    std::vector<uint64_t> pid;
+  };
+  struct Pt {
+    double xyz[3];
+    uint8_t rgb[3];
+    double error;
+    std::vector<std::pair<uint32_t, uint32_t>> track;
+  };
   std::map<uint32_t, Cam> cams;
   std::map<uint32_t, Img> imgs;
   std::map<uint64_t, Pt> pts;
@@ -281,11 +312,13 @@ Model read_text_model(const fs::path& d) {
     std::istringstream s(il[i]);
     uint32_t id;
     Model::Img im;
-    s >> id >> im.q[0] >> im.q[1] >> im.q[2] >> im.q[3] >> im.t[0] >> im.t[1] >> im.t[2] >> im.camera >> im.name;
+    s >> id >> im.q[0] >> im.q[1] >> im.q[2] >> im.q[3] >> im.t[0] >> im.t[1] >> im.t[2] >>
+        im.camera >> im.name;
     std::istringstream p(il[i + 1]);
     double x, y;
     long long pid;
-    while (p >> x >> y >> pid) im.xy.push_back({x, y}), im.pid.push_back(pid < 0 ? ~0ull : uint64_t(pid));
+    while (p >> x >> y >> pid)
+      im.xy.push_back({x, y}), im.pid.push_back(pid < 0 ? ~0ull : uint64_t(pid));
     m.imgs[id] = im;
   }
   for (const std::string& l : data_lines(d / "points3D.txt")) {
@@ -302,7 +335,8 @@ Model read_text_model(const fs::path& d) {
   return m;
 }
 
-template <class T> T get(const std::string& b, size_t& o) {
+template <class T>
+T get(const std::string& b, size_t& o) {
   T v;
   EXPECT_LE(o + sizeof(T), b.size());
   std::memcpy(&v, b.data() + o, sizeof(T));
@@ -411,14 +445,16 @@ TEST(writers_colmap, text_and_binary_models_agree_and_every_observation_reprojec
       ASSERT_LT(idx, im.pid.size());
       ASSERT_EQ(im.pid[idx], pid);
       const glm::dquat q(im.q[0], im.q[1], im.q[2], im.q[3]);
-      const glm::dvec3 c = glm::mat3_cast(q) * glm::dvec3(p.xyz[0], p.xyz[1], p.xyz[2]) + glm::dvec3(im.t[0], im.t[1], im.t[2]);
+      const glm::dvec3 c = glm::mat3_cast(q) * glm::dvec3(p.xyz[0], p.xyz[1], p.xyz[2]) +
+                           glm::dvec3(im.t[0], im.t[1], im.t[2]);
       ASSERT_GT(c.z, 0);
       EXPECT_NEAR(kFx * c.x / c.z + kCx, im.xy[idx][0], 0.01);
       EXPECT_NEAR(kFy * c.y / c.z + kCy, im.xy[idx][1], 0.01);
       // and the point is the scene surface that pixel sees
       const Hit hit = cast(s, cams[im_id - 1], im.xy[idx][0], im.xy[idx][1]);
       ASSERT_TRUE(std::isfinite(hit.depth));
-      EXPECT_NEAR(hit.depth, c.z, std::max(0.03, 0.011 * c.z)) << "depth agreement of a track (point " << pid << ")";
+      EXPECT_NEAR(hit.depth, c.z, std::max(0.03, 0.011 * c.z))
+          << "depth agreement of a track (point " << pid << ")";
       ++observations;
     }
   }
@@ -464,8 +500,8 @@ TEST(writers_flow, a_sideways_and_a_forward_move_past_a_plane_give_the_closed_fo
   const Camera a{{0, 1.5, 0}, 0, 0};
   // sideways by 0.2 m along the camera's right (world -x): every point moves fx·0.2/10 px left
   const Camera b{{-0.2, 1.5, 0}, 0, 0};
-  const auto fl = sylva::dataset_writers::compute_flow(frame_of(s, a), shot_camera(a), frame_of(s, b),
-                                                       shot_camera(b), 0.01, 0.02);
+  const auto fl = sylva::dataset_writers::compute_flow(frame_of(s, a), shot_camera(a),
+                                                       frame_of(s, b), shot_camera(b), 0.01, 0.02);
   for (int y = 0; y < kHeight; ++y)
     for (int x = 0; x < kWidth; ++x) {
       const size_t p = size_t(y) * kWidth + x;
@@ -475,8 +511,8 @@ TEST(writers_flow, a_sideways_and_a_forward_move_past_a_plane_give_the_closed_fo
     }
   // forward by 2 m: u_b = cx + (u_a - cx)·10/8
   const Camera c{{0, 1.5, 2}, 0, 0};
-  const auto ff = sylva::dataset_writers::compute_flow(frame_of(s, a), shot_camera(a), frame_of(s, c),
-                                                       shot_camera(c), 0.01, 0.02);
+  const auto ff = sylva::dataset_writers::compute_flow(frame_of(s, a), shot_camera(a),
+                                                       frame_of(s, c), shot_camera(c), 0.01, 0.02);
   for (int y = 0; y < kHeight; y += 7)
     for (int x = 0; x < kWidth; x += 5) {
       const size_t p = size_t(y) * kWidth + x;
@@ -492,7 +528,8 @@ TEST(writers_flow, points_hidden_in_the_next_frame_and_sky_are_invalid) {
   s.trees = {{7, "oak", -1.0, 6, 0.4, 0.4, 4, 5}};  // a pole 6 m away, in front of the wall
   const Camera a{{0, 1.5, 0}, 0, 0}, b{{-0.6, 1.5, 0}, 0, 0};
   const auto fa = frame_of(s, a), fb = frame_of(s, b);
-  const auto fl = sylva::dataset_writers::compute_flow(fa, shot_camera(a), fb, shot_camera(b), 0.01, 0.02);
+  const auto fl =
+      sylva::dataset_writers::compute_flow(fa, shot_camera(a), fb, shot_camera(b), 0.01, 0.02);
   size_t occluded = 0, wrong = 0;
   for (int y = 0; y < kHeight; ++y)
     for (int x = 0; x < kWidth; ++x) {
@@ -508,7 +545,8 @@ TEST(writers_flow, points_hidden_in_the_next_frame_and_sky_are_invalid) {
       // the writer looks b's depth up at the pixel the point falls in: edges of the pole may differ
       wrong += (fl.valid[p] == 1) != want;
       if (hidden && std::abs(hb.depth - 6) < 0.5 &&
-          std::abs(cast(s, b, std::floor(ub) + 0.5, std::floor(vb) + 0.5).depth - hb.depth) < 0.01) {
+          std::abs(cast(s, b, std::floor(ub) + 0.5, std::floor(vb) + 0.5).depth - hb.depth) <
+              0.01) {
         ASSERT_EQ(fl.valid[p], 0) << "hidden behind the pole in b: " << x << "," << y;
       }
     }
@@ -519,7 +557,8 @@ TEST(writers_flow, points_hidden_in_the_next_frame_and_sky_are_invalid) {
   open.ground = true;
   const Camera up{{0, 1.5, 0}, 0, 20};
   const auto fo = frame_of(open, up);
-  const auto fs2 = sylva::dataset_writers::compute_flow(fo, shot_camera(up), fo, shot_camera(up), 0.01, 0.02);
+  const auto fs2 =
+      sylva::dataset_writers::compute_flow(fo, shot_camera(up), fo, shot_camera(up), 0.01, 0.02);
   size_t sky = 0;
   for (size_t p = 0; p < fo.z.size(); ++p)
     if (!std::isfinite(fo.z[p])) {
@@ -531,15 +570,20 @@ TEST(writers_flow, points_hidden_in_the_next_frame_and_sky_are_invalid) {
 
 TEST(writers_flow, the_stage_writes_flow_for_a_camera_path_and_none_for_random_cameras) {
   const Scene s = wall_scene();
-  const std::vector<Camera> cams = {{{0, 1.5, 0}, 0, 0}, {{-0.2, 1.5, 0}, 0, 0}, {{-0.4, 1.5, 0}, 0, 0}};
+  const std::vector<Camera> cams = {
+      {{0, 1.5, 0}, 0, 0}, {{-0.2, 1.5, 0}, 0, 0}, {{-0.4, 1.5, 0}, 0, 0}};
   const Shot shot = make_shot("flow_path", s, cams, "file", "  formats: [flow]\n");
   ASSERT_EQ(shot.rc, 0) << shot.log;
-  EXPECT_FALSE(fs::exists(shot.dir / "flow" / "flow.0003.exr")) << "the last frame has no next frame";
+  EXPECT_FALSE(fs::exists(shot.dir / "flow" / "flow.0003.exr"))
+      << "the last frame has no next frame";
   for (int f = 1; f <= 2; ++f) {
     int w, h;
-    const auto u = read_exr_channel(shot.dir / "flow" / frame_name("flow", f, ".exr"), "flow.u", w, h);
-    const auto v = read_exr_channel(shot.dir / "flow" / frame_name("flow", f, ".exr"), "flow.v", w, h);
-    const auto valid = read_exr_channel(shot.dir / "flow" / frame_name("flow", f, ".exr"), "flow.valid", w, h);
+    const auto u =
+        read_exr_channel(shot.dir / "flow" / frame_name("flow", f, ".exr"), "flow.u", w, h);
+    const auto v =
+        read_exr_channel(shot.dir / "flow" / frame_name("flow", f, ".exr"), "flow.v", w, h);
+    const auto valid =
+        read_exr_channel(shot.dir / "flow" / frame_name("flow", f, ".exr"), "flow.valid", w, h);
     ASSERT_EQ(w, kWidth);
     for (size_t p = 0; p < u.size(); ++p) {
       ASSERT_NEAR(u[p], -2.2, 2e-4);
@@ -559,19 +603,24 @@ TEST(writers_visibility, visible_fraction_counts_what_nearer_objects_and_the_fra
   using sylva::dataset_writers::Envelope;
   using sylva::dataset_writers::visible_fraction;
   const Tree far{3, "oak", 0.5, 14, 0.4, 1.5, 2, 6};
-  auto env_of = [](const Tree& t) { return Envelope{{t.x, 0, t.z}, t.trunk_radius, t.crown_radius, t.crown_bottom, t.crown_top}; };
+  auto env_of = [](const Tree& t) {
+    return Envelope{{t.x, 0, t.z}, t.trunk_radius, t.crown_radius, t.crown_bottom, t.crown_top};
+  };
   const Camera cam{{0, 2.5, 0}, 0, 0};
   // alone, in the frame: everything visible
   Scene alone;
   alone.ground = false;
   alone.trees = {far};
-  EXPECT_DOUBLE_EQ(visible_fraction(env_of(far), far.id, shot_camera(cam), frame_of(alone, cam)).fraction(), 1.0);
+  EXPECT_DOUBLE_EQ(
+      visible_fraction(env_of(far), far.id, shot_camera(cam), frame_of(alone, cam)).fraction(),
+      1.0);
   // a nearer tree in front hides part of it: visible = its own pixels / its envelope's pixels
   Scene both = alone;
   both.trees.push_back({4, "pine", 0.0, 6, 0.3, 0.9, 1.5, 5});
   const auto fb = frame_of(both, cam), fa = frame_of(alone, cam);
   size_t own = 0, envelope = 0;
-  for (size_t p = 0; p < fb.instance.size(); ++p) own += fb.instance[p] == far.id, envelope += fa.instance[p] == far.id;
+  for (size_t p = 0; p < fb.instance.size(); ++p)
+    own += fb.instance[p] == far.id, envelope += fa.instance[p] == far.id;
   const auto v = visible_fraction(env_of(far), far.id, shot_camera(cam), fb);
   EXPECT_EQ(v.envelope_pixels, double(envelope));
   EXPECT_EQ(v.visible_pixels, double(own));
@@ -588,7 +637,8 @@ TEST(writers_visibility, visible_fraction_counts_what_nearer_objects_and_the_fra
     }
   ASSERT_GT(in, 100u);
   ASSERT_LT(in, total * 9 / 10);
-  EXPECT_NEAR(visible_fraction(env_of(far), far.id, shot_camera(side), fs_).fraction(), double(in) / total, 0.03);
+  EXPECT_NEAR(visible_fraction(env_of(far), far.id, shot_camera(side), fs_).fraction(),
+              double(in) / total, 0.03);
 }
 
 // ---- bad input, atomicity, determinism -------------------------------------------------------
@@ -645,7 +695,8 @@ TEST(writers_bad_input, unknown_format_names_and_previewless_colmap_are_exit_2_a
   EXPECT_NE(text.find("(did you mean 'coco'?)"), std::string::npos) << text;
   EXPECT_EQ(run_dataset(args + " --set 'dataset.formats=[masks, masks]'", log), 2);
   EXPECT_NE(read_text(log).find("listed twice"), std::string::npos) << read_text(log);
-  EXPECT_EQ(run_dataset(args + " --set 'dataset.formats=[nerf]' --set render.preview=false", log), 2);
+  EXPECT_EQ(run_dataset(args + " --set 'dataset.formats=[nerf]' --set render.preview=false", log),
+            2);
   text = read_text(log);
   EXPECT_NE(text.find("--set render.preview=false"), std::string::npos) << text;
   EXPECT_NE(text.find("set render.preview: true"), std::string::npos) << text;
@@ -654,16 +705,22 @@ TEST(writers_bad_input, unknown_format_names_and_previewless_colmap_are_exit_2_a
   EXPECT_TRUE(outputs_in(dir).empty());
   // a plant list that lacks a tree of the shot
   std::ofstream(root / "render" / "plants.csv")
-      << "# sylva plants.csv 1\nid,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,"
-         "crown_radius,crown_bottom,crown_top,trunk_radius\n5,oak,-2.5,0,9,10,1,3,0,1,0,0.5,6.5,1.6,2.2,6.5,0.35\n";
+      << "# sylva plants.csv "
+         "1\nid,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,"
+         "crown_radius,crown_bottom,crown_top,trunk_radius\n5,oak,-2.5,0,9,10,1,3,0,1,0,0.5,6.5,1."
+         "6,2.2,6.5,0.35\n";
   EXPECT_EQ(run_dataset(args + " --set 'dataset.formats=[coco]'", log), 2);
-  EXPECT_NE(read_text(log).find("which this plant list does not have"), std::string::npos) << read_text(log);
+  EXPECT_NE(read_text(log).find("which this plant list does not have"), std::string::npos)
+      << read_text(log);
   EXPECT_TRUE(outputs_in(dir).empty());
 }
 
-TEST(writers_determinism, outputs_are_byte_identical_for_one_and_two_threads_and_reruns_replace_them) {
-  const Shot a = make_shot("det1", forest(), path(5), "file", "  points_per_frame: 500\n", "--threads 1");
-  const Shot b = make_shot("det2", forest(), path(5), "file", "  points_per_frame: 500\n", "--threads 2");
+TEST(writers_determinism,
+     outputs_are_byte_identical_for_one_and_two_threads_and_reruns_replace_them) {
+  const Shot a =
+      make_shot("det1", forest(), path(5), "file", "  points_per_frame: 500\n", "--threads 1");
+  const Shot b =
+      make_shot("det2", forest(), path(5), "file", "  points_per_frame: 500\n", "--threads 2");
   ASSERT_EQ(a.rc, 0) << a.log;
   ASSERT_EQ(b.rc, 0) << b.log;
   size_t files = 0;
@@ -671,7 +728,8 @@ TEST(writers_determinism, outputs_are_byte_identical_for_one_and_two_threads_and
     if (!e.is_regular_file()) continue;
     const fs::path rel = fs::relative(e.path(), a.dir);
     ASSERT_TRUE(fs::is_regular_file(b.dir / rel)) << rel;
-    ASSERT_EQ(read_text(e.path()), read_text(b.dir / rel)) << rel << " differs between --threads 1 and 2";
+    ASSERT_EQ(read_text(e.path()), read_text(b.dir / rel))
+        << rel << " differs between --threads 1 and 2";
     ++files;
   }
   EXPECT_GT(files, 40u);
@@ -685,10 +743,11 @@ TEST(writers_determinism, outputs_are_byte_identical_for_one_and_two_threads_and
   fs::create_directories(abandoned / "sparse" / "0");
   const fs::path live = a.dir / ("colmap.tmp-" + std::to_string(::getpid()) + "-7");
   fs::create_directories(live);
-  EXPECT_EQ(run_dataset("--recipe " + (a.dir.parent_path() / "recipe.yaml").string() + " --plants " +
-                            (a.dir.parent_path() / "plants.csv").string() + " -o " + a.dir.string(),
-                        a.root / "log2.txt"),
-            0);
+  EXPECT_EQ(
+      run_dataset("--recipe " + (a.dir.parent_path() / "recipe.yaml").string() + " --plants " +
+                      (a.dir.parent_path() / "plants.csv").string() + " -o " + a.dir.string(),
+                  a.root / "log2.txt"),
+      0);
   EXPECT_FALSE(fs::exists(a.dir / "masks" / "stale.txt"));
   EXPECT_FALSE(fs::exists(abandoned));
   EXPECT_TRUE(fs::exists(live)) << "a running process's staged folder is left alone";
