@@ -507,6 +507,16 @@ SplinePath::SplinePath(const PathKeyframes& keys, const RenderScene& scene, cons
   for (size_t k = 0; k < n; ++k) check(keyframe_distance(k), 0, k);
   const int frames = frame_count();
   for (int f = 1; f <= frames; ++f) check((f - 1) * spec_.speed / fps_, f, 0);
+  // every frame's pose, yaw unwrapped along the path (continuous, as the walk's)
+  for (int f = 1; f <= frames; ++f) {
+    CameraPose p = pose_at(f);
+    if (!poses_.empty()) p.yaw = poses_.back().yaw + std::remainder(p.yaw - poses_.back().yaw, 360.0);
+    poses_.push_back(p);
+  }
+}
+
+CameraPose SplinePath::at_frame(int frame) const {
+  return poses_[static_cast<size_t>(std::clamp(frame, 1, static_cast<int>(poses_.size())) - 1)];
 }
 
 glm::dvec3 SplinePath::raw(size_t segment, double u) const {
@@ -546,7 +556,7 @@ int SplinePath::frame_count() const {
   return static_cast<int>(std::floor(length() * fps_ / spec_.speed + 1e-9)) + 1;
 }
 
-CameraPose SplinePath::at_frame(int frame) const {
+CameraPose SplinePath::pose_at(int frame) const {
   const double L = length();
   const double s = std::min(std::max(0, frame - 1) * spec_.speed / fps_, L);
   CameraPose pose;

@@ -150,6 +150,7 @@ PathKeyframes read_path_keyframes(const std::filesystem::path& file);
 class SplinePath {
  public:
   SplinePath(const PathKeyframes& keys, const RenderScene& scene, const PathCameraSpec& spec);
+  // Frame n's pose (yaw unwrapped from frame 1 on: continuous, not wrapped to ±180°).
   CameraPose at_frame(int frame) const;
   double length() const { return cumulative_.empty() ? 0 : cumulative_.back(); }
   int frame_count() const;                 // frames until the end of the path
@@ -159,6 +160,7 @@ class SplinePath {
  private:
   glm::dvec3 raw(size_t segment, double u) const;  // spline (x, y or height, z), u in [0, 1]
   glm::dvec3 world(const glm::dvec3& raw) const;
+  CameraPose pose_at(int frame) const;  // yaw in (-180, 180]
   void locate(double s, size_t& segment, double& u) const;
   PathCameraSpec spec_;
   Heightfield ground_;                     // above_terrain paths: the heights under them
@@ -170,6 +172,7 @@ class SplinePath {
   std::vector<double> cumulative_;         // arc length at every table sample
   std::vector<double> sample_u_;           // (segment + u) of every table sample
   double fps_ = 30;
+  std::vector<CameraPose> poses_;          // every frame until the end
 };
 
 // The automatic walk: from a seeded free start it heads for seeded free goals in turn, each

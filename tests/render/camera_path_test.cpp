@@ -361,8 +361,10 @@ TEST(render_camera_path, spline_passes_through_keyframes_at_constant_speed) {
     const glm::dvec3 b = path.at_frame(f).position - path.at_frame(f - 1).position;
     EXPECT_GT(glm::dot(glm::normalize(a), glm::normalize(b)), std::cos(10 * kPi / 180)) << "frame " << f;
   }
-  // past the end the camera holds the last pose
-  EXPECT_EQ(path.at_frame(frames + 50).position, path.point_at(path.length()));
+  // the last frame is within a frame's step of the end, and later frames hold it
+  EXPECT_LT(glm::length(path.at_frame(frames).position - keys.keys.back().position), spec.speed / spec.fps + 1e-9);
+  EXPECT_EQ(path.at_frame(frames + 50).position, path.at_frame(frames).position);
+  EXPECT_EQ(path.at_frame(frames + 50).yaw, path.at_frame(frames).yaw);
 }
 
 TEST(render_camera_path, spline_views_follow_the_path_and_keyframe_views_and_heights) {
@@ -393,6 +395,22 @@ TEST(render_camera_path, spline_views_follow_the_path_and_keyframe_views_and_hei
   // yaw changes smoothly from the keyframe's view to the tangent
   for (int f = 2; f <= path.frame_count(); ++f)
     EXPECT_LT(std::abs(std::remainder(path.at_frame(f).yaw - path.at_frame(f - 1).yaw, 360)), 3) << f;
+}
+
+TEST(render_camera_path, spline_yaw_is_continuous_around_a_loop) {
+  const fs::path dir = temp("loop");
+  std::string text = "keyframes:\n";
+  for (int k = 0; k <= 8; ++k)  // once around a 10 m circle, counter-clockwise seen from above
+    text += "  - position: [" + std::to_string(10 * std::cos(k * kPi / 4)) + ", 2, " +
+            std::to_string(10 * std::sin(k * kPi / 4) + (k == 8 ? 0.5 : 0)) + "]\n";
+  write(dir / "loop.yaml", text);
+  const RenderScene scene = open_ground();
+  PathCameraSpec spec;
+  const SplinePath path(read_path_keyframes(dir / "loop.yaml"), scene, spec);
+  for (int f = 2; f <= path.frame_count(); ++f)
+    ASSERT_LT(std::abs(path.at_frame(f).yaw - path.at_frame(f - 1).yaw), 5) << "frame " << f;
+  // one turn: the yaw has gone through 360 degrees less the ends' straight parts, unwrapped
+  EXPECT_GT(std::abs(path.at_frame(path.frame_count()).yaw - path.at_frame(1).yaw), 270);
 }
 
 TEST(render_camera_path, bad_keyframe_files_name_the_keyframe) {
