@@ -757,3 +757,42 @@ TEST(writers_determinism,
 }
 
 }  // namespace
+
+namespace {
+
+TEST(writers_options, depth_format_exr_and_the_track_window_are_honoured) {
+  const Shot shot = make_shot("options", forest(), path(5), "file",
+                              "  formats: [colmap, nerf]\n  depth_format: exr\n  track_window: 1\n"
+                              "  points_per_frame: 200\n");
+  ASSERT_EQ(shot.rc, 0) << shot.log;
+  const json t = read_json(shot.dir / "transforms.json");
+  EXPECT_FALSE(t.contains("depth_unit_scale_factor")) << "metres in EXR";
+  const Scene s = forest();
+  const std::vector<Camera> cams = path(5);
+  for (int i = 0; i < 5; ++i) {
+    const std::string rel = t["frames"][i]["depth_file_path"];
+    EXPECT_EQ(rel, "depth/" + frame_name("depth", i + 1, ".exr"));
+    int w, h;
+    const std::vector<float> z = read_exr_channel(shot.dir / rel, "Z", w, h);
+    ASSERT_EQ(z.size(), size_t(kWidth) * kHeight);
+    for (int y = 0; y < kHeight; y += 9)
+      for (int x = 0; x < kWidth; x += 11) {
+        const double want = cast(s, cams[i], x + 0.5, y + 0.5).depth;
+        if (std::isfinite(want))
+          ASSERT_EQ(z[size_t(y) * kWidth + x], float(want));
+        else
+          ASSERT_TRUE(std::isinf(z[size_t(y) * kWidth + x]));
+      }
+  }
+  const Model m = read_text_model(shot.dir / "colmap" / "sparse" / "0");
+  size_t longest = 0;
+  for (const auto& [pid, p] : m.pts) {
+    const uint32_t own = p.track.front().first;  // the frame it was sampled in comes first
+    for (const auto& [im, idx] : p.track)
+      EXPECT_LE(std::abs(int(im) - int(own)), 1) << "track_window 1: point " << pid;
+    longest = std::max(longest, p.track.size());
+  }
+  EXPECT_EQ(longest, 3u) << "its frame and both neighbours";
+}
+
+}  // namespace
