@@ -22,6 +22,9 @@ struct ExrChannel {
 // Lossless EXR codecs: ZIP (deflate level 1), or RLE where deflate buys little for its time
 // (flow: 15.1 vs 16.2 MB on the default shot for 110 ms more per frame).
 enum class ExrCodec { kZip, kRle };
+// An 8-bit RGB copy of a PNG (the previews): gray, palette and alpha converted. IoError.
+std::vector<uint8_t> read_png_rgb8(const std::filesystem::path& file, int& width, int& height);
+
 // Scanline EXR, the channels in the given order.
 void write_exr(const std::filesystem::path& file, int width, int height,
                const std::vector<ExrChannel>& channels, const std::string& description,

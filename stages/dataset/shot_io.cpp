@@ -4,7 +4,6 @@
 #include <OpenEXR/ImfFrameBuffer.h>
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
-#include <OpenImageIO/imageio.h>
 
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -13,6 +12,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_header.h"
+#include "stages/dataset/outputs.h"
 #include "stages/dataset/writers.h"
 
 namespace sylva::dataset_writers {
@@ -99,17 +99,12 @@ FrameData read_frame(const fs::path& exr, const fs::path& preview, int frame) {
   }
   if (!preview.empty()) {
     require_regular_file(preview);
-    auto in = OIIO::ImageInput::open(preview.string());
-    if (!in) throw IoError("cannot open " + preview.string() + ": " + OIIO::geterror());
-    const OIIO::ImageSpec& spec = in->spec();
-    if (spec.width != f.width || spec.height != f.height)
-      throw IoError(preview.string() + " is " + std::to_string(spec.width) + "x" +
-                    std::to_string(spec.height) + ", its EXR " + std::to_string(f.width) + "x" +
-                    std::to_string(f.height) + ": rerender the frame");
-    f.rgb.resize(static_cast<size_t>(f.width) * f.height * 3);
-    if (spec.nchannels < 3 || !in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, f.rgb.data()))
-      throw IoError("cannot read " + preview.string() + ": " + in->geterror());
-    in->close();
+    int w = 0, h = 0;
+    f.rgb = detail::read_png_rgb8(preview, w, h);
+    if (w != f.width || h != f.height)
+      throw IoError(preview.string() + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                    ", its EXR " + std::to_string(f.width) + "x" + std::to_string(f.height) +
+                    ": rerender the frame");
   }
   return f;
 }

@@ -7,8 +7,10 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <regex>
 #include <sstream>
+#include <vector>
 
 #include "synthetic_shot.h"
 
@@ -85,6 +87,8 @@ TEST(writers_colmap_tool, model_analyzer_reads_the_text_and_the_binary_model) {
 TEST(writers_colmap_tool,
      sift_points_triangulated_with_the_written_poses_reproject_within_a_pixel) {
   if (!have_colmap()) GTEST_SKIP() << "colmap is not installed";
+  if (std::system("command -v sqlite3 >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "sqlite3 is not installed";
   const fs::path bin = bin_dir();
   for (const char* exe :
        {"sylva", "sylva-lsystem", "sylva-mesh", "sylva-terrain", "sylva-ecosystem",
@@ -117,8 +121,29 @@ TEST(writers_colmap_tool,
             0)
       << read_text(log);
   const fs::path images = shot / "colmap" / "images", sparse = shot / "colmap" / "sparse" / "0";
+  const std::string db = (dir / "database.db").string();
+  const std::string env = "QT_QPA_PLATFORM=offscreen ";
+  ASSERT_EQ(shell(env + "colmap feature_extractor --database_path " + db + " --image_path " +
+                      images.string() +
+                      " --ImageReader.camera_model PINHOLE --ImageReader.single_camera 1"
+                      " --SiftExtraction.use_gpu 0 --SiftExtraction.num_threads 2",
+                  log),
+            0)
+      << read_text(log);
   // the known-poses model: our cameras and poses, no 2D points (the database's keypoints
-  // replace them), no 3D points; image ids are the database's (assigned by sorted name)
+  // replace them), no 3D points, each image under the id the database gave its name
+  // (feature_extractor numbers images in the order its reader threads finish them)
+  std::map<std::string, std::string> db_id;
+  {
+    const fs::path ids = dir / "ids.txt";
+    ASSERT_EQ(shell("sqlite3 -separator ' ' " + db + " 'SELECT image_id, name FROM images'", ids),
+              0)
+        << read_text(ids);
+    std::istringstream in(read_text(ids));
+    std::string id, name;
+    while (in >> id >> name) db_id[name] = id;
+    ASSERT_EQ(db_id.size(), 10u) << read_text(ids);
+  }
   const fs::path known = dir / "known", tri = dir / "triangulated";
   fs::create_directories(known);
   fs::create_directories(tri);
@@ -130,20 +155,20 @@ TEST(writers_colmap_tool,
     bool pose = true;
     while (std::getline(in, line)) {
       if (!line.empty() && line[0] == '#') continue;
-      out << (pose ? line : "") << "\n";
+      if (pose) {
+        std::istringstream f(line);
+        std::vector<std::string> v;
+        for (std::string w; f >> w;) v.push_back(w);
+        ASSERT_EQ(v.size(), 10u) << line;
+        ASSERT_TRUE(db_id.count(v[9])) << v[9];
+        v[0] = db_id[v[9]];
+        for (size_t k = 0; k < v.size(); ++k) out << (k ? " " : "") << v[k];
+      }
+      out << "\n";
       pose = !pose;
     }
   }
   std::ofstream(known / "points3D.txt") << "";
-  const std::string db = (dir / "database.db").string();
-  const std::string env = "QT_QPA_PLATFORM=offscreen ";
-  ASSERT_EQ(shell(env + "colmap feature_extractor --database_path " + db + " --image_path " +
-                      images.string() +
-                      " --ImageReader.camera_model PINHOLE --ImageReader.single_camera 1"
-                      " --SiftExtraction.use_gpu 0 --SiftExtraction.num_threads 2",
-                  log),
-            0)
-      << read_text(log);
   ASSERT_EQ(shell(env + "colmap exhaustive_matcher --database_path " + db +
                       " --SiftMatching.use_gpu 0 --SiftMatching.num_threads 2",
                   log),
