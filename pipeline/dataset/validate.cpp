@@ -134,7 +134,8 @@ void check_render(Checker& c) {
       c.error(at, "'render.hdri': '" + p.hdri + "' (" + sky.lexically_normal().generic_string() +
                       ") is not an image the renderer reads (EXR, Radiance HDR, PNG, JPEG or TIFF)");
   }
-  if (p.camera.mode == "file" && !p.camera.file.empty()) {
+  // Mode path reads the same keyframe file when it follows a spline (without one it walks).
+  if ((p.camera.mode == "file" || p.camera.mode == "path") && !p.camera.file.empty()) {
     const SourceLoc cat = lr.locate("render.camera.file");
     const fs::path file = camera_file(lr);
     if (c.readable(cat, "render.camera.file", "the camera file", p.camera.file, file, "the recipe")) {

@@ -16,7 +16,7 @@ namespace sylva {
 //    `name`, `render.shot`, `terrain.ground_cover.models[i].name` (species names are
 //    checked by load_species_list());
 //  - render: near < far, a non-zero sun direction, camera height_min <= height_max and
-//    pitch_min <= pitch_max, camera.mode file with a camera.file, a valid render.frames;
+//    pitch_min <= pitch_max, camera.mode file with a camera.file (mode path: optional, a spline when given), a valid render.frames;
 //  - terrain: every scale_factor [min, max] with 0 < min <= max; the external models'
 //    names (unique, not a built-in type's, not twig*), paths and materials; the per-level
 //    tiles.vertices (D+1 entries, each n-1 dividing its level's heightmap steps);

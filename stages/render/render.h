@@ -7,8 +7,10 @@
 //
 // S is the scene file of sylva-quadtree or gallery:LIST (gallery_scene.h). Batch mode renders
 // the frames of render.frames (or --frames: pipeline/core/frames.h), optionally one part of
-// them, with cameras from the keyframe file (render.camera.mode file / --camera), seeded
-// random cameras (mode random) or the start pose (mode fixed). A frame whose EXR exists
+// them, with cameras from the keyframe file (render.camera.mode file / --camera), a path
+// camera (mode path: a spline through the keyframe file, or an automatic walk around the
+// trunks and rocks without one), seeded random cameras (mode random) or the start pose
+// (mode fixed). A frame whose EXR exists
 // with a matching fingerprint is skipped. stdin mode renders frame 1 at the start pose,
 // then one frame per input line (see run_stdin_session) until `X`, `quit` or EOF.
 

@@ -84,6 +84,21 @@ TEST(dataset_validate, missing_and_unreadable_inputs_are_reported_together_at_th
                 (d / "cams/path.yaml").string() + ":2:1); a key may appear once in a mapping");
 }
 
+// Mode path follows a spline through the same keyframe file when one is given: a missing
+// one is refused before anything runs, as in mode file.
+TEST(dataset_validate, a_path_camera_file_is_checked_like_a_keyframe_file) {
+  fs::path d = scratch("path_camera");
+  const std::string P = (d / "r.yaml").string();
+  write_file_atomic(d / "r.yaml", "sylva_recipe: 1\nname: d\nrender:\n  camera: {mode: path, file: walk.yaml}\n");
+  const LoadedRecipe lr = load_recipe(d / "r.yaml");
+  EXPECT_EQ(input_errors(lr, {"render"}),
+            P + ":4:30: 'render.camera.file': cannot read the camera file 'walk.yaml' (resolved relative "
+                "to the recipe: " + d.generic_string() + "/walk.yaml): No such file or directory");
+  // Without a file the camera walks: nothing to read.
+  write_file_atomic(d / "walk_free.yaml", "sylva_recipe: 1\nname: d\nrender:\n  camera: {mode: path}\n");
+  EXPECT_EQ(input_errors(load_recipe(d / "walk_free.yaml"), {"render"}), "");
+}
+
 TEST(dataset_validate, a_fifo_input_is_an_io_error_without_blocking) {
   fs::path d = scratch("fifo");
   ASSERT_EQ(mkfifo((d / "sky.exr").c_str(), 0600), 0);

@@ -39,7 +39,7 @@ fs::path work(const std::string& name) {
 }  // namespace
 
 TEST(e2e_recipes, shipped_recipes_load) {
-  for (const char* r : {"default", "ci", "dense", "sparse", "single-species", "single-tree", "large"}) {
+  for (const char* r : {"default", "ci", "dense", "sparse", "single-species", "single-tree", "large", "path"}) {
     fs::path p = fs::path(SYLVA_SOURCE_DIR) / "recipes" / (std::string(r) + ".yaml");
     LoadedRecipe lr;
     ASSERT_NO_THROW(lr = load_recipe(p)) << r;
