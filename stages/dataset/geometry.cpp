@@ -1,6 +1,7 @@
 // The writers' geometry: tree masks as COCO RLE, the envelope visibility estimate, forward
 // flow from depth and two poses, rotation → quaternion.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <glm/mat3x3.hpp>
 #include <limits>
@@ -161,8 +162,10 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
     // discriminant of the ray-cylinder quadratic is itself quadratic in x, so the columns
     // form an interval per cylinder (the whole row when the camera is inside one).
     int xa = rx1 + 1, xb = rx0 - 1;
-    for (const double r : {env.trunk_radius, env.crown_radius}) {
-      if (!(r > 0)) continue;
+    const std::array<std::array<double, 3>, 2> cylinders = {
+        {{env.trunk_radius, ya, yb}, {env.crown_radius, yb, yc}}};
+    for (const auto& [r, y_lo, y_hi] : cylinders) {
+      if (!(r > 0) || !(y_hi > y_lo)) continue;
       const double ox = o.x - env.base.x, oz = o.z - env.base.z;
       const double c = ox * ox + oz * oz - r * r;
       // a(x) = a0 + a1 x + a2 x², b(x) = b0 + b1 x, disc = b² - 4ac
@@ -181,6 +184,11 @@ Visibility visible_fraction(const Envelope& env, uint32_t plant_id, const ShotCa
         lo = static_cast<int>(std::max<double>(rx0, std::floor(x0) - 1));
         hi = static_cast<int>(std::min<double>(rx1, std::ceil(x1) + 1));
       }
+      // the cylinder's height range: a camera below it sees it only looking up, above it
+      // only looking down (d.y is linear along the row: its extremes are at the ends)
+      const double dy_a = d0.y + du.y * lo, dy_b = d0.y + du.y * hi;
+      if (o.y < y_lo && std::max(dy_a, dy_b) <= 0) continue;
+      if (o.y > y_hi && std::min(dy_a, dy_b) >= 0) continue;
       xa = std::min(xa, lo), xb = std::max(xb, hi);
     }
     if (xa > xb) continue;

@@ -53,23 +53,30 @@ run_writers() {  # label, extra args...
   eval "last_inside=$i last_wall=$w"
 }
 
-echo "shot $SHOT: $frames frames, $(jq -r '.frames[0] | "\(.width)x\(.height)"' "$SHOT/cameras.json" 2>/dev/null || echo '?'), threads $THREADS ($(nproc) cores)"
+echo "shot $SHOT: $frames frames, $(jq -r '.frames[0] | "\(.width)x\(.height)"' "$SHOT/cameras.json" 2>/dev/null || echo '?'), threads $THREADS ($(nproc) cores), $REPS runs each (median)"
 printf '%-10s %8s %8s %10s %10s\n' formats "run s" "wall s" "run ms/f" "wall ms/f"
-run_writers all --set render.camera.mode=fixed
-all_inside=$last_inside all_wall=$last_wall
 for f in colmap nerf masks coco flow; do run_writers "$f" --set "dataset.formats=[$f]" --set render.camera.mode=fixed; done
+run_writers all --set render.camera.mode=fixed
+[ "${SYLVA_BENCH_RENDER:-1}" != 0 ] || exit 0
 
-if [ "${SYLVA_BENCH_RENDER:-1}" != 0 ]; then
-  rshot=$OUT/render
+# The render and the writers of the same frames, alternately, so that both meet the same load
+# on a shared machine: the ratio of each pair, and of the fastest of each.
+rshot=$OUT/render
+quality=$(grep -A200 '^render:' "$DATA/recipe.lock.yaml" | grep -m1 '^  quality:' | awk '{print $2}' | tr -d '"')
+render_all=() writers_all=() ratios=()
+for _ in $(seq "$REPS"); do
   rm -rf "$rshot"
-  quality=$(grep -A200 '^render:' "$DATA/recipe.lock.yaml" | grep -m1 '^  quality:' | awk '{print $2}' | tr -d '"')
   (cd "$DATA" && "$BIN/sylva-render" --recipe recipe.lock.yaml --scene quadtree/scene.sylvascene \
     --materials materials/materials.json --frames "1-$frames" -o "$rshot" --threads "$THREADS" >"$OUT/render.log" 2>&1) ||
     { echo "sylva-render failed: $OUT/render.log" >&2; exit 1; }
   # steady frames: all but the first (which loads the scene)
-  render_ms=$(grep -o 'frame [0-9]*: [0-9]* ms' "$OUT/render.log" | awk '$2 != "1:" {print $3}' | median)
-  echo "render ($quality): steady frame ${render_ms} ms (median of frames 2-$frames)"
-  awk -v i="$all_inside" -v w="$all_wall" -v n="$frames" -v r="$render_ms" 'BEGIN {
-    printf "writers / render per frame: %.1f %% (in-process), %.1f %% (process wall, start-up included)\n",
-      100 * 1000 * i / n / r, 100 * 1000 * w / n / r }'
-fi
+  r=$(grep -o 'frame [0-9]*: [0-9]* ms' "$OUT/render.log" | awk '$2 != "1:" {print $3}' | median)
+  REPS=1 run_writers pair --set render.camera.mode=fixed >/dev/null
+  w=$(awk -v x="$last_wall" -v n="$frames" 'BEGIN {print 1000 * x / n}')
+  render_all+=("$r") writers_all+=("$w") ratios+=("$(awk -v w="$w" -v r="$r" 'BEGIN {print 100 * w / r}')")
+done
+rmin=$(printf '%s\n' "${render_all[@]}" | sort -n | head -1)
+wmin=$(printf '%s\n' "${writers_all[@]}" | sort -n | head -1)
+echo "render ($quality) steady frame ms: ${render_all[*]}; writers (all formats, process wall) ms/frame: ${writers_all[*]}"
+printf 'writers / render per frame: median of pairs %.1f %%, fastest of each %.1f %% (target <= 15 %%)\n' \
+  "$(printf '%s\n' "${ratios[@]}" | median)" "$(awk -v w="$wmin" -v r="$rmin" 'BEGIN {print 100 * w / r}')"
