@@ -95,7 +95,8 @@ Hit cast(const Scene& s, const Camera& c, double u, double v) {
 }
 
 void write_shot(const fs::path& dir, const Scene& s, const std::vector<Camera>& cams,
-                const std::string& mode, const std::string& dataset_yaml) {
+                const std::string& mode, const std::string& dataset_yaml,
+                const InstanceEdit& edit) {
   fs::create_directories(dir);
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();
   for (size_t i = 0; i < cams.size(); ++i) {
@@ -125,6 +126,7 @@ void write_shot(const fs::path& dir, const Scene& s, const std::vector<Camera>& 
         rgba[4 * p] = r / 255.f, rgba[4 * p + 1] = g / 255.f, rgba[4 * p + 2] = b / 255.f,
                  rgba[4 * p + 3] = 1.f;
       }
+    if (edit) edit(frame, inst);
     Imf::Header header(kWidth, kHeight);
     header.compression() = Imf::ZIP_COMPRESSION;
     for (const char* c : {"R", "G", "B", "A"}) header.channels().insert(c, Imf::Channel(Imf::HALF));

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <string>
@@ -50,8 +51,11 @@ Hit cast(const Scene& s, const Camera& c, double u, double v);
 
 // Writes the shot folder `dir` (frames numbered from 1) and, beside it, plants.csv and a
 // recipe `recipe.yaml` (render.camera.mode `mode`, render.frames 1-N, dataset `extra` lines).
+// `edit` (when given) may change a frame's instanceId channel before it is written.
+using InstanceEdit = std::function<void(int frame, std::vector<uint32_t>& instance)>;
 void write_shot(const std::filesystem::path& dir, const Scene& s, const std::vector<Camera>& cams,
-                const std::string& mode = "file", const std::string& dataset_yaml = "");
+                const std::string& mode = "file", const std::string& dataset_yaml = "",
+                const InstanceEdit& edit = {});
 
 std::filesystem::path bin_dir();
 std::filesystem::path fresh_dir(const std::string& name);

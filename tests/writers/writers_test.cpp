@@ -796,3 +796,40 @@ TEST(writers_options, depth_format_exr_and_the_track_window_are_honoured) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(writers_bad_input, more_trees_than_16_bit_masks_can_name_is_a_limit_error) {
+  // every pixel its own tree: 4 frames of 160x120 = 76800 distinct plants > 65535
+  const fs::path root = fresh_dir("many_trees");
+  const fs::path dir = root / "render" / "main";
+  Scene s;
+  s.ground = false;
+  write_shot(dir, s, path(4), "file", "  formats: [masks]\n",
+             [](int frame, std::vector<uint32_t>& inst) {
+               for (size_t p = 0; p < inst.size(); ++p)
+                 inst[p] = uint32_t((frame - 1) * inst.size() + p);
+             });
+  std::ofstream csv(root / "render" / "plants.csv");
+  csv << "# sylva plants.csv "
+         "1\nid,species,x,y,z,age,growth_stage,iterations,variant,scale,yaw,viability,height,"
+         "crown_radius,crown_bottom,crown_top,trunk_radius\n";
+  for (int id = 0; id < 4 * kWidth * kHeight; ++id)
+    csv << id << ",oak,1,0,1,10,1,3,0,1,0,0.5,6,1,2,6,0.3\n";
+  csv.close();
+  const fs::path log = root / "log.txt";
+  const std::string args = "--recipe " + (root / "render" / "recipe.yaml").string() + " --plants " +
+                           (root / "render" / "plants.csv").string() + " -o " + dir.string();
+  EXPECT_EQ(run_dataset(args, log), 4);
+  const std::string text = read_text(log);
+  EXPECT_NE(text.find("76800 distinct trees"), std::string::npos) << text;
+  EXPECT_NE(text.find("kMaxMaskTrees"), std::string::npos) << text;
+  EXPECT_TRUE(outputs_in(dir).empty());
+  // three frames fit (57600 trees)
+  EXPECT_EQ(run_dataset(args + " --frames 1-3", log), 0) << read_text(log);
+  int w, h, ch;
+  const auto v = read_png_values(dir / "masks" / "instance.0003.png", w, h, ch);
+  EXPECT_EQ(v.back(), 3u * kWidth * kHeight) << "the last tree's value";
+}
+
+}  // namespace
