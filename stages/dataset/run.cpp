@@ -572,8 +572,8 @@ RunStats run(const RunOptions& opt) {
     for (const PlantRow& r : plant_rows) plants[r.id] = &r, names.insert(r.species);
     species.assign(names.begin(), names.end());
   }
-  std::vector<std::string> class_names;
-  if (plan.coco || plan.masks) {
+  std::vector<std::string> class_names;  // COCO's categories
+  if (plan.coco) {
     try {
       const nlohmann::json cj = nlohmann::json::parse(read_file(shot / dataset::kClassesName));
       for (const auto& c : cj.at("classes")) {
