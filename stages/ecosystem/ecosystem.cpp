@@ -115,6 +115,8 @@ SimulationInput load_input(const Options& o) {
                            " m but terrain.width is " + format_double(in.width) +
                            " m; pass the heightmap of this recipe or --width");
     in.ground.height = [hf](double x, double z) { return hf->height(x, z); };
+    in.ground.min_height = hf->min_height();
+    in.ground.max_height = hf->max_height();
     in.ground.slope_degrees = [hf](double x, double z) {
       double ny = std::clamp(hf->normal(x, z).y, -1.0, 1.0);
       return std::acos(ny) * 180.0 / std::numbers::pi;

@@ -7,9 +7,6 @@ namespace sylva::ecosystem {
 
 namespace {
 double lerp(double a, double b, double t) { return a + (b - a) * t; }
-bool ranges_overlap(double lo_a, double hi_a, double lo_b, double hi_b) {
-  return lo_a < hi_b && lo_b < hi_a;
-}
 }  // namespace
 
 double normalised_age(int age, int max_age) {
@@ -35,29 +32,6 @@ Mask mask_at(const SpeciesModel& species, double a) {
   m.canopy_top = s * lerp(r0.canopy_top, r1.canopy_top, t);
   m.height = std::max(s * lerp(r0.height, r1.height, t), m.canopy_top);
   return m;
-}
-
-bool collides(const Mask& p, const Mask& q, double d2, double canopy_spacing) {
-  double zones = p.stem_zone() + q.stem_zone();
-  if (d2 < zones * zones) return true;
-  double pq = p.canopy_radius + q.trunk_radius;
-  if (d2 < pq * pq && ranges_overlap(p.canopy_bottom, p.canopy_top, 0.0, q.height)) return true;
-  double qp = q.canopy_radius + p.trunk_radius;
-  if (d2 < qp * qp && ranges_overlap(q.canopy_bottom, q.canopy_top, 0.0, p.height)) return true;
-  if (canopy_spacing > 0) {
-    double cc = canopy_spacing * (p.canopy_radius + q.canopy_radius);
-    if (d2 < cc * cc &&
-        ranges_overlap(p.canopy_bottom, p.canopy_top, q.canopy_bottom, q.canopy_top))
-      return true;
-  }
-  return false;
-}
-
-bool collides_strict(const Mask& p, const Mask& q, double d2, double canopy_spacing) {
-  if (collides(p, q, d2, canopy_spacing)) return true;
-  double cc = p.canopy_radius + q.canopy_radius;
-  return d2 < cc * cc &&
-         ranges_overlap(p.canopy_bottom, p.canopy_top, q.canopy_bottom, q.canopy_top);
 }
 
 double interaction_bound(double max_trunk_radius, double max_canopy_radius, bool strict,

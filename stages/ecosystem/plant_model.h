@@ -71,14 +71,45 @@ Mask mask_at(const SpeciesModel& species, double normalised_age);
 // overlapping at different heights, and (σ = 0) at the same height, are tolerated: a small
 // tree lives under a large canopy when its top stays below that canopy's bottom, or its
 // stem stays out of the canopy's radius, and the stem zones are apart.
-bool collides(const Mask& p, const Mask& q, double d2, double canopy_spacing);
+// Inline: the initial placement and the collision phase call them in their innermost loops
+// (tens of millions of times at 1 km²).
+inline bool collides(const Mask& p, const Mask& q, double d2, double canopy_spacing);
 // The initial placement's strict test: collides(), or the canopies overlap horizontally
 // (d < r_c,p + r_c,q) at overlapping heights (the reference's canopy test).
-bool collides_strict(const Mask& p, const Mask& q, double d2, double canopy_spacing);
+inline bool collides_strict(const Mask& p, const Mask& q, double d2, double canopy_spacing);
 // An upper bound of the distance at which collides_strict() can hold for masks no larger
 // than these maxima.
 double interaction_bound(double max_trunk_radius, double max_canopy_radius, bool strict,
                          double canopy_spacing);
+
+namespace detail {
+inline bool ranges_overlap(double lo_a, double hi_a, double lo_b, double hi_b) {
+  return lo_a < hi_b && lo_b < hi_a;
+}
+}  // namespace detail
+
+inline bool collides(const Mask& p, const Mask& q, double d2, double canopy_spacing) {
+  double zones = p.stem_zone() + q.stem_zone();
+  if (d2 < zones * zones) return true;
+  double pq = p.canopy_radius + q.trunk_radius;
+  if (d2 < pq * pq && detail::ranges_overlap(p.canopy_bottom, p.canopy_top, 0.0, q.height)) return true;
+  double qp = q.canopy_radius + p.trunk_radius;
+  if (d2 < qp * qp && detail::ranges_overlap(q.canopy_bottom, q.canopy_top, 0.0, p.height)) return true;
+  if (canopy_spacing > 0) {
+    double cc = canopy_spacing * (p.canopy_radius + q.canopy_radius);
+    if (d2 < cc * cc &&
+        detail::ranges_overlap(p.canopy_bottom, p.canopy_top, q.canopy_bottom, q.canopy_top))
+      return true;
+  }
+  return false;
+}
+
+inline bool collides_strict(const Mask& p, const Mask& q, double d2, double canopy_spacing) {
+  if (collides(p, q, d2, canopy_spacing)) return true;
+  double cc = p.canopy_radius + q.canopy_radius;
+  return d2 < cc * cc &&
+         detail::ranges_overlap(p.canopy_bottom, p.canopy_top, q.canopy_bottom, q.canopy_top);
+}
 
 // ---- viability -------------------------------------------------------------------
 // Global quantities of one step, computed once per step in O(n).

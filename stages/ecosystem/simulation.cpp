@@ -41,11 +41,23 @@ bool inside(double half, double x, double z) {
   return x >= -half && x < half && z >= -half && z < half;
 }
 
+// Whether every height of the ground lies in the species' elevation window, so that the
+// per-position test cannot fail. The margin covers the rounding of an interpolant that
+// may land an ulp outside its samples' range.
+bool elevation_always_ok(const Ground& g, const SpeciesEcology& e) {
+  double lo = g.flat() ? 0.0 : g.min_height, hi = g.flat() ? 0.0 : g.max_height;
+  if (!(std::isfinite(lo) && std::isfinite(hi))) return false;
+  double margin = 1e-9 * std::max({1.0, std::abs(lo), std::abs(hi)});
+  return e.min_elevation < lo - margin && hi + margin < e.max_elevation;
+}
+
 // Whether a plant of species `s` may grow at (x, z): the terrain preferences.
 bool acceptable(const SimulationInput& in, const SpeciesModel& s, double x, double z) {
   const auto& e = s.ecology;
-  double h = in.ground.flat() ? 0.0 : in.ground.height(x, z);
-  if (h < e.min_elevation || h > e.max_elevation) return false;
+  if (!elevation_always_ok(in.ground, e)) {
+    double h = in.ground.flat() ? 0.0 : in.ground.height(x, z);
+    if (h < e.min_elevation || h > e.max_elevation) return false;
+  }
   if (e.max_slope < 90.0) {
     double slope = in.ground.flat() || !in.ground.slope_degrees ? 0.0 : in.ground.slope_degrees(x, z);
     if (slope > e.max_slope) return false;
@@ -281,46 +293,100 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
   auto coord = [&](double v) {
     return std::clamp(static_cast<int>(std::floor((v + half) / cell)), 0, n - 1);
   };
-  std::vector<std::vector<uint32_t>> buckets(static_cast<size_t>(n) * static_cast<size_t>(n));
+  // Buckets hold copies of the placed plants' positions and masks: a try reads them
+  // sequentially instead of chasing indices (most tries fail in a saturated forest, so this
+  // loop is the placement's whole cost).
+  struct Placed {
+    double x, z;
+    Mask mask;
+  };
+  std::vector<std::vector<Placed>> buckets(static_cast<size_t>(n) * static_cast<size_t>(n));
   std::vector<PlantState> placed;
-  std::vector<Mask> placed_masks;
   placed.reserve(order.size());
-  placed_masks.reserve(order.size());
   const double sigma = in.params.canopy_spacing;
-  auto fits = [&](const Mask& m, double x, double z, bool strict) {
-    int cx = coord(x), cz = coord(z);
-    for (int bz = std::max(0, cz - 1); bz <= std::min(n - 1, cz + 1); ++bz)
-      for (int bx = std::max(0, cx - 1); bx <= std::min(n - 1, cx + 1); ++bx)
-        for (uint32_t j : buckets[static_cast<size_t>(bz) * n + bx]) {
-          double dx = x - placed[j].x, dz = z - placed[j].z;
-          double d2 = dx * dx + dz * dz;
-          if (strict ? collides_strict(m, placed_masks[j], d2, sigma)
-                     : collides(m, placed_masks[j], d2, sigma))
-            return false;
-        }
+  auto clear_of = [&](const std::vector<Placed>& bucket, const Mask& m, double x, double z,
+                      bool strict) {
+    for (const Placed& q : bucket) {
+      double dx = x - q.x, dz = z - q.z;
+      double d2 = dx * dx + dz * dz;
+      if (strict ? collides_strict(m, q.mask, d2, sigma) : collides(m, q.mask, d2, sigma))
+        return false;
+    }
     return true;
   };
+  // fits() is a conjunction over the 3×3 buckets, so its order is free: the own bucket
+  // first, whose plants are the nearest and most likely to reject the try.
+  auto fits = [&](const Mask& m, double x, double z, bool strict) {
+    int cx = coord(x), cz = coord(z);
+    if (!clear_of(buckets[static_cast<size_t>(cz) * n + cx], m, x, z, strict)) return false;
+    for (int bz = std::max(0, cz - 1); bz <= std::min(n - 1, cz + 1); ++bz)
+      for (int bx = std::max(0, cx - 1); bx <= std::min(n - 1, cx + 1); ++bx)
+        if ((bx != cx || bz != cz) &&
+            !clear_of(buckets[static_cast<size_t>(bz) * n + bx], m, x, z, strict))
+          return false;
+    return true;
+  };
+  // The search of one candidate: tries t = 0 … T−1 of pass 0 (strict), then of pass 1
+  // (relaxed), drawing (x, z) from the plant's own stream; stops at the first try that
+  // fits the plants in the buckets and the terrain preferences.
   const int tries = in.params.placement_tries;
-  for (const Candidate* c : order) {
-    const SpeciesModel& sp = in.species[static_cast<size_t>(c->state.species)];
-    PlacementReport& rep = report[static_cast<size_t>(c->state.species)];
-    RandomStream rs(root, {kPlaceStream, c->state.id});
-    bool done = false;
-    for (int pass = 0; pass < 2 && !done; ++pass)
-      for (int t = 0; t < tries; ++t) {
-        double x = rs.uniform(-half, half), z = rs.uniform(-half, half);
-        if (!acceptable(in, sp, x, z) || !fits(c->mask, x, z, pass == 0)) continue;
-        PlantState p = c->state;
-        p.x = x, p.z = z;
-        buckets[static_cast<size_t>(coord(z)) * n + coord(x)].push_back(
-            static_cast<uint32_t>(placed.size()));
-        placed.push_back(p);
-        placed_masks.push_back(c->mask);
-        (pass == 0 ? rep.placed_strict : rep.placed_relaxed)++;
-        done = true;
-        break;
+  struct Search {
+    RandomStream rs{0};
+    int pass = 0, t = 0;
+    bool found = false;
+    double x = 0, z = 0;
+  };
+  auto search = [&](const Candidate& c, Search& s) {
+    const SpeciesModel& sp = in.species[static_cast<size_t>(c.state.species)];
+    s.found = false;
+    for (; s.pass < 2; ++s.pass, s.t = 0)
+      for (; s.t < tries; ++s.t) {
+        double x = s.rs.uniform(-half, half), z = s.rs.uniform(-half, half);
+        // Both tests are pure; the cheaper, more often failing one first.
+        if (!fits(c.mask, x, z, s.pass == 0) || !acceptable(in, sp, x, z)) continue;
+        s.x = x, s.z = z, s.found = true;
+        return;
       }
-    if (!done) rep.dropped++;
+  };
+  // Speculative batches, identical to placing one plant after the other: the candidates of
+  // a batch search in parallel against the plants placed before the batch (read-only), then
+  // are committed in order. A try rejected by that subset is rejected by the full set too
+  // (fits() is a conjunction over the placed plants), so the first try that fits the full
+  // set is never earlier than the speculative one: the speculative try is re-tested against
+  // the buckets as they are at the candidate's turn (which now hold the batch's earlier
+  // plants) and, when it no longer fits, the search goes on from the next try, serially.
+  // A candidate that fitted nowhere against the subset fits nowhere. The batch size only
+  // trades conflicts (re-searches) against parallel overhead.
+  const size_t batch = in.placement_batch > 0 ? static_cast<size_t>(in.placement_batch) : 64;
+  std::vector<Search> searches;
+  for (size_t b0 = 0; b0 < order.size(); b0 += batch) {
+    const size_t b1 = std::min(order.size(), b0 + batch);
+    searches.assign(b1 - b0, Search{});
+    tbb::parallel_for(tbb::blocked_range<size_t>(b0, b1, 1), [&](const auto& r) {
+      for (size_t k = r.begin(); k != r.end(); ++k) {
+        Search& s = searches[k - b0];
+        s.rs = RandomStream(root, {kPlaceStream, order[k]->state.id});
+        search(*order[k], s);
+      }
+    });
+    for (size_t k = b0; k < b1; ++k) {
+      const Candidate& c = *order[k];
+      Search& s = searches[k - b0];
+      PlacementReport& rep = report[static_cast<size_t>(c.state.species)];
+      if (s.found && k > b0 && !fits(c.mask, s.x, s.z, s.pass == 0)) {
+        ++s.t;
+        search(c, s);
+      }
+      if (!s.found) {
+        rep.dropped++;
+        continue;
+      }
+      PlantState p = c.state;
+      p.x = s.x, p.z = s.z;
+      buckets[static_cast<size_t>(coord(s.z)) * n + coord(s.x)].push_back({s.x, s.z, c.mask});
+      placed.push_back(p);
+      (s.pass == 0 ? rep.placed_strict : rep.placed_relaxed)++;
+    }
   }
   std::sort(placed.begin(), placed.end(),
             [](const PlantState& a, const PlantState& b) { return a.id < b.id; });

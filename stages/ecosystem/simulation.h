@@ -30,6 +30,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include "pipeline/recipe/ecosystem_params.h"
@@ -41,6 +42,12 @@ namespace sylva::ecosystem {
 struct Ground {
   std::function<double(double x, double z)> height;         // m
   std::function<double(double x, double z)> slope_degrees;  // 0 = horizontal
+  // Bounds of height() over the square, when known (a heightfield's sample range: its
+  // interpolants are convex combinations of samples). A species whose elevation window
+  // holds [min_height, max_height] with a margin accepts every position without a lookup,
+  // which on a large heightmap is a cache miss per try (half the run time at 1 km²).
+  double min_height = -std::numeric_limits<double>::infinity();
+  double max_height = std::numeric_limits<double>::infinity();
   bool flat() const { return !height; }
 };
 
@@ -50,6 +57,10 @@ struct SimulationInput {
   double width = 100;  // w: side of the square, centred at the origin (m)
   uint64_t seed = 1;
   Ground ground;
+  // Candidates per speculative batch of the initial placement (0 = the default, 64). The
+  // result does not depend on it (tests compare 1, i.e. one plant after the other, with
+  // the default); it only trades re-searches against parallel overhead.
+  int placement_batch = 0;
 };
 
 struct PlantState {

@@ -304,6 +304,57 @@ TEST(ecosystem_simulation, identical_for_one_and_two_threads) {
   EXPECT_NE(plants_csv(in, o.final), csv[0]);
 }
 
+// The speculative batches of the initial placement (simulation.cpp) must place exactly as
+// one plant after the other: a saturated forest (plants placed by the relaxed test, some
+// dropped) where a batch of the whole population conflicts everywhere and has to re-search.
+TEST(ecosystem_simulation, placement_batches_place_as_one_plant_after_the_other) {
+  SimulationInput in = forest(70, 0, three_species(4.0), 11);
+  in.params.placement_tries = 40;
+  auto place = [&](int batch) {
+    in.placement_batch = batch;
+    return simulate(in);
+  };
+  SimulationResult serial = place(1);
+  int64_t relaxed = 0, dropped = 0;
+  for (const PlacementReport& r : serial.placement) relaxed += r.placed_relaxed, dropped += r.dropped;
+  ASSERT_GT(relaxed, 0);
+  ASSERT_GT(dropped, 0);
+  for (int batch : {2, 7, 0, 1 << 20}) {
+    SimulationResult r = place(batch);
+    ASSERT_EQ(r.initial.size(), serial.initial.size()) << "batch " << batch;
+    for (size_t i = 0; i < r.initial.size(); ++i) {
+      EXPECT_EQ(r.initial[i].id, serial.initial[i].id);
+      EXPECT_EQ(r.initial[i].x, serial.initial[i].x);
+      EXPECT_EQ(r.initial[i].z, serial.initial[i].z);
+    }
+    for (size_t s = 0; s < r.placement.size(); ++s) {
+      EXPECT_EQ(r.placement[s].placed_strict, serial.placement[s].placed_strict);
+      EXPECT_EQ(r.placement[s].placed_relaxed, serial.placement[s].placed_relaxed);
+      EXPECT_EQ(r.placement[s].dropped, serial.placement[s].dropped);
+    }
+  }
+}
+
+// A known height range lets acceptable() skip the lookup only when the elevation window
+// holds the whole range: the forest is the same with and without the range.
+TEST(ecosystem_simulation, ground_height_range_changes_nothing) {
+  for (double max_elevation : {0.0, 1e6}) {
+    SimulationInput in = forest(60, 60, {broadleaf(), conifer()}, 5);
+    in.ground.height = [](double x, double) { return x; };
+    in.species[0].ecology.max_elevation = max_elevation;
+    std::string csv[2];
+    for (int known = 0; known < 2; ++known) {
+      if (known) in.ground.min_height = -30, in.ground.max_height = 30;
+      Outputs o = summarise(in, simulate(in));
+      csv[known] = plants_csv(in, o.final);
+      if (max_elevation == 0.0)
+        for (const PlantRecord& p : o.final)
+          if (p.state.species == 0) EXPECT_LE(p.state.x, 0.0);
+    }
+    EXPECT_EQ(csv[0], csv[1]) << "max_elevation " << max_elevation;
+  }
+}
+
 TEST(ecosystem_simulation, population_limit_names_the_parameter) {
   SimulationInput in = forest(100, 100, three_species());
   in.params.max_plants = 150;  // the initial population is 3 × ⌊100²·0.02·1/3⌋ = 198
