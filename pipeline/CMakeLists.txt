@@ -50,6 +50,7 @@ add_library(sylva_recipe STATIC
   recipe/species.cpp
   recipe/validate.cpp
   recipe/estimates.cpp
+  recipe/dataset_checks.cpp
 )
 add_library(sylva::recipe ALIAS sylva_recipe)
 target_link_libraries(sylva_recipe PUBLIC sylva::core PRIVATE sylva::warnings)

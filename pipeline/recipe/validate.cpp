@@ -225,6 +225,7 @@ void check_recipe(const LoadedRecipe& lr, DiagnosticSink& sink) {
   check_terrain(lr, sink);
   check_export(lr, sink);
   check_materials(lr, sink);
+  check_dataset(lr, sink);
 }
 
 void check_recipe_limits(const LoadedRecipe& lr) {

@@ -7,8 +7,6 @@ add_library(sylva_dataset_writers STATIC
   outputs.cpp
   run.cpp
   shot_io.cpp
-  # The recipe section's checks; belongs in sylva_recipe once validate.cpp calls check_dataset().
-  ${PROJECT_SOURCE_DIR}/pipeline/recipe/dataset_checks.cpp
 )
 add_library(sylva::dataset_writers ALIAS sylva_dataset_writers)
 target_include_directories(sylva_dataset_writers PUBLIC ${PROJECT_SOURCE_DIR})
