@@ -26,6 +26,8 @@ command -v clang++ >/dev/null 2>&1 || need+=(clang)
 # COLMAP 3.8 (CPU SIFT, headless with QT_QPA_PLATFORM=offscreen) reads and re-triangulates the
 # COLMAP models of the dataset writers (tests/writers).
 command -v colmap >/dev/null 2>&1 || need+=(colmap)
+# sqlite3 maps the written COLMAP image ids to the ones colmap's feature_extractor gave (by name).
+command -v sqlite3 >/dev/null 2>&1 || need+=(sqlite3)
 dpkg-query -W -f='${Status}' libclang-rt-14-dev 2>/dev/null | grep -q "install ok installed" || need+=(libclang-rt-14-dev)
 if [ ${#need[@]} -gt 0 ]; then
   echo "test: installing ${need[*]}"
