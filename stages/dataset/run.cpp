@@ -519,6 +519,25 @@ json transforms_document(const std::vector<ShotCamera>& cams, const Plan& plan) 
   return j;
 }
 
+// The files of formats this run does not write (dropped from dataset.formats, or flow of a
+// shot whose cameras became random): removed once the requested ones are in place, so the
+// shot folder never holds a model of an older shot beside the current one.
+void remove_unrequested_outputs(const fs::path& shot, const Plan& plan) {
+  std::vector<std::string> gone;
+  if (!plan.colmap) gone.push_back(dataset::kColmapDir);
+  if (!plan.nerf) gone.insert(gone.end(), {dataset::kTransformsName, dataset::kDepthDir});
+  if (!plan.masks) gone.push_back(dataset::kMasksDir);
+  if (!plan.coco) gone.push_back(dataset::kCocoName);
+  if (!plan.flow) gone.push_back(dataset::kFlowDir);
+  for (const std::string& name : gone) {
+    std::error_code ec;
+    if (!fs::exists(shot / name, ec)) continue;
+    fs::remove_all(shot / name, ec);
+    if (ec) throw IoError("cannot remove " + (shot / name).string() + ": " + ec.message());
+    log::info("removed ", (shot / name).string(), " (not in dataset.formats for this shot)");
+  }
+}
+
 }  // namespace
 
 // ---- run ----------------------------------------------------------------------------------------
@@ -807,6 +826,7 @@ RunStats run(const RunOptions& opt) {
   }
   for (int k = 0; k < n; ++k)
     if (flows[k]) stats.written.push_back(dataset::flow_name(cams[k].frame)), ++stats.flow_frames;
+  remove_unrequested_outputs(shot, plan);
   stats.frames = n;
   stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   log::info("dataset: ", n, " frame(s) of ", shot.string(), " in ",

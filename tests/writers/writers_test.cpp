@@ -833,3 +833,24 @@ TEST(writers_bad_input, more_trees_than_16_bit_masks_can_name_is_a_limit_error) 
 }
 
 }  // namespace
+
+// A format dropped from dataset.formats leaves the shot folder: no model of an older shot
+// beside the current files.
+TEST(writers_options, formats_left_out_of_a_rerun_are_removed) {
+  const Shot shot = make_shot("dropped", forest(), path(3), "file", "  points_per_frame: 100\n");
+  ASSERT_EQ(shot.rc, 0) << shot.log;
+  for (const char* f : {"colmap", "transforms.json", "depth", "masks", "coco.json", "flow"})
+    ASSERT_TRUE(fs::exists(shot.dir / f)) << f;
+  const std::string coco = read_text(shot.dir / "coco.json");
+  const fs::path log = shot.root / "rerun.txt";
+  ASSERT_EQ(run_dataset("--recipe " + (shot.dir.parent_path() / "recipe.yaml").string() + " --plants " +
+                            (shot.dir.parent_path() / "plants.csv").string() + " -o " + shot.dir.string() +
+                            " --set 'dataset.formats=[coco]'",
+                        log),
+            0)
+      << read_text(log);
+  for (const char* f : {"colmap", "transforms.json", "depth", "masks", "flow"})
+    EXPECT_FALSE(fs::exists(shot.dir / f)) << f << "\n" << read_text(log);
+  EXPECT_EQ(read_text(shot.dir / "coco.json"), coco);
+  EXPECT_TRUE(fs::exists(shot.dir / "frame.0001.exr"));  // the frames stay
+}
