@@ -9,8 +9,12 @@
 
 namespace sylva {
 
-// Default population limit: 4 M plants ≈ 400 MB of simulation state, far above a square
-// kilometre of the default species (≈ 10 k initial plants, a few 10 k at most).
+// Default population limit, the bound of the stage's memory: measured ≈ 310 B of peak RSS
+// per plant of the peak population (state, masks, grid, colliding pairs; ecosystem_region_bench
+// at 16 km²), so 4 M plants ≈ 1.2 GiB. The default species make 10 k initial plants per km²
+// and peak at ≈ 45 k per km² in the collision phase after a seeding event (seeds included):
+// a region above ≈ 90 km² needs a higher limit (--set ecosystem.max_plants=N, ≈ 310 B each);
+// the stage stops with exit code 4 naming the key, before writing anything.
 inline constexpr int64_t kDefaultMaxPlants = 4'000'000;
 
 struct EcosystemParams {
