@@ -11,11 +11,12 @@ namespace sylva {
 
 // Default population limit, the bound of the stage's memory: measured ≈ 310 B of peak RSS
 // per plant of the peak population (state, masks, grid, colliding pairs; ecosystem_region_bench
-// at 16 km²), so 4 M plants ≈ 1.2 GiB. The default species make 10 k initial plants per km²
-// and peak at ≈ 45 k per km² in the collision phase after a seeding event (seeds included):
-// a region above ≈ 90 km² needs a higher limit (--set ecosystem.max_plants=N, ≈ 310 B each);
-// the stage stops with exit code 4 naming the key, before writing anything.
-inline constexpr int64_t kDefaultMaxPlants = 4'000'000;
+// at 16 km²), so 16 M plants ≈ 5 GiB, within the 8 GiB a region's stage may use on a 24 GiB
+// machine. The default species make 10 k initial plants per km² and peak at ≈ 45 k per km² in
+// the collision phase after a seeding event (seeds included): a 100 km² region peaks at
+// ≈ 4.5 M; above ≈ 350 km² it needs a higher limit (--set ecosystem.max_plants=N, ≈ 310 B
+// each); the stage stops with exit code 4 naming the key, before writing anything.
+inline constexpr int64_t kDefaultMaxPlants = 16'000'000;
 
 struct EcosystemParams {
   int steps = 400;                        // N: simulation steps

@@ -310,10 +310,10 @@ TEST(recipe_validation, limits_are_refused_at_load_naming_the_estimate_and_the_k
                 "16939999 ground-cover instances on a terrain of 1000 m (n_I = d0·density·w²/n_T: grass "
                 "15333333, fallen_leaf 1300000, fern1 153333, fern2 153333); lower terrain.width or the "
                 "densities, or raise it with --set terrain.ground_cover.max_instances=N");
-  write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 300\n");
+  write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 1000\n");
   EXPECT_EQ(limit_error(d / "r.yaml"),
-            P + ":4:10: the initial population would be 6000000 plants (w²·d0·density/n_species on a "
-                "terrain of 1000 m: oak 6000000), more than ecosystem.max_plants = 4000000; lower "
+            P + ":4:10: the initial population would be 20000000 plants (w²·d0·density/n_species on a "
+                "terrain of 1000 m: oak 20000000), more than ecosystem.max_plants = 16000000; lower "
                 "terrain.width, ecosystem.base_density or the species densities, or raise it with "
                 "--set ecosystem.max_plants=N");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
