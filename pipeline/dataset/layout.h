@@ -135,6 +135,8 @@ std::string material_map_name(std::string_view material, std::string_view kind,
 inline constexpr const char* kExportDir = "export";
 inline constexpr const char* kForestName = "forest.glb";
 inline constexpr const char* kTilesetName = "tileset.json";
+// The mesh library of a 3D Tiles export (every model LOD, shared by the tiles).
+inline constexpr const char* kMeshLibraryName = "meshes.bin";
 std::string forest_path();                                            // "export/forest.glb"
 // Inside the export folder: a tile's glTF, "tiles/<level>/<x>/<y>.glb" (tileset URIs).
 std::string export_tile_name(int level, int x, int y);

@@ -52,6 +52,9 @@ struct InstanceParams {
 };
 
 struct ExportParams {
+  // glb: one file (forest.glb, + a one-level tileset with `tiles`); 3dtiles: a stand-alone
+  // OGC 3D Tiles 1.1 tileset along the whole quadtree (stages/export/tileset.h)
+  std::string format = "glb";
   std::string compression = "draco";  // geometry codec of pooled meshes and terrain tiles
   bool instancing = true;             // EXT_mesh_gpu_instancing; false = one node per instance
   bool lods = true;                   // MSFT_lod chains; false = only LOD 0 is written
@@ -59,12 +62,18 @@ struct ExportParams {
   // the end of the list halve the last value.
   std::vector<double> lod_screen_coverage = {0.25, 0.08, 0.02};
   bool metadata = true;  // EXT_instance_features + EXT_structural_metadata per plant
-  int tiles = 0;         // --tiles: quadtree level of per-tile files (0 = one file only)
-  int64_t max_instances = 16'000'000;  // limit: feature ids are exact float32 up to 2^24
+  // glb: quadtree level of the extra per-tile files (0 = one file only); 3dtiles: level of
+  // the tileset's leaves (0 = the scene's page level)
+  int tiles = 0;
+  // glb only (a 3dtiles export has no global limit): feature ids are float32, exact up to 2^24
+  int64_t max_instances = 16'000'000;
   DracoParams draco;
   InstanceParams instances;
 
   template <class V> void visit(V& v) {
+    v.field("format", format,
+            "glb: one forest.glb | 3dtiles: stand-alone 3D Tiles 1.1 tileset (-o DIR)",
+            params::one_of({"glb", "3dtiles"}));
     v.field("compression", compression, "geometry codec: none | draco | meshopt",
             params::one_of({"none", "draco", "meshopt"}));
     v.field("instancing", instancing,
@@ -74,9 +83,13 @@ struct ExportParams {
             "MSFT_screencoverage per LOD, highest detail first (fraction of screen height)");
     v.field("metadata", metadata,
             "per-plant metadata (EXT_instance_features + EXT_structural_metadata)");
-    v.field("tiles", tiles, "also write one file per quadtree node at this level (0 = off)",
-            params::between(0, 8));
-    v.field("max_instances", max_instances, "limit on instances in one file",
+    v.field("tiles", tiles,
+            "glb: also write one file per quadtree node at this level (0 = off); 3dtiles: "
+            "level of the leaves (0 = the scene's page level)",
+            params::between(0, 12));
+    v.field("max_instances", max_instances,
+            "limit on instances in one glb file (float32 feature ids are exact up to 2^24); "
+            "format 3dtiles has no global limit",
             params::between(1, 16'777'216));
     v.section("draco", draco, "Draco quantisation and speed");
     v.section("instances", instances, "instance stream compression");
@@ -84,6 +97,13 @@ struct ExportParams {
 
   // Constraints across fields; throws InputError.
   void validate() const {
+    if (format == "3dtiles" && !instancing)
+      throw InputError(SourceLoc{}, "'export.instancing': false is not supported with "
+                                    "export.format 3dtiles (tiles place trees with "
+                                    "EXT_mesh_gpu_instancing); use format glb for expanded nodes");
+    if (format == "glb" && tiles > 8)
+      throw InputError(SourceLoc{}, "'export.tiles': at most 8 with format glb, found " +
+                                        std::to_string(tiles));
     for (double c : lod_screen_coverage)
       if (!(c > 0 && c <= 1))
         throw InputError(SourceLoc{}, "'export.lod_screen_coverage': every value must be in "

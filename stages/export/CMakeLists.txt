@@ -7,6 +7,7 @@ add_library(sylva_export STATIC
   export_scene.cpp
   scene_adapter.cpp
   stage.cpp
+  tileset.cpp
   view_server.cpp
 )
 add_library(sylva::export ALIAS sylva_export)

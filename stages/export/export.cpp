@@ -146,22 +146,62 @@ Selection select_all(const ExportScene& scene) {
   return s;
 }
 
+// ---- the mesh library of a tileset -----------------------------------------------------
+
+// Every model LOD and texture, encoded once into one buffer (meshes.bin) that the glTF of
+// every tile references as an external buffer: the bytes a builder would put in its BIN
+// chunk for a model mesh, recorded once with their places, then referenced by offset.
+struct MeshLibrary {
+  std::string bytes;
+  // per (model, lod): (offset, length) of every blob of its mesh, in the builder's order
+  std::map<std::pair<uint32_t, size_t>, std::vector<std::pair<size_t, size_t>>> blobs;
+  std::map<std::filesystem::path, std::pair<size_t, size_t>> textures;
+};
+enum class LibraryMode { kNone, kRecord, kUse };
+
 // ---- the glTF document and its binary chunk --------------------------------------------
 
 class GlbBuilder {
  public:
-  GlbBuilder(const ExportScene& scene, const ExportParams& params, const EncodedPool& pool)
-      : scene_(scene), params_(params), pool_(pool), codec_(codec_of(params)) {}
+  // `scene`: models and materials; `content`: the groups and terrain this file holds, with
+  // `terrain` their encoded meshes. kNone: self-contained .glb; kRecord: writes every model
+  // mesh into `library`; kUse: model meshes and textures are views of `library` (buffer 1,
+  // uri `library_uri`).
+  GlbBuilder(const ExportScene& scene, const ExportScene& content, const ExportParams& params,
+             const EncodedPool& pool, const std::vector<EncodedMesh>& terrain,
+             MeshLibrary* library = nullptr, LibraryMode mode = LibraryMode::kNone,
+             std::string library_uri = "")
+      : scene_(scene), content_(content), params_(params), pool_(pool), terrain_(terrain),
+        codec_(codec_of(params)), library_(library), mode_(mode),
+        library_uri_(std::move(library_uri)) {}
 
   std::string build(const Selection& sel, ExportStats& stats);
+  // kRecord: every texture and model LOD into the library.
+  void record_library();
+  json asset_extras;  // merged into asset.extras
 
  private:
-  // Appends raw bytes to the BIN chunk as one bufferView.
-  int add_view(const void* data, size_t size, int target, size_t align = 4) {
+  // Where a blob goes: the BIN chunk (buffer 0), or, for a model mesh, the library (its
+  // BIN chunk while recording; buffer 1, at the recorded place, when used).
+  std::pair<int, size_t> place(const void* data, size_t size, size_t align) {
+    if (in_library_ && mode_ == LibraryMode::kUse) {
+      SYLVA_CHECK(cursor_ < blobs_->size());
+      const auto [offset, length] = (*blobs_)[cursor_++];
+      SYLVA_CHECK_EQ(length, size);
+      return {1, offset};
+    }
     while (bin_.size() % align) bin_.push_back('\0');
-    json v = {{"buffer", 0}, {"byteOffset", bin_.size()}, {"byteLength", size}};
-    if (target) v["target"] = target;
+    const size_t offset = bin_.size();
     bin_.append(static_cast<const char*>(data), size);
+    if (in_library_ && mode_ == LibraryMode::kRecord) blobs_->emplace_back(offset, size);
+    return {0, offset};
+  }
+  int fallback_buffer() const { return mode_ == LibraryMode::kUse ? 2 : 1; }
+  // Appends raw bytes to the BIN chunk (or the library) as one bufferView.
+  int add_view(const void* data, size_t size, int target, size_t align = 4) {
+    const auto [buffer, offset] = place(data, size, align);
+    json v = {{"buffer", buffer}, {"byteOffset", offset}, {"byteLength", size}};
+    if (target) v["target"] = target;
     views_.push_back(std::move(v));
     return static_cast<int>(views_.size() - 1);
   }
@@ -169,14 +209,13 @@ class GlbBuilder {
   // fallback buffer (1), which has no data because the extension is required.
   int add_meshopt_view(const std::string& compressed, size_t count, size_t stride,
                        const char* mode, int target, const char* filter = nullptr) {
-    while (bin_.size() % 4) bin_.push_back('\0');
-    const size_t offset = bin_.size();
-    bin_ += compressed;
+    const auto [buffer, offset] = place(compressed.data(), compressed.size(), 4);
     while (fallback_size_ % 4) ++fallback_size_;
-    json v = {{"buffer", 1}, {"byteOffset", fallback_size_}, {"byteLength", count * stride}};
+    json v = {{"buffer", fallback_buffer()}, {"byteOffset", fallback_size_},
+              {"byteLength", count * stride}};
     if (target) v["target"] = target;
     v["extensions"]["EXT_meshopt_compression"] = {
-        {"buffer", 0}, {"byteOffset", offset}, {"byteLength", compressed.size()},
+        {"buffer", buffer}, {"byteOffset", offset}, {"byteLength", compressed.size()},
         {"byteStride", stride}, {"count", count}, {"mode", mode}};
     if (filter) v["extensions"]["EXT_meshopt_compression"]["filter"] = filter;
     fallback_size_ += count * stride;
@@ -212,9 +251,17 @@ class GlbBuilder {
   json metadata_extension();
 
   const ExportScene& scene_;
+  const ExportScene& content_;
   const ExportParams& params_;
   const EncodedPool& pool_;
+  const std::vector<EncodedMesh>& terrain_;
   Codec codec_;
+  MeshLibrary* library_;
+  LibraryMode mode_;
+  std::string library_uri_;
+  bool in_library_ = false;  // building a model mesh (its blobs belong to the library)
+  std::vector<std::pair<size_t, size_t>>* blobs_ = nullptr;
+  size_t cursor_ = 0;
 
   std::string bin_;
   size_t fallback_size_ = 0;
@@ -237,7 +284,19 @@ int GlbBuilder::texture(const std::filesystem::path& file) {
   auto it = texture_index_.find(file);
   if (it != texture_index_.end()) return it->second;
   const std::string& bytes = pool_.textures.at(file);
-  const int view = add_view(bytes.data(), bytes.size(), 0);
+  int view;
+  if (mode_ == LibraryMode::kUse) {
+    const auto [offset, length] = library_->textures.at(file);
+    views_.push_back({{"buffer", 1}, {"byteOffset", offset}, {"byteLength", length}});
+    view = static_cast<int>(views_.size() - 1);
+  } else {
+    const bool was = in_library_;
+    in_library_ = false;  // a texture is a blob of its own, not of the mesh using it
+    view = add_view(bytes.data(), bytes.size(), 0);
+    in_library_ = was;
+    if (mode_ == LibraryMode::kRecord)
+      library_->textures[file] = {views_.back()["byteOffset"].get<size_t>(), bytes.size()};
+  }
   images_.push_back({{"bufferView", view}, {"mimeType", image_mime(bytes, file)},
                      {"name", file.stem().string()}});
   textures_.push_back({{"sampler", 0}, {"source", images_.size() - 1}});
@@ -351,7 +410,14 @@ int GlbBuilder::model_mesh(uint32_t model, size_t lod) {
   if (auto it = model_mesh_index_.find(key); it != model_mesh_index_.end()) return it->second;
   const PooledModel& pm = scene_.models[model];
   const std::string name = pm.lods.size() > 1 ? pm.name + "#lod" + std::to_string(lod) : pm.name;
+  if (mode_ != LibraryMode::kNone) {
+    blobs_ = &library_->blobs[key];
+    if (mode_ == LibraryMode::kRecord) blobs_->clear();
+    cursor_ = 0;
+    in_library_ = true;
+  }
   const int index = mesh(pool_.models[model][lod], name);
+  in_library_ = false;
   model_mesh_index_.emplace(key, index);
   return index;
 }
@@ -413,7 +479,7 @@ json GlbBuilder::metadata_extension() {
 }
 
 int GlbBuilder::instanced_group_node(uint32_t g, const std::vector<uint32_t>& members) {
-  const InstanceGroup& group = scene_.groups[g];
+  const InstanceGroup& group = content_.groups[g];
   const size_t n = members.size();
   std::vector<float> t(3 * n), r(4 * n), s(3 * n), ids;
   for (size_t k = 0; k < n; ++k) {
@@ -461,10 +527,13 @@ int GlbBuilder::instanced_group_node(uint32_t g, const std::vector<uint32_t>& me
     attributes["_FEATURE_ID_0"] = vec_accessor(view, kFloat, "SCALAR", false);
   }
   const PooledModel& model = scene_.models[group.model];
-  const size_t lods = params_.lods ? model.lods.size() : 1;
+  // a group of a tile shows one LOD (the tileset's refinement picks it); else the chain
+  const size_t lods = group.lod >= 0 ? 1 : params_.lods ? model.lods.size() : 1;
+  const size_t first_lod = group.lod >= 0 ? static_cast<size_t>(group.lod) : 0;
   auto make_node = [&](size_t lod) {
+    lod += first_lod;
     json node = {{"mesh", model_mesh(group.model, lod)}};
-    node["name"] = lod == 0 ? group.name : group.name + "#lod" + std::to_string(lod);
+    node["name"] = lod == first_lod ? group.name : group.name + "#lod" + std::to_string(lod);
     node["extensions"]["EXT_mesh_gpu_instancing"] = {{"attributes", attributes}};
     if (plants)
       node["extensions"]["EXT_instance_features"] = {
@@ -495,7 +564,7 @@ json plant_extras(const PlantInfo& p) {
 }
 
 int GlbBuilder::expanded_group_node(uint32_t g, const std::vector<uint32_t>& members) {
-  const InstanceGroup& group = scene_.groups[g];
+  const InstanceGroup& group = content_.groups[g];
   const PooledModel& model = scene_.models[group.model];
   const size_t lods = params_.lods ? model.lods.size() : 1;
   json children = json::array();
@@ -533,18 +602,18 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
   json roots = json::array();
   // ---- terrain
   json terrain_children = json::array();
-  for (size_t t = 0; t < scene_.terrain.size(); ++t) {
-    if (!sel.terrain[t] || pool_.terrain[t].empty()) continue;
-    nodes_.push_back({{"name", scene_.terrain[t].name},
-                      {"mesh", mesh(pool_.terrain[t], scene_.terrain[t].name)}});
+  for (size_t t = 0; t < content_.terrain.size(); ++t) {
+    if (!sel.terrain[t] || terrain_[t].empty()) continue;
+    nodes_.push_back({{"name", content_.terrain[t].name},
+                      {"mesh", mesh(terrain_[t], content_.terrain[t].name)}});
     terrain_children.push_back(nodes_.size() - 1);
   }
   // ---- trees, then ground cover
   json branch[2] = {json::array(), json::array()};
   for (int pass = 0; pass < 2; ++pass) {
     const ModelKind kind = pass == 0 ? ModelKind::kTree : ModelKind::kGroundCover;
-    for (uint32_t g = 0; g < scene_.groups.size(); ++g) {
-      const InstanceGroup& group = scene_.groups[g];
+    for (uint32_t g = 0; g < content_.groups.size(); ++g) {
+      const InstanceGroup& group = content_.groups[g];
       if (scene_.models[group.model].kind != kind || sel.members[g].empty()) continue;
       const int node = params_.instancing ? instanced_group_node(g, sel.members[g])
                                           : expanded_group_node(g, sel.members[g]);
@@ -554,7 +623,11 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
       if (params_.instancing) ++stats.instanced_nodes;
     }
   }
-  if (stats.instances > static_cast<size_t>(params_.max_instances))
+  if (mode_ == LibraryMode::kUse && stats.plants > (size_t(1) << 24))
+    throw LimitError("one tile holds " + std::to_string(stats.plants) +
+                     " trees, more than float32 feature ids count exactly (16777216); "
+                     "use deeper leaves with --set export.tiles=N");
+  if (mode_ == LibraryMode::kNone && stats.instances > static_cast<size_t>(params_.max_instances))
     throw LimitError("the export holds " + std::to_string(stats.instances) +
                      " instances, more than export.max_instances = " +
                      std::to_string(params_.max_instances) +
@@ -578,6 +651,7 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
                             {"plants", stats.plants},
                             {"ground_cover_instances", stats.ground_cover},
                             {"units", "metres, y up"}};
+  for (const auto& [k, v] : asset_extras.items()) doc["asset"]["extras"][k] = v;
   if (params_.metadata && !col_id_.empty()) {
     doc["extensions"]["EXT_structural_metadata"] = metadata_extension();
     used_.insert("EXT_structural_metadata");
@@ -598,9 +672,16 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
   while (bin_.size() % 4) bin_.push_back('\0');
   if (!views_.empty()) doc["bufferViews"] = std::move(views_);
   json buffers = json::array();
-  if (!bin_.empty()) buffers.push_back({{"byteLength", bin_.size()}});
+  if (mode_ == LibraryMode::kUse) {
+    // GLB: buffer 0 is the BIN chunk; then the shared library, then meshopt's fallback
+    if (bin_.empty()) bin_.assign(4, '\0');
+    buffers.push_back({{"byteLength", bin_.size()}});
+    buffers.push_back({{"uri", library_uri_}, {"byteLength", library_->bytes.size()}});
+  } else if (!bin_.empty()) {
+    buffers.push_back({{"byteLength", bin_.size()}});
+  }
   if (fallback_size_ > 0) {
-    if (bin_.empty()) buffers.push_back({{"byteLength", 0}});
+    if (buffers.empty()) buffers.push_back({{"byteLength", 0}});
     buffers.push_back({{"byteLength", fallback_size_},
                        {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
   }
@@ -636,8 +717,18 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
 
 std::string assemble(const ExportScene& scene, const ExportParams& params,
                      const EncodedPool& pool, const Selection& sel, ExportStats& stats) {
-  GlbBuilder builder(scene, params, pool);
+  GlbBuilder builder(scene, scene, params, pool, pool.terrain);
   return builder.build(sel, stats);
+}
+
+void GlbBuilder::record_library() {
+  SYLVA_CHECK(mode_ == LibraryMode::kRecord);
+  for (const auto& [file, bytes] : pool_.textures) texture(file);
+  for (uint32_t m = 0; m < pool_.models.size(); ++m)
+    for (size_t l = 0; l < pool_.models[m].size(); ++l) model_mesh(m, l);
+  while (bin_.size() % 4) bin_.push_back('\0');
+  library_->bytes = std::move(bin_);
+  bin_.clear();
 }
 
 void check_params(const ExportParams& params) {
@@ -754,6 +845,48 @@ TiledExport export_tiles(const ExportScene& scene, const ExportParams& params) {
                                 {"quadtree_level", level}};
   out.tileset_json = tileset.dump(1) + "\n";
   return out;
+}
+
+struct TileEncoder::Impl {
+  const ExportScene& models;
+  ExportParams params;
+  EncodedPool pool;
+  MeshLibrary library;
+};
+
+TileEncoder::TileEncoder(const ExportScene& models, const ExportParams& params)
+    : impl_(new Impl{models, params, {}, {}}) {
+  check_params(params);
+  impl_->pool = encode_pool(models, params);
+  const ExportScene none;
+  GlbBuilder recorder(models, none, impl_->params, impl_->pool, impl_->pool.terrain,
+                      &impl_->library, LibraryMode::kRecord);
+  recorder.record_library();
+}
+
+TileEncoder::~TileEncoder() = default;
+
+const std::string& TileEncoder::library() const { return impl_->library.bytes; }
+double TileEncoder::encode_seconds() const { return impl_->pool.seconds; }
+
+std::string TileEncoder::encode(const ExportScene& content, const std::string& library_uri,
+                                const std::map<std::string, std::string>& extras,
+                                ExportStats* stats) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Codec codec = codec_of(impl_->params);
+  // terrain meshes in parallel into fixed slots (bytes independent of the thread count)
+  std::vector<EncodedMesh> terrain(content.terrain.size());
+  tbb::parallel_for(size_t(0), terrain.size(), [&](size_t t) {
+    terrain[t] = encode_mesh(content.terrain[t].mesh, codec, impl_->params.draco);
+  });
+  GlbBuilder builder(impl_->models, content, impl_->params, impl_->pool, terrain,
+                     &impl_->library, LibraryMode::kUse, library_uri);
+  for (const auto& [k, v] : extras) builder.asset_extras[k] = v;
+  ExportStats local;
+  std::string bytes = builder.build(select_all(content), local);
+  local.total_seconds = seconds_since(t0);
+  if (stats) *stats = local;
+  return bytes;
 }
 
 ExportStats write_export(const ExportScene& scene, const ExportParams& params,

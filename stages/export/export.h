@@ -17,6 +17,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -54,6 +56,32 @@ struct TiledExport {
 // Splits the scene over a 2^L × 2^L grid of the scene bounds (x, z) at L = params.tiles;
 // pooled meshes are encoded once and written into every tile that uses them.
 TiledExport export_tiles(const ExportScene& scene, const ExportParams& params);
+
+// ---- content of a 3D Tiles tileset (stages/export/tileset.h) ---------------------------
+// Every model LOD and texture of a scene encoded once into one buffer, the mesh library
+// (meshes.bin), that the glTF of every tile references as an external buffer (buffer 1,
+// by uri); a tile's own BIN chunk holds only its instance streams, metadata and terrain.
+class TileEncoder {
+ public:
+  // `models`: the pooled models and materials (groups and terrain are ignored).
+  TileEncoder(const ExportScene& models, const ExportParams& params);
+  ~TileEncoder();
+  TileEncoder(const TileEncoder&) = delete;
+  TileEncoder& operator=(const TileEncoder&) = delete;
+  const std::string& library() const;  // the bytes of meshes.bin
+  double encode_seconds() const;
+  // The .glb of one tile: `content`'s groups (model indices into the constructor's scene,
+  // usually with InstanceGroup::lod set) and terrain. `library_uri`: meshes.bin relative to
+  // the tile's file; `extras`: added to asset.extras (string values). No instance limit
+  // but float32 feature ids per tile (LimitError past 2^24 trees in one tile).
+  std::string encode(const ExportScene& content, const std::string& library_uri,
+                     const std::map<std::string, std::string>& extras,
+                     ExportStats* stats = nullptr) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // Writes `out` (forest.glb) and, with params.tiles > 0, tileset.json + tiles/ beside it.
 // Every file is written atomically; nothing is written when the scene is invalid.

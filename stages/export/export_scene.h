@@ -55,6 +55,9 @@ struct InstanceGroup {
   uint32_t model = 0;
   std::vector<InstanceTransform> instances;
   std::vector<PlantInfo> plants;
+  // -1: the model's LOD chain (MSFT_lod); else only this LOD (a 3D Tiles tile, whose
+  // refinement chooses the LOD)
+  int lod = -1;
 };
 
 // A terrain tile: its mesh is in world coordinates.

@@ -18,7 +18,7 @@ int main(int argc, char** argv) {
   app.fallthrough();  // --threads, -q, --set ... also after the subcommand
   sylva::cli::add_common(app, common);
   RunOptions run;
-  std::string recipe, scene, compression, materials;
+  std::string recipe, scene, compression, materials, format;
   int tiles = -1;
   auto add_export_options = [&](CLI::App& a, bool need_scene) {
     a.add_option("--recipe", recipe, "recipe or recipe.lock.yaml (section `export`)");
@@ -27,14 +27,16 @@ int main(int argc, char** argv) {
     if (need_scene) s->required();
     a.add_option("--compression", compression, "none | draco | meshopt (overrides export.compression)");
     a.add_flag("--no-instancing", run.no_instancing, "one node per instance (Blender-class importers)");
-    a.add_option("--tiles", tiles, "also write tiles/ + tileset.json at this quadtree level (0 = off)");
+    a.add_option("--format", format, "glb (one file, -o forest.glb) | 3dtiles (a stand-alone 3D Tiles 1.1 tileset, -o DIR)");
+    a.add_option("--tiles", tiles, "glb: also write tiles/ + tileset.json at this quadtree level (0 = off); "
+                                   "3dtiles: level of the leaves (0 = the scene's page level)");
   };
   add_export_options(app, false);
 
   ViewOptions view;
   std::string dataset, viewer_dir;
-  CLI::App* view_cmd = app.add_subcommand("view", "serve DATASET/export/forest.glb for a browser walk-through");
-  view_cmd->add_option("DATASET", dataset, "dataset folder (holds export/forest.glb)")->required();
+  CLI::App* view_cmd = app.add_subcommand("view", "serve DATASET/export/forest.glb or a tileset for a browser walk-through");
+  view_cmd->add_option("DATASET", dataset, "dataset folder (holds export/forest.glb or export/tileset.json), or a tileset folder")->required();
   view_cmd->add_option("--port", view.port, "TCP port on 127.0.0.1 (0 = any free port)")
       ->check(CLI::Range(0, 65535));
   view_cmd->add_option("--viewer-dir", viewer_dir, "folder with index.html, viewer.js, node_modules/three");
@@ -46,6 +48,7 @@ int main(int argc, char** argv) {
     run.out = common.out;
     run.sets = common.sets;
     if (!compression.empty()) run.compression = compression;
+    if (!format.empty()) run.format = format;
     if (tiles >= 0) run.tiles = tiles;
     if (*view_cmd) {
       view.dataset = dataset;

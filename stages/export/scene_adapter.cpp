@@ -35,9 +35,8 @@ bool is_quadtree_scene(const fs::path& file) {
          std::memcmp(head, scene::kSceneTextTag, std::strlen(scene::kSceneTextTag)) == 0;
 }
 
-ExportScene from_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir,
-                                const fs::path& materials_json) {
-  scene::validate(s, "scene");
+ExportScene models_of_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir,
+                                     const fs::path& materials_json) {
   ExportScene out;
   materials::MaterialSet set;
   if (!materials_json.empty()) {
@@ -61,6 +60,13 @@ ExportScene from_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir
     }
     out.models.push_back(std::move(m));
   }
+  return out;
+}
+
+ExportScene from_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir,
+                                const fs::path& materials_json) {
+  scene::validate(s, "scene");
+  ExportScene out = models_of_quadtree_scene(s, scene_dir, materials_json);
   // ---- terrain: leaf tiles
   const int64_t first_leaf = scene::Scene::node_count(s.depth - 1);
   for (int64_t k = std::max<int64_t>(first_leaf, 0); k < static_cast<int64_t>(s.nodes.size()); ++k) {

@@ -24,6 +24,11 @@ namespace sylva::exporter {
 ExportScene from_quadtree_scene(const scene::Scene& s, const std::filesystem::path& scene_dir,
                                 const std::filesystem::path& materials_json);
 
+// Only the pooled models (every LOD read) and the materials of `s`: what a tiled export
+// keeps in memory while it reads the instances page by page.
+ExportScene models_of_quadtree_scene(const scene::Scene& s, const std::filesystem::path& scene_dir,
+                                     const std::filesystem::path& materials_json);
+
 // True when `file` is a scene of sylva-quadtree (binary or text twin).
 bool is_quadtree_scene(const std::filesystem::path& file);
 

@@ -6,7 +6,9 @@
 #include "pipeline/dataset/layout.h"
 #include "pipeline/dataset/resolve.h"
 #include "pipeline/recipe/recipe.h"
+#include "pipeline/scene/paged.h"
 #include "stages/export/scene_adapter.h"
+#include "stages/export/tileset.h"
 
 namespace sylva::exporter {
 
@@ -34,10 +36,15 @@ ExportParams resolve_params(const RunOptions& o) {
                        "expected none|draco|meshopt, found '" + *o.compression + "'");
     params.compression = *o.compression;
   }
+  if (o.format) {
+    if (*o.format != "glb" && *o.format != "3dtiles")
+      throw InputError(SourceLoc{"--format"}, "expected glb|3dtiles, found '" + *o.format + "'");
+    params.format = *o.format;
+  }
   if (o.no_instancing) params.instancing = false;
   if (o.tiles) {
-    if (*o.tiles < 0 || *o.tiles > 8)
-      throw InputError(SourceLoc{"--tiles"}, "expected a quadtree level in 0..8, found " +
+    if (*o.tiles < 0 || *o.tiles > 12)
+      throw InputError(SourceLoc{"--tiles"}, "expected a quadtree level in 0..12, found " +
                                                  std::to_string(*o.tiles));
     params.tiles = *o.tiles;
   }
@@ -58,7 +65,10 @@ std::string recipe_hash(const RunOptions& o) {
   return dataset::recipe_hash(load_recipe(o.recipe, o.sets));
 }
 
-ExportScene load_scene(const RunOptions& o) {
+namespace {
+// The material set: options.materials, else materials/materials.json beside the scene's
+// folder when there is one; "" = neutral materials.
+std::filesystem::path materials_of(const RunOptions& o) {
   if (!std::filesystem::is_regular_file(o.scene))
     throw IoError("cannot read scene '" + o.scene.string() + "'");
   if (!is_quadtree_scene(o.scene))
@@ -75,6 +85,20 @@ ExportScene load_scene(const RunOptions& o) {
   else if (materials.empty())
     log::warn("no ", dataset::kMaterialSetName, " given (--materials) or found at ",
               beside.lexically_normal().string(), "; using neutral materials");
+  return materials;
+}
+}  // namespace
+
+ExportScene load_models(const RunOptions& o) {
+  const std::filesystem::path materials = materials_of(o);
+  ExportScene scene = models_of_quadtree_scene(scene::read_scene_index(o.scene).scene,
+                                               o.scene.parent_path(), materials);
+  scene.recipe_hash = recipe_hash(o);
+  return scene;
+}
+
+ExportScene load_scene(const RunOptions& o) {
+  const std::filesystem::path materials = materials_of(o);
   ExportScene scene = from_quadtree_scene(scene::read_scene_file(o.scene), o.scene.parent_path(), materials);
   const std::string h = recipe_hash(o);
   if (!h.empty()) scene.recipe_hash = h;
@@ -84,7 +108,29 @@ ExportScene load_scene(const RunOptions& o) {
 ExportStats run(const RunOptions& o) {
   const ExportParams params = resolve_params(o);
   if (o.scene.empty()) throw InputError(SourceLoc{"--scene"}, "a scene is required");
-  if (o.out.empty()) throw InputError(SourceLoc{"-o"}, "an output file is required");
+  if (o.out.empty())
+    throw InputError(SourceLoc{"-o"}, params.format == "3dtiles"
+                                          ? "an output folder is required (-o DIR)"
+                                          : "an output file is required");
+  if (params.format == "3dtiles") {
+    if (std::filesystem::is_regular_file(o.out))
+      throw InputError(SourceLoc{"-o"}, "'" + o.out.string() +
+                                            "' is a file; format 3dtiles writes a folder "
+                                            "(tileset.json, meshes.bin, tiles/)");
+    const ExportScene models = load_models(o);
+    const TilesetStats t = write_tileset(o.scene, models, params, o.out);
+    log::info("wrote ", (o.out / dataset::kTilesetName).string(), ": ", t.tiles, " tiles (",
+              t.tiles_reused, " kept from an earlier run), leaves at level ", t.leaf_level, ", ",
+              t.instances, " instances (", t.plants, " trees), ", t.bytes, " bytes (mesh library ",
+              t.library_bytes, "), ", t.seconds, " s");
+    ExportStats stats;
+    stats.bytes = t.bytes;
+    stats.instances = t.instances;
+    stats.plants = t.plants;
+    stats.ground_cover = t.instances - t.plants;
+    stats.total_seconds = t.seconds;
+    return stats;
+  }
   const ExportScene scene = load_scene(o);
   const ExportStats stats = write_export(scene, params, o.out);
   report(stats, o.out);

@@ -1,6 +1,7 @@
 // `sylva-export view`: a tiny loopback HTTP/1.1 server (GET only, one thread per
-// connection, Connection: close) for the walk-through page, three.js from the installed
-// npm package and the dataset's forest.glb. Nothing is fetched from outside at run time.
+// connection, Connection: close) for the walk-through page, three.js (and 3d-tiles-renderer)
+// from the installed npm packages and the dataset's forest.glb, or its 3D Tiles export
+// (tileset.json, meshes.bin, tiles/ under /tileset/). Nothing is fetched from outside.
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -36,15 +37,38 @@ std::string content_type(const fs::path& p) {
   return "application/octet-stream";
 }
 
+// What DATASET holds: forest.glb (served as today), else a tileset: DATASET/tileset.json (a
+// `--format 3dtiles -o DIR` folder) or DATASET/export/tileset.json.
+struct Served {
+  bool tiles = false;
+  fs::path tileset_dir;
+};
+Served served(const ViewOptions& o) {
+  Served s;
+  if (fs::is_regular_file(o.dataset / dataset::forest_path())) return s;
+  for (const fs::path& d : {o.dataset, o.dataset / dataset::kExportDir})
+    if (fs::is_regular_file(d / dataset::kTilesetName)) {
+      s.tiles = true;
+      s.tileset_dir = d;
+      return s;
+    }
+  return s;
+}
+
 // Request path → file, or empty when the path is not served. Only plain relative names
 // below the served roots are accepted (no "..", no backslashes, no NUL).
-fs::path resolve(const std::string& target, const ViewOptions& o) {
+fs::path resolve(const std::string& target, const ViewOptions& o, const Served& what) {
   std::string path = target.substr(0, target.find_first_of("?#"));
   if (path.find("..") != std::string::npos || path.find('\\') != std::string::npos ||
       path.find('\0') != std::string::npos)
     return {};
-  if (path == "/" || path == "/index.html") return o.viewer_dir / "index.html";
+  if (path == "/" || path == "/index.html")
+    return o.viewer_dir / (what.tiles ? "tiles.html" : "index.html");
   if (path == "/viewer.js") return o.viewer_dir / "viewer.js";
+  if (path == "/tiles.js") return o.viewer_dir / "tiles.js";
+  if (what.tiles && path.rfind("/tileset/", 0) == 0) return what.tileset_dir / path.substr(9);
+  if (path.rfind("/3d-tiles-renderer/", 0) == 0)
+    return o.viewer_dir / "node_modules" / "3d-tiles-renderer" / path.substr(19);
   if (path == "/forest.glb") return o.dataset / dataset::forest_path();
   if (path.rfind("/three/", 0) == 0) return o.viewer_dir / "node_modules" / "three" / path.substr(7);
   return {};
@@ -68,7 +92,7 @@ void respond(int fd, int status, const char* reason, const std::string& type, co
   send_all(fd, body);
 }
 
-void handle(int fd, const ViewOptions& o) {
+void handle(int fd, const ViewOptions& o, const Served& what) {
   timeval tv{10, 0};
   setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   std::string req;
@@ -90,7 +114,7 @@ void handle(int fd, const ViewOptions& o) {
   } else if (method != "GET" && method != "HEAD") {
     respond(fd, 405, "Method Not Allowed", "text/plain", "GET only\n");
   } else {
-    const fs::path file = resolve(target, o);
+    const fs::path file = resolve(target, o, what);
     std::ifstream in(file, std::ios::binary);
     if (file.empty() || !fs::is_regular_file(file) || !in) {
       respond(fd, 404, "Not Found", "text/plain", "not found: " + target + "\n");
@@ -107,8 +131,15 @@ void handle(int fd, const ViewOptions& o) {
 
 void serve_viewer(const ViewOptions& o) {
   const fs::path glb = o.dataset / dataset::forest_path();
-  if (!fs::is_regular_file(glb))
-    throw InputError(SourceLoc{glb.string()}, "no exported forest here; run sylva-export first");
+  const Served what = served(o);
+  if (!what.tiles && !fs::is_regular_file(glb))
+    throw InputError(SourceLoc{glb.string()},
+                     "no exported forest here (neither export/forest.glb nor tileset.json); run "
+                     "sylva-export first");
+  if (what.tiles &&
+      !fs::is_regular_file(o.viewer_dir / "node_modules/3d-tiles-renderer/build/index.three.js"))
+    throw IoError("3d-tiles-renderer is not installed in " + o.viewer_dir.string() +
+                  "/node_modules; run: npm install --prefix " + o.viewer_dir.string());
   if (!fs::is_regular_file(o.viewer_dir / "index.html"))
     throw IoError("viewer page not found in " + o.viewer_dir.string() +
                   " (set --viewer-dir or SYLVA_VIEWER_DIR)");
@@ -140,7 +171,7 @@ void serve_viewer(const ViewOptions& o) {
       ::close(server);
       throw IoError(std::string("accept: ") + std::strerror(errno));
     }
-    std::thread(handle, fd, o).detach();
+    std::thread(handle, fd, o, what).detach();
     if (o.max_requests > 0 && ++served >= o.max_requests) break;
   }
   ::close(server);

@@ -1,0 +1,133 @@
+// Fly over a 3D Tiles export (tileset.json + meshes.bin + tiles/) with 3d-tiles-renderer:
+// the renderer loads and refines tiles by screen-space error as the camera moves.
+// Mouse: drag to orbit, wheel to zoom (OrbitControls). ?test=1&view=far|near renders from a
+// fixed viewpoint once every needed tile is loaded and publishes window.__sylva for tests.
+import * as THREE from 'three';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { TilesRenderer } from '3d-tiles-renderer';
+
+const params = new URLSearchParams(location.search);
+const testMode = params.has('test');
+const view = params.get('view') || 'far';
+
+// Every tile references the shared mesh library (meshes.bin): fetch it once.
+THREE.Cache.enabled = true;
+
+const renderer = new THREE.WebGLRenderer({ antialias: !testMode, preserveDrawingBuffer: testMode });
+renderer.setPixelRatio(testMode ? 1 : window.devicePixelRatio);
+renderer.setSize(window.innerWidth, window.innerHeight);
+renderer.outputColorSpace = THREE.SRGBColorSpace;
+document.body.appendChild(renderer.domElement);
+
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0x9fc3e6);
+const camera = new THREE.PerspectiveCamera(60, window.innerWidth / window.innerHeight, 0.1, 20000);
+scene.add(new THREE.HemisphereLight(0xdfefff, 0x4a5a30, 1.4));
+const sun = new THREE.DirectionalLight(0xfff2dd, 2.2);
+sun.position.set(40, 80, 30);
+scene.add(sun);
+const hud = document.getElementById('hud');
+
+const tiles = new TilesRenderer('/tileset/tileset.json');
+const loader = new GLTFLoader(tiles.manager);
+loader.setDRACOLoader(new DRACOLoader().setDecoderPath('/three/examples/jsm/libs/draco/gltf/'));
+loader.setMeshoptDecoder(MeshoptDecoder);
+tiles.manager.addHandler(/\.(gltf|glb)$/g, loader);
+// the tileset is z-up (3D Tiles); three.js is y-up
+tiles.group.rotation.x = -Math.PI / 2;
+scene.add(tiles.group);
+// Tiles of a forest are large (each decodes the LOD meshes it places); the default cache
+// (0.4 GB) would refuse the leaves near the camera.
+tiles.lruCache.maxBytesSize = 3e9;
+tiles.lruCache.minBytesSize = 2e9;
+tiles.setCamera(camera);
+tiles.setResolutionFromRenderer(camera, renderer);
+
+const controls = new OrbitControls(camera, renderer.domElement);
+addEventListener('resize', () => {
+  camera.aspect = innerWidth / innerHeight;
+  camera.updateProjectionMatrix();
+  renderer.setSize(innerWidth, innerHeight);
+  tiles.setResolutionFromRenderer(camera, renderer);
+});
+
+// The root box in three.js coordinates (y-up): centre and half sizes.
+function rootFrame(json) {
+  const b = json.root.boundingVolume.box;
+  return { centre: new THREE.Vector3(b[0], b[2], -b[1]), half: new THREE.Vector3(b[3], b[11], b[7]) };
+}
+
+function place(frame) {
+  const { centre, half } = frame;
+  const w = Math.max(half.x, half.z);
+  if (view === 'near') {
+    // at the south-west quarter, a few metres up, looking north-east across the forest
+    camera.position.set(centre.x - 0.5 * half.x, centre.y - half.y + 6, centre.z + 0.5 * half.z);
+    camera.lookAt(centre.x + 0.2 * half.x, centre.y - half.y + 3, centre.z - 0.2 * half.z);
+  } else {
+    // above the south edge, about 1.4 widths from the root box (the root is not refined)
+    camera.position.set(centre.x, centre.y + half.y + 2 * w, centre.z + half.z + 2 * w);
+    camera.lookAt(centre);
+  }
+  controls.target.copy(camera.position).add(camera.getWorldDirection(new THREE.Vector3()).multiplyScalar(10));
+}
+
+function counts() {
+  let meshes = 0, triangles = 0, instances = 0;
+  for (const tile of tiles.visibleTiles) {
+    const obj = tile.engineData && tile.engineData.scene;
+    if (!obj) continue;
+    obj.traverse((o) => {
+      if (!o.isMesh || !o.geometry) return;
+      const n = o.geometry.index ? o.geometry.index.count / 3 : o.geometry.attributes.position.count / 3;
+      const k = o.isInstancedMesh ? o.count : 1;
+      meshes++; triangles += n * k; instances += o.isInstancedMesh ? k : 0;
+    });
+  }
+  return { visibleTiles: tiles.visibleTiles.size, meshes, triangles, instances };
+}
+
+function paintedFraction() {
+  const gl = renderer.getContext();
+  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+  const px = new Uint8Array(w * h * 4);
+  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  const bg = new THREE.Color(0x9fc3e6).convertLinearToSRGB();
+  const br = Math.round(bg.r * 255), bgG = Math.round(bg.g * 255), bb = Math.round(bg.b * 255);
+  let painted = 0; const colors = new Set();
+  for (let i = 0; i < px.length; i += 4) {
+    if (Math.abs(px[i] - br) + Math.abs(px[i + 1] - bgG) + Math.abs(px[i + 2] - bb) > 12) painted++;
+    if (i % 64 === 0) colors.add((px[i] >> 3) << 10 | (px[i + 1] >> 3) << 5 | (px[i + 2] >> 3));
+  }
+  return { painted: painted / (w * h), colors: colors.size };
+}
+
+let frame = null, settled = 0, frames = 0, failedTiles = 0;
+tiles.addEventListener('load-error', () => { failedTiles++; });
+tiles.addEventListener('load-root-tileset', (e) => {
+  if (frame || !e.tileset || !e.tileset.root) return;
+  frame = rootFrame(e.tileset);
+  place(frame);
+});
+renderer.setAnimationLoop(() => {
+  if (!testMode) controls.update();
+  camera.updateMatrixWorld();
+  tiles.update();
+  // tests render once, when every tile is in (software GL draws millions of triangles slowly)
+  if (!testMode) renderer.render(scene, camera);
+  const s = tiles.stats;
+  const busy = s.queued + s.downloading + s.parsing;
+  hud.textContent = `tiles: ${tiles.visibleTiles.size} visible, ${busy} loading`;
+  if (!testMode || !frame || window.__sylva) return;
+  frames++;
+  settled = busy === 0 && tiles.visibleTiles.size > 0 ? settled + 1 : 0;
+  if (settled >= 60 || frames > 3000) {
+    renderer.render(scene, camera);
+    window.__sylva = { ready: true, view, settled: settled >= 60, failedTiles, frames,
+                       ...counts(), loadedTiles: s.loaded, ...paintedFraction() };
+    renderer.setAnimationLoop(null);
+  }
+});
