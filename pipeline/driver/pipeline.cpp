@@ -368,7 +368,11 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     Node n;
     n.id = "export";
     n.stage = "export";
-    n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "-o", dataset::forest_path()};
+    // export.format 3dtiles: a stand-alone tileset in export/ (tileset.json, written last,
+    // the shared meshes.bin and tiles/), no forest.glb.
+    const bool tileset = r.exporter.format == "3dtiles";
+    n.argv = {exe.string(), "--recipe", lock, "--scene", scene, "-o",
+              tileset ? std::string(dataset::kExportDir) : dataset::forest_path()};
     n.tool = tool_version(exe);
     n.params = text_of(r.exporter, "export");
     n.inputs = {scene};  // + the placed meshes, fed by the ecosystem's expansion
@@ -376,7 +380,12 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     use_materials(n);
     // without the node, never the implicit ../materials/ a former run may have left
     if (!materials) n.argv.insert(n.argv.end(), {"--materials", "none"});
-    n.outputs = {dataset::forest_path()};
+    if (tileset)
+      n.outputs = {std::string(dataset::kExportDir) + "/" + dataset::kTilesetName,
+                   std::string(dataset::kExportDir) + "/" + dataset::kMeshLibraryName,
+                   std::string(dataset::kExportDir) + "/" + dataset::kTilesDir};
+    else
+      n.outputs = {dataset::forest_path()};
     nodes.push_back(std::move(n));
   }
   if (eco && has("quadtree") && has("render")) {

@@ -431,6 +431,33 @@ TEST(e2e_pipeline, only_and_from_select_stages) {
   EXPECT_EQ(ran(ds), (std::set<std::string>{"terrain"}));
 }
 
+// export.format 3dtiles: the export node writes the stand-alone tileset (tileset.json last,
+// meshes.bin, tiles/) into export/, records those outputs, and a rerun skips it; removing a
+// tile makes it stale.
+TEST(e2e_pipeline, a_3d_tiles_export_is_a_node_with_its_tileset_outputs) {
+  REQUIRE_STAGES();
+  fs::path ds = root() / "tiles3d";
+  fs::copy(reference(), ds, fs::copy_options::recursive);
+  fs::remove(ds / "export/forest.glb");
+  Result r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--only", "export", "--set",
+                        "export.format=3dtiles", "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(ran(ds), (std::set<std::string>{"export"}));
+  EXPECT_TRUE(fs::is_regular_file(ds / "export/tileset.json"));
+  EXPECT_TRUE(fs::is_regular_file(ds / "export/meshes.bin"));
+  EXPECT_FALSE(fs::exists(ds / "export/forest.glb"));
+  size_t tiles = 0;
+  for (auto& e : fs::recursive_directory_iterator(ds / "export/tiles"))
+    if (e.is_regular_file() && e.path().extension() == ".glb") ++tiles;
+  EXPECT_GT(tiles, 0u);
+  auto rec = driver::read_manifest(ds, "export")["nodes"]["export"]["outputs"];
+  EXPECT_TRUE(rec.contains("export/tileset.json")) << rec.dump();
+  EXPECT_TRUE(rec.contains("export/meshes.bin")) << rec.dump();
+  r = run_sylva({"run", kCi.string(), "-o", ds.string(), "--only", "export", "--set", "export.format=3dtiles", "-q"});
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(ran(ds).empty());
+}
+
 // The farm's two commands, run from inside the dataset on its own recipe.lock.yaml.
 TEST(e2e_pipeline, lock_file_runs_skip_render_and_render_frames_in_the_dataset) {
   REQUIRE_STAGES();
