@@ -215,6 +215,15 @@ void validate_recipe(const LoadedRecipe& lr, const std::vector<std::string>& sta
   if (runs("render")) check_render(c);
   if (runs("terrain")) check_terrain(c);
   if (runs("materials")) check_materials(c);
+  if (runs("dataset")) {
+    DiagnosticSink writers;
+    check_dataset(lr, writers);  // colmap / nerf read the previews
+    try {
+      writers.throw_if_any();
+    } catch (const InputError& e) {
+      c.merge(e);
+    }
+  }
   c.finish();
   if (runs("export")) check_export_limit(lr);
 }

@@ -22,7 +22,9 @@ namespace sylva::dataset {
 //  - terrain: every external ground-cover model with density > 0 names a readable file;
 //  - materials: every user texture file (materials.files[i].<map>, and the species files'
 //    textures a materials.files entry does not replace) is readable;
-//  - export: check_export_limit() (recipe/validate.h).
+//  - export: check_export_limit() (recipe/validate.h);
+//  - dataset (the writers): check_dataset() (recipe/dataset_params.h: colmap and nerf need
+//    render.preview).
 // A missing, unreadable or directory path is an InputError at the key's recipe location,
 // all of them together; a FIFO, device or socket an IoError (exit code 3) naming them; the
 // export limit a LimitError.

@@ -65,7 +65,9 @@ void check_dataset_formats(const std::vector<std::string>& formats, const Source
                            DiagnosticSink& sink);
 // Cross-field checks of the section against the recipe (each problem at the key to change):
 // the format names (check_dataset_formats at dataset.formats), and colmap / nerf need
-// render.preview true (their images are the previews).
+// render.preview true (their images are the previews). load_recipe() checks only the names;
+// this runs where the writers will (sylva-dataset itself, and dataset::validate_recipe for
+// `sylva run` / `sylva validate` when the writers are in the graph).
 void check_dataset(const LoadedRecipe& lr, DiagnosticSink& sink);
 
 }  // namespace sylva

@@ -225,7 +225,9 @@ void check_recipe(const LoadedRecipe& lr, DiagnosticSink& sink) {
   check_terrain(lr, sink);
   check_export(lr, sink);
   check_materials(lr, sink);
-  check_dataset(lr, sink);
+  // Only the names here: whether the writers' inputs exist (render.preview) matters only
+  // when they run (dataset::validate_recipe), not to a renderer run on its own.
+  check_dataset_formats(r.dataset.formats, lr.locate("dataset.formats"), sink);
 }
 
 void check_recipe_limits(const LoadedRecipe& lr) {

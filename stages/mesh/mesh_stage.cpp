@@ -105,7 +105,6 @@ TreeModel make_tree(const Species& species, const ModuleString& modules, uint64_
     m.extras["lod"] = l;
     m.extras["units"] = "metres";
     m.extras["species_scale"] = species.params.growth.scale;
-    optimize_vertex_order(m);
   }
   return t;
 }
@@ -126,8 +125,12 @@ void run_mesh(const MeshCommand& c) {
               species.params.geometry.min_radius, " m) were clamped");
   // Encode everything before the first write, so that a failure leaves no partial node.
   std::array<std::string, kLodCount> bytes;
-  for (int l = 0; l < kLodCount; ++l)
+  // Written in the order its codecs compress best (the model in memory keeps the turtle's
+  // ring-major order, which the mesh tests read).
+  for (int l = 0; l < kLodCount; ++l) {
+    optimize_vertex_order(t.lods[static_cast<size_t>(l)]);
     bytes[static_cast<size_t>(l)] = encode_mesh_glb(t.lods[static_cast<size_t>(l)]);
+  }
   nlohmann::json j;
   j["species"] = species.name;
   j["growth_stage"] = c.growth_stage;

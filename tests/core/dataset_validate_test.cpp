@@ -99,6 +99,24 @@ TEST(dataset_validate, a_path_camera_file_is_checked_like_a_keyframe_file) {
   EXPECT_EQ(input_errors(load_recipe(d / "walk_free.yaml"), {"render"}), "");
 }
 
+// colmap and nerf read the previews: refused without them where the writers run, never for
+// a renderer run on its own.
+TEST(dataset_validate, writers_without_previews_are_refused_only_where_they_run) {
+  fs::path d = scratch("previewless");
+  const std::string P = (d / "r.yaml").string();
+  write_file_atomic(d / "r.yaml", "sylva_recipe: 1\nname: d\nrender:\n  preview: false\n");
+  LoadedRecipe lr;
+  ASSERT_NO_THROW(lr = load_recipe(d / "r.yaml"));  // what sylva-render loads
+  EXPECT_EQ(input_errors(lr, {"render"}), "");
+  EXPECT_EQ(input_errors(lr, {"render", "dataset"}),
+            P + ":4:12: 'render.preview': dataset.formats lists colmap and nerf, whose images are the "
+                "tone-mapped previews: set render.preview: true, or remove colmap and nerf from "
+                "dataset.formats");
+  write_file_atomic(d / "masks.yaml", "sylva_recipe: 1\nname: d\nrender:\n  preview: false\n"
+                                      "dataset:\n  formats: [masks, coco, flow]\n");
+  EXPECT_EQ(input_errors(load_recipe(d / "masks.yaml"), {"render", "dataset"}), "");
+}
+
 TEST(dataset_validate, a_fifo_input_is_an_io_error_without_blocking) {
   fs::path d = scratch("fifo");
   ASSERT_EQ(mkfifo((d / "sky.exr").c_str(), 0600), 0);
