@@ -1,10 +1,16 @@
 #include "stages/ecosystem/simulation.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <memory>
+#include <new>
 #include <numbers>
 #include <string>
+#include <type_traits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -229,6 +235,246 @@ int64_t resolve_collisions(const SimulationInput& in, std::vector<PlantState>& p
 }
 
 // ---- initial placement -------------------------------------------------------------
+// An array of value-initialised elements on transparent huge pages where the system has
+// them: the placement's grids are read at a random position per try, and with 4 KiB pages
+// such a read (and its prefetch) also misses the TLB once a grid passes the TLB's reach
+// (measured at 16 km², 2 MiB grids: ≈4 % of the placement; the grids grow with the area).
+template <class T>
+class HugePageArray {
+ public:
+  explicit HugePageArray(size_t n) : n_(n) {
+    constexpr size_t kHuge = size_t{2} << 20;
+    size_t bytes = std::max<size_t>(kHuge, (n * sizeof(T) + kHuge - 1) / kHuge * kHuge);
+    data_ = static_cast<T*>(std::aligned_alloc(kHuge, bytes));
+    if (!data_) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+    madvise(data_, bytes, MADV_HUGEPAGE);  // advice only: failure leaves 4 KiB pages
+#endif
+    std::uninitialized_value_construct_n(data_, n);
+  }
+  ~HugePageArray() { std::free(data_); }
+  HugePageArray(const HugePageArray&) = delete;
+  HugePageArray& operator=(const HugePageArray&) = delete;
+  T& operator[](size_t i) { return data_[i]; }
+  const T& operator[](size_t i) const { return data_[i]; }
+  size_t size() const { return n_; }
+
+ private:
+  static_assert(std::is_trivially_destructible_v<T>);
+  size_t n_;
+  T* data_ = nullptr;
+};
+
+// Squared collision distances between placement mask ids: limits(p, strict)[q] is the
+// largest squared distance of the rules of collides_strict (strict) or collides that apply
+// to masks p and q, so that collides…(p, q, d²) == (d² < limits(p, strict)[q]) exactly: each
+// rule is "d² < r²" with r² computed as there, a disjunction of them is d² below their
+// maximum, and the stem-zone rule always applies. One comparison per placed plant instead
+// of a mask, and a bucket entry holds a 4-byte id instead of a 40-byte mask. Tabulated up
+// to kMaxTabulated masks (16 MiB for the default 5 species × 200 ages); beyond, each
+// value is computed when needed (the same value, only slower).
+class PlacementTable {
+ public:
+  static constexpr size_t kMaxTabulated = 2048;  // 64 MiB of table
+
+  // The distances for one candidate mask p and one pass.
+  class Limits {
+   public:
+    double operator[](uint32_t q) const {
+      return row_ ? row_[q] : limit((*masks_)[p_], (*masks_)[q], sigma_, strict_);
+    }
+
+   private:
+    friend class PlacementTable;
+    const double* row_ = nullptr;
+    const std::vector<Mask>* masks_ = nullptr;
+    uint32_t p_ = 0;
+    double sigma_ = 0;
+    bool strict_ = false;
+  };
+
+  PlacementTable(const std::vector<Mask>& masks, double sigma)
+      : masks_(masks), m_(masks.size()), sigma_(sigma) {
+    if (m_ > kMaxTabulated) return;
+    table_.resize(2 * m_ * m_);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, m_, 16), [&](const auto& r) {
+      for (size_t p = r.begin(); p != r.end(); ++p)
+        for (size_t q = 0; q < m_; ++q) {
+          table_[(2 * p) * m_ + q] = limit(masks[p], masks[q], sigma, true);
+          table_[(2 * p + 1) * m_ + q] = limit(masks[p], masks[q], sigma, false);
+        }
+    });
+  }
+  Limits limits(uint32_t p, bool strict) const {
+    Limits l;
+    if (!table_.empty()) l.row_ = table_.data() + (2 * static_cast<size_t>(p) + (strict ? 0 : 1)) * m_;
+    l.masks_ = &masks_, l.p_ = p, l.sigma_ = sigma_, l.strict_ = strict;
+    return l;
+  }
+
+  // Mirrors collides() and collides_strict() (plant_model.h) rule by rule.
+  static double limit(const Mask& p, const Mask& q, double sigma, bool strict) {
+    double zones = p.stem_zone() + q.stem_zone();
+    double r2 = zones * zones;
+    double pq = p.canopy_radius + q.trunk_radius;
+    if (detail::ranges_overlap(p.canopy_bottom, p.canopy_top, 0.0, q.height)) r2 = std::max(r2, pq * pq);
+    double qp = q.canopy_radius + p.trunk_radius;
+    if (detail::ranges_overlap(q.canopy_bottom, q.canopy_top, 0.0, p.height)) r2 = std::max(r2, qp * qp);
+    bool canopies = detail::ranges_overlap(p.canopy_bottom, p.canopy_top, q.canopy_bottom, q.canopy_top);
+    if (sigma > 0 && canopies) {
+      double cc = sigma * (p.canopy_radius + q.canopy_radius);
+      r2 = std::max(r2, cc * cc);
+    }
+    if (strict && canopies) {
+      double cc = p.canopy_radius + q.canopy_radius;
+      r2 = std::max(r2, cc * cc);
+    }
+    return r2;
+  }
+
+ private:
+  const std::vector<Mask>& masks_;
+  size_t m_;
+  double sigma_;
+  std::vector<double> table_;
+};
+
+// A raster of rejection hints: each pixel names one placed plant, the one whose canopy
+// reaches deepest over the pixel's centre (largest r_c − distance). A try first tests that
+// plant alone: in a saturated forest it rejects 84 % of the tries (4 km², default species),
+// in one read of one pixel instead of the 3×3 buckets. A pixel is 8 bytes, so the raster
+// stays near cache size (≈2 MiB at 16 km², ≈15 MiB at 100 km², default species): the
+// plant's mask id and its position to within
+// `step_` of the pixel's centre, so the test is conservative: it rejects only when the
+// rounded distance is short of the limit by more than the rounding can make up (`slack_`),
+// which implies the exact test collides…(d²) of fits(); a try it does not reject goes to
+// fits(). fits() is a conjunction over the placed plants, so hints change the cost, never
+// the result.
+class RejectionHints {
+ public:
+  // `reach` bounds every canopy radius and every collision distance of the placement
+  // (interaction_bound(…, strict) does: canopy_spacing ≤ 1), i.e. every limit ≤ reach².
+  RejectionHints(double width, int side, double reach, const std::vector<Mask>& masks)
+      : half_(0.5 * width), n_(side), pixel_(width / side), masks_(masks),
+        pixels_(static_cast<size_t>(side) * static_cast<size_t>(side)) {
+    // Offsets up to reach + a pixel in 16 bits, rounded to the nearest step.
+    step_ = (reach + pixel_) / 32000.0;
+    // |true − rounded distance| ≤ m, with m covering the offset rounding (√2·step/2) and the
+    // floating-point error of the centres (ulps of half_); true d² ≤ d̃² + 2·m·d̃ + m², and
+    // d̃ < reach where a rejection is possible; plus 1e-12·reach² for the rounding of the
+    // exact test's own d² (a few ulps).
+    const double m = step_ + 1e-9 * std::max(1.0, half_);
+    const double r = reach * (1 + 1e-9);
+    slack_ = 2.0 * m * r + m * m + 1e-12 * r * r;
+  }
+  struct Pixel {
+    size_t index;
+    int px, pz;
+  };
+  Pixel pixel(double x, double z) const {
+    int px = coord(x), pz = coord(z);
+    return {static_cast<size_t>(pz) * static_cast<size_t>(n_) + static_cast<size_t>(px), px, pz};
+  }
+  void prefetch(const Pixel& p) const { __builtin_prefetch(&hints_at(p.index)); }
+  // Whether pixel p's plant provably rejects (x, z).
+  bool rejects(const Pixel& p, const PlacementTable::Limits& limits, double x, double z) const {
+    const Hint& h = hints_at(p.index);
+    if (h.mask == kNone) return false;
+    double dx = x - (centre(p.px) + h.dx * step_), dz = z - (centre(p.pz) + h.dz * step_);
+    return dx * dx + dz * dz + slack_ < limits[h.mask];
+  }
+  void insert(double x, double z, uint32_t mask) {
+    const double r = masks_[mask].canopy_radius;
+    const int x0 = coord(x - r), x1 = coord(x + r), z0 = coord(z - r), z1 = coord(z + r);
+    for (int pz = z0; pz <= z1; ++pz)
+      for (int px = x0; px <= x1; ++px) {
+        Hint& h = pixels_[static_cast<size_t>(pz) * n_ + px];
+        const double cx = centre(px), cz = centre(pz);
+        double depth = r - std::hypot(cx - x, cz - z);
+        if (depth <= 0) continue;
+        if (h.mask != kNone &&
+            depth <= masks_[h.mask].canopy_radius - std::hypot(h.dx * step_, h.dz * step_))
+          continue;
+        h.dx = static_cast<int16_t>(std::lround((x - cx) / step_));
+        h.dz = static_cast<int16_t>(std::lround((z - cz) / step_));
+        h.mask = mask;
+      }
+  }
+
+ private:
+  static constexpr uint32_t kNone = ~0u;
+  struct Hint {
+    int16_t dx = 0, dz = 0;  // the plant's offset from the pixel's centre, in steps
+    uint32_t mask = kNone;
+  };
+  const Hint& hints_at(size_t i) const { return pixels_[i]; }
+  double centre(int p) const { return -half_ + (p + 0.5) * pixel_; }
+  // By the reciprocal (a division per try was measurable): any pixel works, insert() and
+  // rejects() only need the same one for the same position, and the centre of the one used.
+  // Truncation clamped at 0 is floor clamped at 0, without floor's slow SSE2 sequence.
+  int coord(double v) const {
+    return std::clamp(static_cast<int>((v + half_) * inv_pixel_), 0, n_ - 1);
+  }
+  double half_;
+  int n_;
+  double pixel_, inv_pixel_ = 1 / pixel_;
+  double step_ = 1, slack_ = 0;
+  const std::vector<Mask>& masks_;
+  HugePageArray<Hint> pixels_;
+};
+
+// The placed plants by bucket, in one flat row-major array of cache-line buckets: a try
+// reads its own bucket in one line (one miss, prefetchable) rather than through a vector
+// header to a heap block. A bucket holds kInline plants inline and the rest in an
+// overflow list (rare: a bucket is as wide as the largest interaction distance).
+class PlacementGrid {
+ public:
+  explicit PlacementGrid(int n) : buckets_(static_cast<size_t>(n) * static_cast<size_t>(n)) {}
+  void prefetch(size_t b) const { __builtin_prefetch(&buckets_[b]); }
+  void insert(size_t b, double x, double z, uint32_t mask) {
+    Bucket& k = buckets_[b];
+    if (k.count < kInline) {
+      k.x[k.count] = x, k.z[k.count] = z, k.mask[k.count] = mask;
+    } else {
+      if (k.count == kInline) {
+        k.overflow = static_cast<uint32_t>(overflow_.size());
+        overflow_.emplace_back();
+      }
+      overflow_[k.overflow].push_back({x, z, mask});
+    }
+    ++k.count;
+  }
+  // Whether (x, z) is clear of every plant of bucket b: d² ≥ limits[mask] for each.
+  bool clear_of(size_t b, const PlacementTable::Limits& limits, double x, double z) const {
+    const Bucket& k = buckets_[b];
+    const uint32_t inl = std::min<uint32_t>(k.count, kInline);
+    for (uint32_t j = 0; j < inl; ++j) {
+      double dx = x - k.x[j], dz = z - k.z[j];
+      if (dx * dx + dz * dz < limits[k.mask[j]]) return false;
+    }
+    if (k.count > kInline)
+      for (const Entry& e : overflow_[k.overflow]) {
+        double dx = x - e.x, dz = z - e.z;
+        if (dx * dx + dz * dz < limits[e.mask]) return false;
+      }
+    return true;
+  }
+
+ private:
+  static constexpr uint32_t kInline = 2;
+  struct Entry {
+    double x, z;
+    uint32_t mask;
+  };
+  struct alignas(64) Bucket {
+    uint32_t count = 0, overflow = 0;
+    uint32_t mask[kInline] = {};
+    double x[kInline] = {}, z[kInline] = {};
+  };
+  HugePageArray<Bucket> buckets_;
+  std::vector<std::vector<Entry>> overflow_;
+};
+
 std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t root,
                                           std::vector<PlacementReport>& report,
                                           uint32_t& next_id) {
@@ -249,9 +495,23 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
   if (total >= static_cast<int64_t>(kMaxPlantId))
     population_limit(total, kMaxPlantId - 1, "initial");
 
+  // Masks by id: a candidate's mask depends only on (species, age), so the placement works
+  // with a mask id per plant and a table of squared collision distances between mask ids
+  // (PlacementTable) instead of carrying and comparing whole masks.
+  std::vector<uint32_t> mask_base(ns + 1, 0);
+  for (size_t s = 0; s < ns; ++s)
+    mask_base[s + 1] = mask_base[s] + static_cast<uint32_t>(in.species[s].ecology.max_age);
+  std::vector<Mask> mask_of(mask_base[ns]);
+  for (size_t s = 0; s < ns; ++s) {
+    const SpeciesModel& sp = in.species[s];
+    for (int a = 0; a < sp.ecology.max_age; ++a)
+      mask_of[mask_base[s] + static_cast<uint32_t>(a)] =
+          mask_at(sp, normalised_age(a, sp.ecology.max_age));
+  }
   struct Candidate {
     PlantState state;
-    Mask mask;
+    uint32_t mask_id;
+    double canopy_radius;
   };
   std::vector<std::vector<Candidate>> per_species(ns);
   double max_rt = 0, max_rc = 0;
@@ -265,13 +525,15 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
       c.state.id = id++;
       c.state.species = static_cast<int32_t>(s);
       c.state.age = static_cast<int32_t>(rs.uniform_int(0, sp.ecology.max_age - 1));
-      c.mask = mask_at(sp, normalised_age(c.state.age, sp.ecology.max_age));
-      max_rt = std::max(max_rt, c.mask.trunk_radius);
-      max_rc = std::max(max_rc, c.mask.canopy_radius);
+      c.mask_id = mask_base[s] + static_cast<uint32_t>(c.state.age);
+      const Mask& m = mask_of[c.mask_id];
+      c.canopy_radius = m.canopy_radius;
+      max_rt = std::max(max_rt, m.trunk_radius);
+      max_rc = std::max(max_rc, m.canopy_radius);
     }
     std::stable_sort(per_species[s].begin(), per_species[s].end(),
                      [](const Candidate& a, const Candidate& b) {
-                       return a.mask.canopy_radius > b.mask.canopy_radius;
+                       return a.canopy_radius > b.canopy_radius;
                      });
   }
   next_id = id;
@@ -290,48 +552,34 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
   double cell = std::max(bound, w / kMaxCellsPerSide);
   int n = std::max(1, static_cast<int>(std::floor(w / cell)));
   cell = w / n;
-  auto coord = [&](double v) {
-    return std::clamp(static_cast<int>(std::floor((v + half) / cell)), 0, n - 1);
-  };
-  // Buckets hold copies of the placed plants' positions and masks: a try reads them
-  // sequentially instead of chasing indices (most tries fail in a saturated forest, so this
-  // loop is the placement's whole cost).
-  struct Placed {
-    double x, z;
-    Mask mask;
-  };
-  std::vector<std::vector<Placed>> buckets(static_cast<size_t>(n) * static_cast<size_t>(n));
+  // Truncation clamped at 0 is floor clamped at 0 (the same bucket), and cheaper.
+  auto coord = [&](double v) { return std::clamp(static_cast<int>((v + half) / cell), 0, n - 1); };
+  const PlacementTable table(mask_of, in.params.canopy_spacing);
+  PlacementGrid grid(n);
+  // Pixels a third of a bucket (measured at 16 km²: 2× or 6× finer is slower, 4× the same).
+  RejectionHints hints(w, std::min(3 * n, 8192), bound, mask_of);
   std::vector<PlantState> placed;
   placed.reserve(order.size());
-  const double sigma = in.params.canopy_spacing;
-  auto clear_of = [&](const std::vector<Placed>& bucket, const Mask& m, double x, double z,
-                      bool strict) {
-    for (const Placed& q : bucket) {
-      double dx = x - q.x, dz = z - q.z;
-      double d2 = dx * dx + dz * dz;
-      if (strict ? collides_strict(m, q.mask, d2, sigma) : collides(m, q.mask, d2, sigma))
-        return false;
-    }
-    return true;
-  };
   // fits() is a conjunction over the 3×3 buckets, so its order is free: the own bucket
   // first, whose plants are the nearest and most likely to reject the try.
-  auto fits = [&](const Mask& m, double x, double z, bool strict) {
-    int cx = coord(x), cz = coord(z);
-    if (!clear_of(buckets[static_cast<size_t>(cz) * n + cx], m, x, z, strict)) return false;
+  auto fits = [&](const PlacementTable::Limits& limits, double x, double z, int cx, int cz) {
+    if (!grid.clear_of(static_cast<size_t>(cz) * n + cx, limits, x, z)) return false;
     for (int bz = std::max(0, cz - 1); bz <= std::min(n - 1, cz + 1); ++bz)
       for (int bx = std::max(0, cx - 1); bx <= std::min(n - 1, cx + 1); ++bx)
-        if ((bx != cx || bz != cz) &&
-            !clear_of(buckets[static_cast<size_t>(bz) * n + bx], m, x, z, strict))
+        if ((bx != cx || bz != cz) && !grid.clear_of(static_cast<size_t>(bz) * n + bx, limits, x, z))
           return false;
     return true;
   };
   // The search of one candidate: tries t = 0 … T−1 of pass 0 (strict), then of pass 1
   // (relaxed), drawing (x, z) from the plant's own stream; stops at the first try that
-  // fits the plants in the buckets and the terrain preferences.
+  // fits the plants in the buckets and the terrain preferences. Try t of pass p is the
+  // stream's draws 2g and 2g + 1, g = p·T + t (counter-based: any try can be drawn
+  // directly), so the search works ahead of the try under test: the tries are independent
+  // and each reads memory at a random position, so prefetching overlaps those reads while
+  // the tries are still decided in order (the first that fits wins, as before).
   const int tries = in.params.placement_tries;
   struct Search {
-    RandomStream rs{0};
+    uint64_t key = 0;
     int pass = 0, t = 0;
     bool found = false;
     double x = 0, z = 0;
@@ -339,14 +587,46 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
   auto search = [&](const Candidate& c, Search& s) {
     const SpeciesModel& sp = in.species[static_cast<size_t>(c.state.species)];
     s.found = false;
-    for (; s.pass < 2; ++s.pass, s.t = 0)
+    // Two stages ahead of the try under test: kAhead tries ahead, draw and prefetch the
+    // hint pixel; kHinted tries ahead, test the hint (its line has arrived by then) and,
+    // only for the tries it does not reject, prefetch the own bucket that fits() reads.
+    constexpr int kAhead = 8, kHinted = 4;
+    struct Try {
+      double x, z;
+      RejectionHints::Pixel hint;
+      bool rejected;  // by the hint
+      int cx, cz;     // the bucket, when not rejected
+    } ahead[kAhead];
+    auto draw = [&](int t, Try& a) {
+      RandomStream rs(s.key, 2 * (static_cast<uint64_t>(s.pass) * static_cast<uint64_t>(tries) +
+                                  static_cast<uint64_t>(t)));
+      a.x = rs.uniform(-half, half), a.z = rs.uniform(-half, half);
+      a.hint = hints.pixel(a.x, a.z);
+      hints.prefetch(a.hint);
+    };
+    auto hint = [&](const PlacementTable::Limits& limits, Try& a) {
+      a.rejected = hints.rejects(a.hint, limits, a.x, a.z);
+      if (a.rejected) return;
+      a.cx = coord(a.x), a.cz = coord(a.z);
+      grid.prefetch(static_cast<size_t>(a.cz) * n + a.cx);
+    };
+    for (; s.pass < 2; ++s.pass, s.t = 0) {
+      const PlacementTable::Limits limits = table.limits(c.mask_id, s.pass == 0);
+      for (int k = 0; k < kAhead && s.t + k < tries; ++k) {
+        draw(s.t + k, ahead[(s.t + k) % kAhead]);
+        if (k < kHinted) hint(limits, ahead[(s.t + k) % kAhead]);
+      }
       for (; s.t < tries; ++s.t) {
-        double x = s.rs.uniform(-half, half), z = s.rs.uniform(-half, half);
+        const Try a = ahead[s.t % kAhead];
+        if (s.t + kAhead < tries) draw(s.t + kAhead, ahead[s.t % kAhead]);
+        if (s.t + kHinted < tries) hint(limits, ahead[(s.t + kHinted) % kAhead]);
         // Both tests are pure; the cheaper, more often failing one first.
-        if (!fits(c.mask, x, z, s.pass == 0) || !acceptable(in, sp, x, z)) continue;
-        s.x = x, s.z = z, s.found = true;
+        if (a.rejected || !fits(limits, a.x, a.z, a.cx, a.cz) || !acceptable(in, sp, a.x, a.z))
+          continue;
+        s.x = a.x, s.z = a.z, s.found = true;
         return;
       }
+    }
   };
   // Speculative batches, identical to placing one plant after the other: the candidates of
   // a batch search in parallel against the plants placed before the batch (read-only), then
@@ -365,7 +645,7 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
     tbb::parallel_for(tbb::blocked_range<size_t>(b0, b1, 1), [&](const auto& r) {
       for (size_t k = r.begin(); k != r.end(); ++k) {
         Search& s = searches[k - b0];
-        s.rs = RandomStream(root, {kPlaceStream, order[k]->state.id});
+        s.key = RandomStream(root, {kPlaceStream, order[k]->state.id}).key();
         search(*order[k], s);
       }
     });
@@ -373,7 +653,8 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
       const Candidate& c = *order[k];
       Search& s = searches[k - b0];
       PlacementReport& rep = report[static_cast<size_t>(c.state.species)];
-      if (s.found && k > b0 && !fits(c.mask, s.x, s.z, s.pass == 0)) {
+      if (s.found && k > b0 &&
+          !fits(table.limits(c.mask_id, s.pass == 0), s.x, s.z, coord(s.x), coord(s.z))) {
         ++s.t;
         search(c, s);
       }
@@ -383,7 +664,8 @@ std::vector<PlantState> initial_placement(const SimulationInput& in, uint64_t ro
       }
       PlantState p = c.state;
       p.x = s.x, p.z = s.z;
-      buckets[static_cast<size_t>(coord(s.z)) * n + coord(s.x)].push_back({s.x, s.z, c.mask});
+      grid.insert(static_cast<size_t>(coord(s.z)) * n + coord(s.x), s.x, s.z, c.mask_id);
+      hints.insert(s.x, s.z, c.mask_id);
       placed.push_back(p);
       (s.pass == 0 ? rep.placed_strict : rep.placed_relaxed)++;
     }

@@ -12,6 +12,8 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/progress.h"
+#include "pipeline/core/rng.h"
+#include "pipeline/recipe/estimates.h"
 #include "stages/ecosystem/ecosystem.h"
 #include "tests/ecosystem/synthetic_species.h"
 
@@ -333,6 +335,120 @@ TEST(ecosystem_simulation, placement_batches_place_as_one_plant_after_the_other)
       EXPECT_EQ(r.placement[s].dropped, serial.placement[s].dropped);
     }
   }
+}
+
+// The initial placement as simulation.h specifies it, evaluated directly: every try tested
+// with collides_strict / collides against every plant placed so far (O(n²·T)), flat ground.
+// The simulation's mask-id table, bucket grid, rejection-hint raster and prefetching try
+// ring must reproduce it exactly.
+struct DirectPlacement {
+  std::vector<PlantState> placed;  // by id
+  std::vector<PlacementReport> report;
+};
+DirectPlacement place_directly(const SimulationInput& in) {
+  const uint64_t root = derive_key(in.seed, "ecosystem");
+  const size_t ns = in.species.size();
+  const double half = 0.5 * in.width;
+  std::vector<double> densities;
+  for (const SpeciesModel& sp : in.species) densities.push_back(sp.ecology.density);
+  const std::vector<int64_t> count = estimate_initial_plants(in.params, in.width, densities);
+  struct Candidate {
+    PlantState state;
+    Mask mask;
+  };
+  std::vector<std::vector<Candidate>> per_species(ns);
+  uint32_t id = 0;
+  for (size_t s = 0; s < ns; ++s) {
+    const SpeciesModel& sp = in.species[s];
+    for (int64_t k = 0; k < count[s]; ++k) {
+      RandomStream rs(root, {1, s, static_cast<uint64_t>(k)});
+      Candidate c;
+      c.state.id = id++;
+      c.state.species = static_cast<int32_t>(s);
+      c.state.age = static_cast<int32_t>(rs.uniform_int(0, sp.ecology.max_age - 1));
+      c.mask = mask_at(sp, normalised_age(c.state.age, sp.ecology.max_age));
+      per_species[s].push_back(c);
+    }
+    std::stable_sort(per_species[s].begin(), per_species[s].end(),
+                     [](const Candidate& a, const Candidate& b) {
+                       return a.mask.canopy_radius > b.mask.canopy_radius;
+                     });
+  }
+  DirectPlacement out;
+  out.report.assign(ns, {});
+  std::vector<Mask> masks;
+  for (size_t k = 0;; ++k) {
+    bool any = false;
+    for (size_t s = 0; s < ns; ++s) {
+      if (k >= per_species[s].size()) continue;
+      any = true;
+      const Candidate& c = per_species[s][k];
+      RandomStream rs(root, {2, c.state.id});
+      bool found = false;
+      for (int pass = 0; pass < 2 && !found; ++pass)
+        for (int t = 0; t < in.params.placement_tries && !found; ++t) {
+          double x = rs.uniform(-half, half), z = rs.uniform(-half, half);
+          bool clear = true;
+          for (size_t i = 0; i < out.placed.size() && clear; ++i) {
+            double dx = x - out.placed[i].x, dz = z - out.placed[i].z, d2 = dx * dx + dz * dz;
+            clear = pass == 0 ? !collides_strict(c.mask, masks[i], d2, in.params.canopy_spacing)
+                              : !collides(c.mask, masks[i], d2, in.params.canopy_spacing);
+          }
+          if (!clear) continue;
+          PlantState p = c.state;
+          p.x = x, p.z = z;
+          out.placed.push_back(p);
+          masks.push_back(c.mask);
+          (pass == 0 ? out.report[s].placed_strict : out.report[s].placed_relaxed)++;
+          found = true;
+        }
+      if (!found) out.report[s].dropped++;
+    }
+    if (!any) break;
+  }
+  std::sort(out.placed.begin(), out.placed.end(),
+            [](const PlantState& a, const PlantState& b) { return a.id < b.id; });
+  return out;
+}
+
+void expect_placed_directly(const SimulationInput& in, const std::string& what) {
+  DirectPlacement d = place_directly(in);
+  int64_t relaxed = 0, dropped = 0;
+  for (const PlacementReport& r : d.report) relaxed += r.placed_relaxed, dropped += r.dropped;
+  ASSERT_GT(relaxed, 0) << what << ": the forest must be saturated to test both passes";
+  ASSERT_GT(dropped, 0) << what;
+  for (int batch : {1, 0}) {
+    SimulationInput b = in;
+    b.placement_batch = batch;
+    SimulationResult r = simulate(b);
+    ASSERT_EQ(r.initial.size(), d.placed.size()) << what << ", batch " << batch;
+    for (size_t i = 0; i < d.placed.size(); ++i) {
+      EXPECT_EQ(r.initial[i].id, d.placed[i].id) << what;
+      EXPECT_EQ(r.initial[i].age, d.placed[i].age) << what;
+      EXPECT_EQ(r.initial[i].x, d.placed[i].x) << what;
+      EXPECT_EQ(r.initial[i].z, d.placed[i].z) << what;
+    }
+    for (size_t s = 0; s < d.report.size(); ++s) {
+      EXPECT_EQ(r.placement[s].placed_strict, d.report[s].placed_strict) << what;
+      EXPECT_EQ(r.placement[s].placed_relaxed, d.report[s].placed_relaxed) << what;
+      EXPECT_EQ(r.placement[s].dropped, d.report[s].dropped) << what;
+    }
+  }
+}
+
+TEST(ecosystem_simulation, placement_equals_the_direct_greedy_placement) {
+  SimulationInput in = forest(70, 0, three_species(4.0), 11);
+  in.params.placement_tries = 40;
+  expect_placed_directly(in, "three species");
+  // The canopy–canopy rule enters the distance table.
+  in.params.canopy_spacing = 0.7;
+  expect_placed_directly(in, "canopy_spacing 0.7");
+  // More (species, age) masks than the table holds (simulation.cpp: PlacementTable), so
+  // the distances are computed per test; and a width that is no multiple of the buckets.
+  in.params.canopy_spacing = 0;
+  in.width = 61.3;
+  for (SpeciesModel& sp : in.species) sp.ecology.max_age = 1000;
+  expect_placed_directly(in, "3000 masks");
 }
 
 // A known height range lets acceptable() skip the lookup only when the elevation window
