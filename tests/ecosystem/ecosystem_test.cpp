@@ -464,8 +464,9 @@ TEST(ecosystem_simulation, ground_height_range_changes_nothing) {
       Outputs o = summarise(in, simulate(in));
       csv[known] = plants_csv(in, o.final);
       if (max_elevation == 0.0)
-        for (const PlantRecord& p : o.final)
-          if (p.state.species == 0) EXPECT_LE(p.state.x, 0.0);
+        for (const PlantRecord& p : o.final) {
+          if (p.state.species == 0) { EXPECT_LE(p.state.x, 0.0); }
+        }
     }
     EXPECT_EQ(csv[0], csv[1]) << "max_elevation " << max_elevation;
   }
