@@ -17,6 +17,7 @@ PACKAGES=(
   libopenimageio-dev openimageio-tools libopenexr-dev openexr libimath-dev
   libosmesa6-dev libegl-dev libegl-mesa0 python3-glad
   libassimp-dev
+  libpng-dev   # sylva-dataset writes its PNGs with libpng directly (OIIO takes 0.3 s to load)
 )
 
 missing=()
