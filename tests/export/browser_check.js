@@ -3,26 +3,11 @@
 // as one JSON line per dataset and writes its screenshot.
 //   node browser_check.js SYLVA_EXPORT DATASET SCREENSHOT.png [DATASET SCREENSHOT.png ...]
 'use strict';
-const { spawn } = require('child_process');
 const fs = require('fs');
 const os = require('os');
 const path = require('path');
+const { startServer } = require('./view_server');
 const { chromium } = require('playwright-core');
-
-function startServer(exe, dataset) {
-  const server = spawn(exe, ['view', dataset, '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
-  const url = new Promise((resolve, reject) => {
-    let out = '';
-    server.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/serving (http:\/\/127\.0\.0\.1:\d+\/)/);
-      if (m) resolve(m[1]);
-    });
-    server.on('exit', (code) => reject(new Error(`sylva-export view exited with ${code}`)));
-    setTimeout(() => reject(new Error('server did not start')), 20000);
-  });
-  return { server, url };
-}
 
 (async () => {
   const [exe, ...rest] = process.argv.slice(2);

@@ -11,7 +11,7 @@
 'use strict';
 const fs = require('fs');
 const path = require('path');
-const { spawn } = require('child_process');
+const { startServer } = require('./view_server');
 
 const here = __dirname;
 const viewer = path.join(here, '../../stages/export/viewer/node_modules');
@@ -44,21 +44,6 @@ function tilesOf(tile, out) {
   return out;
 }
 
-function startServer(dataset) {
-  const server = spawn(exe, ['view', dataset, '--port', '0'], { stdio: ['ignore', 'pipe', 'inherit'] });
-  const url = new Promise((resolve, reject) => {
-    let out = '';
-    server.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/serving (http:\/\/127\.0\.0\.1:\d+\/)/);
-      if (m) resolve(m[1]);
-    });
-    server.on('exit', (code) => reject(new Error(`sylva-export view exited with ${code}`)));
-    setTimeout(() => reject(new Error('server did not start')), 20000);
-  });
-  return { server, url };
-}
-
 (async () => {
   const tileset = JSON.parse(fs.readFileSync(path.join(dir, 'tileset.json'), 'utf8'));
   const uris = tilesOf(tileset.root, []);
@@ -87,7 +72,7 @@ function startServer(dataset) {
   // ---- 2. 3d-tiles-renderer in headless Chromium: far, then near
   const { chromium } = require('playwright-core');
   const profile = fs.mkdtempSync(path.join(work, 'chromium-'));
-  const s = startServer(dir);
+  const s = startServer(exe, dir);
   let context;
   const reports = {};
   try {

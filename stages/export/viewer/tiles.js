@@ -3,6 +3,7 @@
 // Mouse: drag to orbit, wheel to zoom (OrbitControls). ?test=1&view=far|near renders from a
 // fixed viewpoint once every needed tile is loaded and publishes window.__sylva for tests.
 import * as THREE from 'three';
+import { paintedFraction } from './paint_check.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
@@ -90,21 +91,6 @@ function counts() {
   return { visibleTiles: tiles.visibleTiles.size, meshes, triangles, instances };
 }
 
-function paintedFraction() {
-  const gl = renderer.getContext();
-  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
-  const px = new Uint8Array(w * h * 4);
-  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-  const bg = new THREE.Color(0x9fc3e6).convertLinearToSRGB();
-  const br = Math.round(bg.r * 255), bgG = Math.round(bg.g * 255), bb = Math.round(bg.b * 255);
-  let painted = 0; const colors = new Set();
-  for (let i = 0; i < px.length; i += 4) {
-    if (Math.abs(px[i] - br) + Math.abs(px[i + 1] - bgG) + Math.abs(px[i + 2] - bb) > 12) painted++;
-    if (i % 64 === 0) colors.add((px[i] >> 3) << 10 | (px[i + 1] >> 3) << 5 | (px[i + 2] >> 3));
-  }
-  return { painted: painted / (w * h), colors: colors.size };
-}
-
 let frame = null, settled = 0, frames = 0, failedTiles = 0;
 tiles.addEventListener('load-error', () => { failedTiles++; });
 tiles.addEventListener('load-root-tileset', (e) => {
@@ -127,7 +113,7 @@ renderer.setAnimationLoop(() => {
   if (settled >= 60 || frames > 3000) {
     renderer.render(scene, camera);
     window.__sylva = { ready: true, view, settled: settled >= 60, failedTiles, frames,
-                       ...counts(), loadedTiles: s.loaded, ...paintedFraction() };
+                       ...counts(), loadedTiles: s.loaded, ...paintedFraction(renderer) };
     renderer.setAnimationLoop(null);
   }
 });

@@ -2,6 +2,7 @@
 // LOD choice from the file's MSFT_lod chains and MSFT_screencoverage hints.
 // ?test=1 renders one frame from a fixed viewpoint and publishes window.__sylva for tests.
 import * as THREE from 'three';
+import { paintedFraction } from './paint_check.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
@@ -128,21 +129,6 @@ function stats(gltf) {
            totalInstances: inst.reduce((a, m) => a + m.count, 0) };
 }
 
-function paintedFraction() {
-  const gl = renderer.getContext();
-  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
-  const px = new Uint8Array(w * h * 4);
-  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
-  const bg = new THREE.Color(0x9fc3e6).convertLinearToSRGB();
-  const br = Math.round(bg.r * 255), bgG = Math.round(bg.g * 255), bb = Math.round(bg.b * 255);
-  let painted = 0; const colors = new Set();
-  for (let i = 0; i < px.length; i += 4) {
-    if (Math.abs(px[i] - br) + Math.abs(px[i + 1] - bgG) + Math.abs(px[i + 2] - bb) > 12) painted++;
-    if (i % 64 === 0) colors.add((px[i] >> 3) << 10 | (px[i + 1] >> 3) << 5 | (px[i + 2] >> 3));
-  }
-  return { painted: painted / (w * h), colors: colors.size };
-}
-
 loader.load('/forest.glb', async (gltf) => {
   scene.add(gltf.scene);
   const loaded = stats(gltf);
@@ -162,7 +148,7 @@ loader.load('/forest.glb', async (gltf) => {
     renderer.render(scene, camera);
     const lodTotals = drawn.map((f) => f.reduce((a, b) => a + b, 0));
     window.__sylva = { ready: true, ...loaded, lodChains: chains.length, lodFill: drawn, lodTotals,
-                       ...paintedFraction() };
+                       ...paintedFraction(renderer) };
     start.style.display = 'none';
     return;
   }
