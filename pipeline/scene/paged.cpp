@@ -304,15 +304,20 @@ std::vector<uint32_t> SceneIndex::pages_of_node(uint32_t node) const {
 
 // ---- quantisation -----------------------------------------------------------------------
 
+bool quantise_page_cover(std::span<CoverInstance> c) {
+  std::vector<CoverInstance> q;
+  if (!compact_round_trip(c, q)) return false;
+  std::copy(q.begin(), q.end(), c.begin());
+  return true;
+}
+
 void quantise_cover(Scene& s, int page_level) {
   SYLVA_CHECK(page_level >= 0 && page_level <= s.depth);
   const int64_t first = Scene::node_count(page_level - 1), count = int64_t{1} << (2 * page_level);
   auto quantise_pages = [&](const tbb::blocked_range<int64_t>& r) {
-    std::vector<CoverInstance> q;
     for (int64_t k = r.begin(); k < r.end(); ++k) {
       const QuadNode& n = s.nodes[static_cast<size_t>(first + k)];
-      std::span<CoverInstance> c(s.cover.data() + n.first_cover, n.cover_count);
-      if (compact_round_trip(c, q)) std::copy(q.begin(), q.end(), c.begin());
+      quantise_page_cover(std::span<CoverInstance>(s.cover.data() + n.first_cover, n.cover_count));
     }
   };
   tbb::parallel_for(tbb::blocked_range<int64_t>(0, count, 16), quantise_pages);
@@ -393,11 +398,9 @@ void stamp_files(const Scene& s, const fs::path& scene_dir, PagedSceneOptions& o
 
 // ---- page codec -------------------------------------------------------------------------
 
-std::string encode_page(const Scene& s, uint32_t node) {
-  SYLVA_CHECK_LT(node, s.nodes.size());
-  const QuadNode& n = s.nodes[node];
-  std::span<const TreeInstance> trees(s.trees.data() + n.first_tree, n.tree_count);
-  std::span<const CoverInstance> cover(s.cover.data() + n.first_cover, n.cover_count);
+namespace {
+std::string encode_page_records(uint32_t node, std::span<const TreeInstance> trees,
+                                std::span<const CoverInstance> cover) {
   bin::Writer w;
   w.reserve(64 + trees.size() * records::kTreeBytes + cover.size() * 16);
   bin::write_header(w, kPageMagic, kPageVersion);
@@ -436,6 +439,14 @@ std::string encode_page(const Scene& s, uint32_t node) {
   }
   bin::append_checksum(w);
   return w.take();
+}
+}  // namespace
+
+std::string encode_page(const Scene& s, uint32_t node) {
+  SYLVA_CHECK_LT(node, s.nodes.size());
+  const QuadNode& n = s.nodes[node];
+  return encode_page_records(node, std::span<const TreeInstance>(s.trees.data() + n.first_tree, n.tree_count),
+                             std::span<const CoverInstance>(s.cover.data() + n.first_cover, n.cover_count));
 }
 
 Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cover_bytes,
@@ -783,31 +794,55 @@ void remove_pages_folders(const fs::path& dir, const std::string& keep) {
   for (const auto& d : doomed) fs::remove_all(d, ec);  // best effort: an orphan costs only space
 }
 
-void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSceneOptions& o) {
-  validate(s, "scene being written");
-  if (!(o.page_width > 0) || !std::isfinite(o.page_width))
-    throw InputError(SourceLoc{"quadtree.page_width"},
-                     "page width must be positive, not " + format_double(o.page_width));
-  const fs::path dir = folder_of(index_file);
+PagedSceneWriter::PagedSceneWriter(const fs::path& index_file, int page_level)
+    : index_file_(index_file), dir_(folder_of(index_file)), page_level_(page_level) {
+  SYLVA_CHECK(page_level >= 0 && page_level <= kMaxSceneDepth);
   std::error_code ec;
-  fs::create_directories(dir, ec);
+  fs::create_directories(dir_, ec);
+  temp_ = temp_pages_dir(dir_);
+  if (!fs::create_directory(temp_, ec))
+    throw IoError("cannot create the pages folder '" + temp_.string() + "': " + ec.message());
+  pages_.resize(size_t{1} << (2 * page_level));
+}
+
+PagedSceneWriter::~PagedSceneWriter() {
+  TempDir cleanup{temp_};  // empty once finish() renamed it
+}
+
+void PagedSceneWriter::write_page(size_t k, std::span<const TreeInstance> trees,
+                                  std::span<const CoverInstance> cover) {
+  SYLVA_CHECK_LT(k, pages_.size());
+  SYLVA_CHECK(!temp_.empty());
+  const uint32_t node = static_cast<uint32_t>(Scene::node_count(page_level_ - 1)) + static_cast<uint32_t>(k);
+  const std::string bytes = encode_page_records(node, trees, cover);
+  PageRef& p = pages_[k];
+  p = {node, page_file_name(node), bytes.size(), hash64(bytes)};
+  write_whole_file(temp_ / p.file, bytes);
+}
+
+void PagedSceneWriter::finish(const Scene& head, uint64_t trees_total, uint64_t cover_total,
+                              const PagedSceneOptions& o) {
+  SYLVA_CHECK(!temp_.empty());
+  SYLVA_CHECK_EQ(page_level_, page_level_for(head.width, head.depth, o.page_width));
   PagedSceneOptions stamps = o;
-  if (stamps.lods.empty() && stamps.tiles.empty()) stamp_files(s, dir, stamps, false);
-  SYLVA_CHECK_EQ(stamps.lods.size(), s.models.size());
-  SYLVA_CHECK_EQ(stamps.tiles.size(), s.nodes.size());
+  if (stamps.lods.empty() && stamps.tiles.empty()) stamp_files(head, dir_, stamps, false);
+  SYLVA_CHECK_EQ(stamps.lods.size(), head.models.size());
+  SYLVA_CHECK_EQ(stamps.tiles.size(), head.nodes.size());
   const GroundGrid& g = o.ground;
   SYLVA_CHECK(g.side == 0 || (g.side >= 2 && g.side <= kMaxGroundSide));
   SYLVA_CHECK_EQ(g.heights.size(), size_t(g.side) * size_t(g.side));
+  const uint32_t first = static_cast<uint32_t>(Scene::node_count(page_level_ - 1));
+  for (size_t k = 0; k < pages_.size(); ++k) SYLVA_CHECK_EQ(pages_[k].node, first + k);  // all written
 
   SceneIndex x;
   x.paged = true;
-  x.scene.width = s.width;
-  x.scene.depth = s.depth;
-  x.scene.models = s.models;
-  x.scene.nodes = s.nodes;
-  x.page_level = page_level_for(s.width, s.depth, o.page_width);
-  for (size_t m = 0; m < s.models.size(); ++m) {
-    SYLVA_CHECK_EQ(stamps.lods[m].size(), s.models[m].lods.size());
+  x.scene.width = head.width;
+  x.scene.depth = head.depth;
+  x.scene.models = head.models;
+  x.scene.nodes = head.nodes;
+  x.page_level = page_level_;
+  for (size_t m = 0; m < head.models.size(); ++m) {
+    SYLVA_CHECK_EQ(stamps.lods[m].size(), head.models[m].lods.size());
     x.lod_bytes.emplace_back();
     x.lod_hashes.emplace_back();
     for (const FileStamp& f : stamps.lods[m])
@@ -816,37 +851,27 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
   for (const FileStamp& f : stamps.tiles) x.tile_hashes.push_back(f.hash);
   x.ground_side = g.side;
   x.ground = g.heights;
-  x.trees_total = s.trees.size();
-  x.cover_total = s.cover.size();
+  x.trees_total = trees_total;
+  x.cover_total = cover_total;
+  x.pages = pages_;
+  // The ranges checked against the totals before anything is renamed.
+  validate_index(x.scene, trees_total, cover_total, "scene index being written");
 
-  // ---- pages into a temporary folder (parallel; each page's bytes depend only on the scene)
-  TempDir temp{temp_pages_dir(dir)};
-  if (!fs::create_directory(temp.path, ec))
-    throw IoError("cannot create the pages folder '" + temp.path.string() + "': " + ec.message());
-  const uint32_t first = static_cast<uint32_t>(Scene::node_count(x.page_level - 1));
-  x.pages.resize(size_t{1} << (2 * x.page_level));
-  auto write_pages = [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t k = r.begin(); k < r.end(); ++k) {
-      const uint32_t node = first + static_cast<uint32_t>(k);
-      const std::string bytes = encode_page(s, node);
-      PageRef& p = x.pages[k];
-      p = {node, page_file_name(node), bytes.size(), hash64(bytes)};
-      write_whole_file(temp.path / p.file, bytes);
-    }
-  };
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, x.pages.size(), 1), write_pages);
   // ---- the folder's content name: a hash of every page's checksum, in page order
   std::string sums;
   for (const PageRef& p : x.pages) sums.append(reinterpret_cast<const char*>(&p.checksum), 8);
   x.pages_dir = std::string(dataset::kScenePagesPrefix) + hex16(hash64(sums));
-  const fs::path final_dir = dir / x.pages_dir;
+  const fs::path final_dir = dir_ / x.pages_dir;
+  std::error_code ec;
+  TempDir temp{temp_};
+  temp_.clear();
   if (fs::exists(final_dir, ec)) {
     // The same content was written before (a rerun): keep it when every page is intact,
     // else move the damaged folder aside first (an index naming it is damaged already).
     bool intact = true;
     for (const PageRef& p : x.pages) intact = intact && page_file_matches(final_dir / p.file, p);
     if (!intact) {
-      TempDir aside{temp_pages_dir(dir)};
+      TempDir aside{temp_pages_dir(dir_)};
       fs::rename(final_dir, aside.path, ec);
       if (ec)
         throw IoError("cannot move the damaged pages folder '" + final_dir.string() +
@@ -865,8 +890,26 @@ void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSc
     temp.path.clear();
   }
   // ---- then the index, atomically; only now may older pages go
-  write_file_atomic(index_file, encode_scene_index(x));
-  remove_pages_folders(dir, x.pages_dir);
+  write_file_atomic(index_file_, encode_scene_index(x));
+  remove_pages_folders(dir_, x.pages_dir);
+}
+
+void write_paged_scene(const fs::path& index_file, const Scene& s, const PagedSceneOptions& o) {
+  validate(s, "scene being written");
+  if (!(o.page_width > 0) || !std::isfinite(o.page_width))
+    throw InputError(SourceLoc{"quadtree.page_width"},
+                     "page width must be positive, not " + format_double(o.page_width));
+  PagedSceneWriter w(index_file, page_level_for(s.width, s.depth, o.page_width));
+  const uint32_t first = static_cast<uint32_t>(Scene::node_count(w.page_level() - 1));
+  auto write_pages = [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k < r.end(); ++k) {
+      const QuadNode& n = s.nodes[first + k];
+      w.write_page(k, std::span<const TreeInstance>(s.trees.data() + n.first_tree, n.tree_count),
+                   std::span<const CoverInstance>(s.cover.data() + n.first_cover, n.cover_count));
+    }
+  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, w.page_count(), 1), write_pages);
+  w.finish(s, s.trees.size(), s.cover.size(), o);
 }
 
 // ---- summary ----------------------------------------------------------------------------

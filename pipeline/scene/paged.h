@@ -30,6 +30,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -111,8 +112,47 @@ void stamp_files(const Scene& scene, const std::filesystem::path& scene_dir,
 // The version-2 write (write_scene_file's kBinary): pages (in parallel; the bytes do not
 // depend on the thread count) into a fresh content-named folder, the index atomically,
 // then older pages folders removed. IoError on failure; nothing partial is left visible.
+// Built on PagedSceneWriter.
 void write_paged_scene(const std::filesystem::path& index_file, const Scene& scene,
                        const PagedSceneOptions& options);
+
+// Snaps one page's cover to the compact page encoding in place (quantise_cover, one page);
+// false, and the cover unchanged, when the encoding cannot hold it (it is then stored at
+// full precision).
+bool quantise_page_cover(std::span<CoverInstance> cover);
+
+// Writes a version-2 scene one page at a time, so a writer needs only the pages it is
+// assembling in memory (sylva-quadtree on a region: pages in rows, never the whole cover).
+// The files are those write_paged_scene writes for the same scene, byte for byte.
+//   PagedSceneWriter w(index, level);      // a temporary pages folder beside the index
+//   w.write_page(k, trees, cover);         // any order, from several threads
+//   w.finish(head, trees, cover, options); // folder renamed to its content name, index
+//                                          // written atomically, older folders removed
+// Destroyed before finish() (an exception): the temporary folder is removed and the
+// previous index and its pages are untouched.
+class PagedSceneWriter {
+ public:
+  PagedSceneWriter(const std::filesystem::path& index_file, int page_level);
+  ~PagedSceneWriter();
+  PagedSceneWriter(const PagedSceneWriter&) = delete;
+  PagedSceneWriter& operator=(const PagedSceneWriter&) = delete;
+
+  int page_level() const { return page_level_; }
+  size_t page_count() const { return pages_.size(); }
+  // Page k (node node_count(page_level − 1) + k) holding the node's trees and cover in
+  // order. Thread-safe for distinct k; each page is written once.
+  void write_page(size_t k, std::span<const TreeInstance> trees, std::span<const CoverInstance> cover);
+  // `head`: width, depth, models and nodes with their final ranges and bounds (its trees
+  // and cover are not read); every page written. Stamps the LOD files and tiles when
+  // `options` has none (stamp_files). IoError on failure.
+  void finish(const Scene& head, uint64_t trees_total, uint64_t cover_total,
+              const PagedSceneOptions& options);
+
+ private:
+  std::filesystem::path index_file_, dir_, temp_;
+  int page_level_ = 0;
+  std::vector<PageRef> pages_;
+};
 // Removes every "pages-*" folder (and a killed writer's "pages.tmp-*") in `dir` except
 // `keep`.
 void remove_pages_folders(const std::filesystem::path& dir, const std::string& keep);

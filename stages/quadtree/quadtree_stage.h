@@ -26,6 +26,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -48,7 +49,26 @@ scene::Scene build(const Options& options);
 // The same, also filling what the paged file needs besides the scene (page width, the
 // ground grid from the heightmap, the stamps of every LOD file and tile referenced).
 scene::Scene build(const Options& options, scene::PagedSceneOptions* paged);
-// build() + atomic write; logs the summary.
+// Writes the scene: when the cover is regenerated on demand (terrain.json says
+// instances_stored: false) page row by page row with write_streamed, so memory holds the
+// trees, the nodes and a few rows of pages but never the whole cover; otherwise build() +
+// write_scene_file. The same files either way (a test compares them). Logs the summary.
 void run(const Options& options);
+
+// The streamed writer's core (exposed for tests). `head`: width, depth, the model pool, the
+// nodes with their terrain tile bounds and tiles, and the trees in any order; no cover.
+// `leaf_cover(i, j)` gives leaf (i, j)'s ground cover in the order the in-memory build
+// concatenates it (leaves row-major, j then i); it is called once per leaf, concurrently for
+// the leaves of one row. `model_local[m]`: local bounds of model m (coarsest LOD). Writes
+// the version-2 scene at `index_file` exactly as write_scene_file(build()) would: cover
+// binned by the leaf its position falls in (at most one leaf from the one that made it),
+// Z-ordered, quantised per page, node ranges and bounds as build_index + update_bounds.
+using LeafCover = std::function<std::vector<scene::CoverInstance>(int i, int j)>;
+struct StreamedTotals {
+  uint64_t trees = 0, cover = 0, pages = 0;
+};
+StreamedTotals write_streamed(const std::filesystem::path& index_file, scene::Scene head,
+                              const std::vector<scene::Aabb>& model_local, const LeafCover& leaf_cover,
+                              const scene::PagedSceneOptions& options);
 
 }  // namespace sylva::quadtree
