@@ -51,6 +51,32 @@ struct InstanceParams {
   }
 };
 
+// Quantisation of compression `meshopt` (KHR_mesh_quantization, as gltfpack writes it).
+// Grids are powers of two (pipeline/formats/mesh_quantize.h), absolute (origin 0): the
+// mesh files of a dataset are already on such grids (positions 2^-11 m, uvs ≥ 2^-12), so
+// the defaults store their positions and uvs exactly; a coarser grid snaps again (error ≤
+// half its step more). Every bound below is per component, in model units.
+struct MeshoptParams {
+  // POSITION: uint16 on the grid 2^e m per model (shared by its LODs) or terrain tile,
+  // e ≥ position_grid (coarser only when the mesh spans more than 65535 steps)
+  int position_grid = -11;
+  int normal_bits = 8;     // NORMAL (and TANGENT) octahedral bits: int8 up to 8, else int16
+  // TEXCOORD_0: uint16 on a grid 2^e per material and axis (KHR_texture_transform holds
+  // the offset and scale), e ≥ texcoord_grid
+  int texcoord_grid = -12;
+
+  template <class V> void visit(V& v) {
+    v.field("position_grid", position_grid,
+            "finest POSITION grid exponent e (2^e m; error ≤ 2^(e-1)); -11 = the mesh files' grid",
+            params::between(-16, 4));
+    v.field("normal_bits", normal_bits, "NORMAL/TANGENT octahedral bits (≤ 8: int8 storage)",
+            params::between(4, 16));
+    v.field("texcoord_grid", texcoord_grid,
+            "finest TEXCOORD_0 grid exponent e (2^e texture units); -12 = the mesh files' grid",
+            params::between(-16, 0));
+  }
+};
+
 struct ExportParams {
   // glb: one file (forest.glb, + a one-level tileset with `tiles`); 3dtiles: a stand-alone
   // OGC 3D Tiles 1.1 tileset along the whole quadtree (stages/export/tileset.h)
@@ -62,12 +88,16 @@ struct ExportParams {
   // the end of the list halve the last value.
   std::vector<double> lod_screen_coverage = {0.25, 0.08, 0.02};
   bool metadata = true;  // EXT_instance_features + EXT_structural_metadata per plant
+  // TANGENT in the file; false: left out, as glTF 2.0 (§3.7.2.1) lets a client derive it
+  // (three.js GLTFLoader then uses screen-space derivatives for the normal maps)
+  bool tangents = false;
   // glb: quadtree level of the extra per-tile files (0 = one file only); 3dtiles: level of
   // the tileset's leaves (0 = the scene's page level)
   int tiles = 0;
   // glb only (a 3dtiles export has no global limit): feature ids are float32, exact up to 2^24
   int64_t max_instances = 16'000'000;
   DracoParams draco;
+  MeshoptParams meshopt;
   InstanceParams instances;
 
   template <class V> void visit(V& v) {
@@ -91,7 +121,10 @@ struct ExportParams {
             "limit on instances in one glb file (float32 feature ids are exact up to 2^24); "
             "format 3dtiles has no global limit",
             params::between(1, 16'777'216));
+    v.field("tangents", tangents,
+            "write TANGENT (false: clients derive it from normals and uvs, glTF 2.0 3.7.2.1)");
     v.section("draco", draco, "Draco quantisation and speed");
+    v.section("meshopt", meshopt, "KHR_mesh_quantization grids of compression meshopt");
     v.section("instances", instances, "instance stream compression");
   }
 

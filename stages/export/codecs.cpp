@@ -5,6 +5,8 @@
 #include <draco/mesh/mesh.h>
 #include <meshoptimizer.h>
 
+#include <mutex>
+
 #include "pipeline/core/error.h"
 
 namespace sylva::exporter {
@@ -23,7 +25,7 @@ int add_float_attribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, 
 
 }  // namespace
 
-DracoPrimitive draco_encode(const MeshPrimitive& p, const DracoParams& q) {
+DracoPrimitive draco_encode(const MeshPrimitive& p, const DracoParams& q, bool tangents) {
   const size_t nv = p.positions.size();
   draco::Mesh mesh;
   mesh.set_num_points(static_cast<uint32_t>(nv));
@@ -49,7 +51,7 @@ DracoPrimitive draco_encode(const MeshPrimitive& p, const DracoParams& q) {
                      add_float_attribute(mesh, draco::GeometryAttribute::TEX_COORD, 2,
                                          &p.uvs[0].x, nv),
                      q.texcoord_bits});
-  if (!p.tangents.empty())
+  if (tangents && !p.tangents.empty())
     slots.push_back({"TANGENT",
                      add_float_attribute(mesh, draco::GeometryAttribute::GENERIC, 4,
                                          &p.tangents[0].x, nv),
@@ -84,6 +86,11 @@ std::string meshopt_encode_vertices(const void* data, size_t count, size_t strid
 }
 
 std::string meshopt_encode_indices(const uint32_t* indices, size_t count, size_t vertex_count) {
+  // The encoder defaults to index codec version 0; version 1 (header 0xe1, allowed by
+  // EXT_meshopt_compression's TRIANGLES mode) is smaller. Global state: set once, to the
+  // same value the mesh files' writer sets.
+  static std::once_flag once;
+  std::call_once(once, [] { meshopt_encodeIndexVersion(1); });
   std::string out(meshopt_encodeIndexBufferBound(count, vertex_count), '\0');
   const size_t n = meshopt_encodeIndexBuffer(reinterpret_cast<unsigned char*>(out.data()),
                                              out.size(), indices, count);
@@ -101,6 +108,13 @@ std::string meshopt_filter_exp(const float* data, size_t count, size_t stride, i
 std::string meshopt_filter_quat(const float* xyzw, size_t count, int bits) {
   std::string out(count * 8, '\0');
   meshopt_encodeFilterQuat(out.data(), count, 8, bits, xyzw);
+  return out;
+}
+
+std::string meshopt_filter_oct(const float* xyzw, size_t count, int bits) {
+  const size_t stride = bits <= 8 ? 4 : 8;
+  std::string out(count * stride, '\0');
+  meshopt_encodeFilterOct(out.data(), count, stride, bits, xyzw);
   return out;
 }
 

@@ -20,10 +20,10 @@ struct DracoPrimitive {
   std::map<std::string, int> attribute_ids;  // glTF semantic → Draco unique id
 };
 
-// Encodes one primitive with the quantisation of `q`. TANGENT travels as a generic Draco
-// attribute (any KHR_draco decoder maps it by unique id). Throws InternalError when Draco
-// refuses the mesh.
-DracoPrimitive draco_encode(const MeshPrimitive& primitive, const DracoParams& q);
+// Encodes one primitive with the quantisation of `q`. TANGENT (only with `tangents`)
+// travels as a generic Draco attribute (any KHR_draco decoder maps it by unique id).
+// Throws InternalError when Draco refuses the mesh.
+DracoPrimitive draco_encode(const MeshPrimitive& primitive, const DracoParams& q, bool tangents);
 
 // meshoptimizer codecs (bitstream version 0 for vertices, as EXT_meshopt_compression
 // defines; the index codec writes its own version byte).
@@ -35,5 +35,8 @@ std::string meshopt_encode_indices(const uint32_t* indices, size_t count, size_t
 // QUATERNION (unit quaternions x, y, z, w → 4 × int16, the accessor is normalized SHORT).
 std::string meshopt_filter_exp(const float* data, size_t count, size_t stride, int bits);
 std::string meshopt_filter_quat(const float* xyzw, size_t count, int bits);
+// OCTAHEDRAL: unit vectors (x, y, z, w) → 4 × int8 (bits ≤ 8, stride 4) or 4 × int16
+// (stride 8); w (a tangent's handedness) is kept as ±1.
+std::string meshopt_filter_oct(const float* xyzw, size_t count, int bits);
 
 }  // namespace sylva::exporter

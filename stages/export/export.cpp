@@ -6,7 +6,10 @@
 #include <cstring>
 #include <limits>
 #include <map>
+#include <mutex>
+#include <optional>
 #include <set>
+#include <span>
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
@@ -15,6 +18,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/log.h"
 #include "pipeline/dataset/layout.h"
+#include "pipeline/formats/mesh_quantize.h"
 #include "sylva/version.h"
 #include "stages/export/codecs.h"
 
@@ -26,7 +30,7 @@ std::string tile_file(int level, int x, int y) { return dataset::export_tile_nam
 
 using json = nlohmann::json;
 
-constexpr int kFloat = 5126, kUint = 5125, kUshort = 5123, kShort = 5122;
+constexpr int kFloat = 5126, kUint = 5125, kUshort = 5123, kShort = 5122, kByte = 5120;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 
 enum class Codec { kNone, kDraco, kMeshopt };
@@ -41,6 +45,83 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// ---- quantisation of compression meshopt (KHR_mesh_quantization) ----------------------
+// Grids are powers of two with origin 0 (pipeline/formats/mesh_quantize.h), the grids of
+// the mesh files themselves, so that the default grids store a dataset's positions and
+// uvs exactly ("quantise once"); only normals (and tangents) are re-quantised, to fewer
+// octahedral bits.
+
+// POSITION of one mesh: p = 2^e·(q + o), q uint16, one uniform scale so that normals need
+// no correction; the transform sits on the mesh's node, or is folded into the instance
+// transforms of an instanced node (which EXT_mesh_gpu_instancing applies before the
+// node's own): T' = T + R·(S ⊙ 2^e·o), S' = S·2^e.
+struct PositionGrid {
+  int e = 0;
+  std::array<int64_t, 3> o{};
+  double scale() const { return std::ldexp(1.0, e); }
+  glm::dvec3 offset() const {
+    return {std::ldexp(static_cast<double>(o[0]), e), std::ldexp(static_cast<double>(o[1]), e),
+            std::ldexp(static_cast<double>(o[2]), e)};
+  }
+};
+
+// TEXCOORD_0 of the primitives of one material: u = 2^e·(q + o) per axis, q uint16, in the
+// material's KHR_texture_transform (offset 2^e·o, scale 2^e).
+struct UvGrid {
+  std::array<int, 2> e{};
+  std::array<int64_t, 2> o{};
+  auto operator<=>(const UvGrid&) const = default;
+};
+
+bool drawable(const MeshPrimitive& p) { return !p.positions.empty() && p.indices.size() >= 3; }
+
+// The finest grid 2^e, e ≥ min_exponent, on which every position of `meshes` spans at
+// most 65535 steps (the meshes share it: the LODs of one model share instance streams).
+PositionGrid position_grid(std::span<const Mesh* const> meshes, int min_exponent) {
+  std::array<quant::Range, 3> r;
+  for (const Mesh* m : meshes)
+    for (const MeshPrimitive& p : m->primitives)
+      if (drawable(p))
+        for (const glm::vec3& v : p.positions)
+          for (int c = 0; c < 3; ++c) r[static_cast<size_t>(c)].add(v[c]);
+  PositionGrid g;
+  g.e = std::max(quant::finest_grid(r), min_exponent);
+  while (!quant::fits(r, g.e)) ++g.e;
+  for (size_t c = 0; c < 3; ++c) g.o[c] = r[c].empty ? 0 : quant::steps(r[c].lo, g.e);
+  return g;
+}
+
+// Per material slot, the grid of each uv axis: the coarsest that a primitive of the slot
+// needs (its finest fitting grid, ≥ min_exponent), coarsened until the slot's whole range
+// fits 65535 steps.
+using UvGrids = std::map<std::string, UvGrid>;
+void add_uv_grids(std::span<const Mesh* const> meshes, int min_exponent, UvGrids& out) {
+  std::map<std::string, std::array<quant::Range, 2>> ranges;
+  std::map<std::string, std::array<int, 2>> needs;
+  for (const Mesh* m : meshes)
+    for (const MeshPrimitive& p : m->primitives) {
+      if (!drawable(p) || p.uvs.empty()) continue;
+      std::array<quant::Range, 2> own;
+      for (const glm::vec2& uv : p.uvs) own[0].add(uv.x), own[1].add(uv.y);
+      auto [it, fresh] = needs.try_emplace(p.material, std::array<int, 2>{min_exponent, min_exponent});
+      auto& all = ranges[p.material];
+      for (size_t c = 0; c < 2; ++c) {
+        it->second[c] = std::max(it->second[c], quant::finest_grid(std::span(&own[c], 1)));
+        if (!own[c].empty) all[c].add(own[c].lo), all[c].add(own[c].hi);
+      }
+    }
+  for (auto& [slot, e] : needs) {
+    UvGrid g;
+    for (size_t c = 0; c < 2; ++c) {
+      const quant::Range& r = ranges[slot][c];
+      g.e[c] = e[c];
+      while (!quant::fits(std::span(&r, 1), g.e[c])) ++g.e[c];
+      g.o[c] = r.empty ? 0 : quant::steps(r.lo, g.e[c]);
+    }
+    out[slot] = g;
+  }
+}
+
 // ---- encoded pool: every mesh of the scene, encoded once -------------------------------
 
 struct EncodedPrimitive {
@@ -48,41 +129,90 @@ struct EncodedPrimitive {
   DracoPrimitive draco;
   std::map<std::string, std::string> meshopt_attributes;  // semantic → compressed stream
   std::string meshopt_indices;
+  // quantised meshopt: the grids, and POSITION's accessor min/max in grid steps
+  bool quantized = false;
+  PositionGrid position;
+  UvGrid uv;
+  std::array<int64_t, 3> qmin{}, qmax{};
 };
 using EncodedMesh = std::vector<EncodedPrimitive>;
 
 struct EncodedPool {
   std::vector<std::vector<EncodedMesh>> models;  // [model][lod]
+  std::vector<PositionGrid> model_grids;         // [model] (quantised meshopt)
   std::vector<EncodedMesh> terrain;
+  std::vector<PositionGrid> terrain_grids;       // [tile] (quantised meshopt)
+  UvGrids uv_grids;                              // per material slot (quantised meshopt)
   std::map<std::filesystem::path, std::string> textures;  // file → bytes
   double seconds = 0;
 };
 
-bool drawable(const MeshPrimitive& p) { return !p.positions.empty() && p.indices.size() >= 3; }
+// What encode_mesh needs besides the mesh.
+struct EncodeSettings {
+  Codec codec = Codec::kNone;
+  const ExportParams* params = nullptr;
+  const UvGrids* uv = nullptr;  // quantised meshopt: the grids of the slots
+};
 
-EncodedMesh encode_mesh(const Mesh& mesh, Codec codec, const DracoParams& q) {
+void encode_meshopt_quantized(const MeshPrimitive& p, const EncodeSettings& s, EncodedPrimitive& e) {
+  const size_t n = p.positions.size();
+  e.quantized = true;
+  // POSITION: uint16 × 3 padded to 8 bytes (vertex attributes are 4-byte aligned)
+  std::vector<uint16_t> q(4 * n, 0);
+  e.qmin = {65535, 65535, 65535};
+  e.qmax = {0, 0, 0};
+  for (size_t i = 0; i < n; ++i)
+    for (size_t c = 0; c < 3; ++c) {
+      const int64_t v = quant::steps(p.positions[i][static_cast<int>(c)], e.position.e) - e.position.o[c];
+      SYLVA_CHECK(v >= 0 && v <= quant::kMaxSteps);
+      q[4 * i + c] = static_cast<uint16_t>(v);
+      e.qmin[c] = std::min(e.qmin[c], v), e.qmax[c] = std::max(e.qmax[c], v);
+    }
+  e.meshopt_attributes["POSITION"] = meshopt_encode_vertices(q.data(), n, 8);
+  const int bits = s.params->meshopt.normal_bits;
+  const size_t oct_stride = bits <= 8 ? 4 : 8;
+  if (!p.normals.empty()) {
+    std::vector<float> xyzw(4 * n, 0.0f);
+    for (size_t i = 0; i < n; ++i) std::memcpy(&xyzw[4 * i], &p.normals[i].x, 12);
+    e.meshopt_attributes["NORMAL"] =
+        meshopt_encode_vertices(meshopt_filter_oct(xyzw.data(), n, bits).data(), n, oct_stride);
+  }
+  if (s.params->tangents && !p.tangents.empty())
+    e.meshopt_attributes["TANGENT"] = meshopt_encode_vertices(
+        meshopt_filter_oct(&p.tangents[0].x, n, bits).data(), n, oct_stride);
+  if (!p.uvs.empty()) {
+    e.uv = s.uv->at(p.material);
+    std::vector<uint16_t> t(2 * n);
+    for (size_t i = 0; i < n; ++i)
+      for (size_t c = 0; c < 2; ++c) {
+        const int64_t v = quant::steps(p.uvs[i][static_cast<int>(c)], e.uv.e[c]) - e.uv.o[c];
+        SYLVA_CHECK(v >= 0 && v <= quant::kMaxSteps);
+        t[2 * i + c] = static_cast<uint16_t>(v);
+      }
+    e.meshopt_attributes["TEXCOORD_0"] = meshopt_encode_vertices(t.data(), n, 4);
+  }
+}
+
+EncodedMesh encode_mesh(const Mesh& mesh, const EncodeSettings& s, const PositionGrid* grid) {
   EncodedMesh out;
   for (const MeshPrimitive& p : mesh.primitives) {
     if (!drawable(p)) continue;
     EncodedPrimitive e;
     e.src = &p;
-    if (codec == Codec::kDraco) {
-      e.draco = draco_encode(p, q);
-    } else if (codec == Codec::kMeshopt) {
-      const size_t n = p.positions.size();
-      e.meshopt_attributes["POSITION"] = meshopt_encode_vertices(p.positions.data(), n, 12);
-      if (!p.normals.empty())
-        e.meshopt_attributes["NORMAL"] = meshopt_encode_vertices(p.normals.data(), n, 12);
-      if (!p.tangents.empty())
-        e.meshopt_attributes["TANGENT"] = meshopt_encode_vertices(p.tangents.data(), n, 16);
-      if (!p.uvs.empty())
-        e.meshopt_attributes["TEXCOORD_0"] = meshopt_encode_vertices(p.uvs.data(), n, 8);
+    const size_t n = p.positions.size();
+    if (s.codec == Codec::kDraco) {
+      e.draco = draco_encode(p, s.params->draco, s.params->tangents);
+    } else if (s.codec == Codec::kMeshopt) {
+      SYLVA_CHECK(grid != nullptr);
+      e.position = *grid;
+      encode_meshopt_quantized(p, s, e);
       e.meshopt_indices = meshopt_encode_indices(p.indices.data(), p.indices.size(), n);
     }
     out.push_back(std::move(e));
   }
   return out;
 }
+
 
 std::string image_mime(const std::string& bytes, const std::filesystem::path& file) {
   if (bytes.size() >= 8 && std::memcmp(bytes.data(), "\x89PNG\r\n\x1a\n", 8) == 0)
@@ -94,28 +224,41 @@ std::string image_mime(const std::string& bytes, const std::filesystem::path& fi
 
 EncodedPool encode_pool(const ExportScene& scene, const ExportParams& params) {
   const auto t0 = std::chrono::steady_clock::now();
-  const Codec codec = codec_of(params);
   EncodedPool pool;
+  EncodeSettings settings{codec_of(params), &params, &pool.uv_grids};
   // One flat job list in scene order; each job writes only its own slot.
-  struct Job { const Mesh* mesh; EncodedMesh* out; size_t weight; };
+  struct Job { const Mesh* mesh; EncodedMesh* out; size_t weight; const PositionGrid* grid; };
   pool.models.resize(scene.models.size());
+  pool.model_grids.resize(scene.models.size());
+  std::vector<const Mesh*> all;
   std::vector<Job> jobs;
   for (size_t m = 0; m < scene.models.size(); ++m) {
     const size_t lods = params.lods ? scene.models[m].lods.size() : 1;
     pool.models[m].resize(lods);
+    std::vector<const Mesh*> chain;
+    for (size_t l = 0; l < lods; ++l) chain.push_back(&scene.models[m].lods[l]);
+    if (settings.codec == Codec::kMeshopt)
+      pool.model_grids[m] = position_grid(chain, params.meshopt.position_grid);
     for (size_t l = 0; l < lods; ++l)
-      jobs.push_back({&scene.models[m].lods[l], &pool.models[m][l],
-                      scene.models[m].lods[l].vertex_count()});
+      jobs.push_back({chain[l], &pool.models[m][l], chain[l]->vertex_count(), &pool.model_grids[m]});
+    all.insert(all.end(), chain.begin(), chain.end());
   }
   pool.terrain.resize(scene.terrain.size());
-  for (size_t t = 0; t < scene.terrain.size(); ++t)
-    jobs.push_back({&scene.terrain[t].mesh, &pool.terrain[t], scene.terrain[t].mesh.vertex_count()});
+  pool.terrain_grids.resize(scene.terrain.size());
+  for (size_t t = 0; t < scene.terrain.size(); ++t) {
+    const Mesh* one[1] = {&scene.terrain[t].mesh};
+    if (settings.codec == Codec::kMeshopt)
+      pool.terrain_grids[t] = position_grid(one, params.meshopt.position_grid);
+    jobs.push_back({one[0], &pool.terrain[t], one[0]->vertex_count(), &pool.terrain_grids[t]});
+    all.push_back(one[0]);
+  }
+  if (settings.codec == Codec::kMeshopt) add_uv_grids(all, params.meshopt.texcoord_grid, pool.uv_grids);
   // Biggest first so that the last job to finish is a small one (order of results is
   // fixed by the slots, not by scheduling).
   std::stable_sort(jobs.begin(), jobs.end(),
                    [](const Job& a, const Job& b) { return a.weight > b.weight; });
   tbb::parallel_for(size_t(0), jobs.size(), [&](size_t i) {
-    *jobs[i].out = encode_mesh(*jobs[i].mesh, codec, params.draco);
+    *jobs[i].out = encode_mesh(*jobs[i].mesh, settings, jobs[i].grid);
   });
   for (const auto& [name, def] : scene.materials)
     for (const auto* file : {&def.base_color_texture, &def.normal_texture})
@@ -208,12 +351,14 @@ class GlbBuilder {
   // EXT_meshopt_compression: compressed bytes in the BIN chunk, the view itself on the
   // fallback buffer (1), which has no data because the extension is required.
   int add_meshopt_view(const std::string& compressed, size_t count, size_t stride,
-                       const char* mode, int target, const char* filter = nullptr) {
+                       const char* mode, int target, const char* filter = nullptr,
+                       bool view_stride = false) {
     const auto [buffer, offset] = place(compressed.data(), compressed.size(), 4);
     while (fallback_size_ % 4) ++fallback_size_;
     json v = {{"buffer", fallback_buffer()}, {"byteOffset", fallback_size_},
               {"byteLength", count * stride}};
     if (target) v["target"] = target;
+    if (view_stride) v["byteStride"] = stride;  // padded elements (uint16 × 3 in 8 bytes)
     v["extensions"]["EXT_meshopt_compression"] = {
         {"buffer", buffer}, {"byteOffset", offset}, {"byteLength", compressed.size()},
         {"byteStride", stride}, {"count", count}, {"mode", mode}};
@@ -239,7 +384,11 @@ class GlbBuilder {
     return add_view(data, count * stride, target);
   }
 
-  int material(const std::string& slot, const MeshPrimitive& first_user);
+  int material(const std::string& slot, const MeshPrimitive& first_user,
+               const UvGrid* uv = nullptr);
+  json quantized_primitive(const EncodedPrimitive& e);
+  // The dequantisation of quantised meshopt positions as a node's TRS (identity otherwise).
+  void place_node(json& node, const PositionGrid* grid, const InstanceTransform* x) const;
   int texture(const std::filesystem::path& file);
   json primitive(const EncodedPrimitive& e);
   int mesh(const EncodedMesh& m, const std::string& name);
@@ -269,7 +418,7 @@ class GlbBuilder {
        nodes_ = json::array(), materials_ = json::array(), textures_ = json::array(),
        images_ = json::array();
   std::set<std::string> used_, required_;
-  std::map<std::string, int> material_index_;
+  std::map<std::pair<std::string, std::optional<UvGrid>>, int> material_index_;
   std::map<std::filesystem::path, int> texture_index_;
   std::map<std::pair<uint32_t, size_t>, int> model_mesh_index_;
 
@@ -305,8 +454,11 @@ int GlbBuilder::texture(const std::filesystem::path& file) {
   return index;
 }
 
-int GlbBuilder::material(const std::string& slot, const MeshPrimitive& first_user) {
-  auto it = material_index_.find(slot);
+int GlbBuilder::material(const std::string& slot, const MeshPrimitive& first_user,
+                         const UvGrid* uv) {
+  // one material per (slot, uv grid): a quantised slot's texture transform is its grid
+  const auto key = std::make_pair(slot, uv ? std::optional<UvGrid>(*uv) : std::nullopt);
+  auto it = material_index_.find(key);
   if (it != material_index_.end()) return it->second;
   MaterialDef def;
   if (auto d = scene_.materials.find(slot); d != scene_.materials.end()) {
@@ -323,9 +475,22 @@ int GlbBuilder::material(const std::string& slot, const MeshPrimitive& first_use
                             def.base_color.a};
   pbr["metallicFactor"] = def.metallic;
   pbr["roughnessFactor"] = def.roughness;
-  if (!def.base_color_texture.empty())
-    pbr["baseColorTexture"] = {{"index", texture(def.base_color_texture)}};
-  if (!def.normal_texture.empty()) m["normalTexture"] = {{"index", texture(def.normal_texture)}};
+  json transform;  // KHR_texture_transform: uv = offset + scale ⊙ q
+  if (uv) {
+    transform = {{"offset", {std::ldexp(static_cast<double>(uv->o[0]), uv->e[0]),
+                             std::ldexp(static_cast<double>(uv->o[1]), uv->e[1])}},
+                 {"scale", {std::ldexp(1.0, uv->e[0]), std::ldexp(1.0, uv->e[1])}}};
+  }
+  auto texture_info = [&](const std::filesystem::path& file) {
+    json info = {{"index", texture(file)}};
+    if (uv) {
+      info["extensions"]["KHR_texture_transform"] = transform;
+      used_.insert("KHR_texture_transform");
+    }
+    return info;
+  };
+  if (!def.base_color_texture.empty()) pbr["baseColorTexture"] = texture_info(def.base_color_texture);
+  if (!def.normal_texture.empty()) m["normalTexture"] = texture_info(def.normal_texture);
   if (def.alpha_mask) {
     m["alphaMode"] = "MASK";
     m["alphaCutoff"] = def.alpha_cutoff;
@@ -333,11 +498,65 @@ int GlbBuilder::material(const std::string& slot, const MeshPrimitive& first_use
   if (def.double_sided) m["doubleSided"] = true;
   materials_.push_back(std::move(m));
   const int index = static_cast<int>(materials_.size() - 1);
-  material_index_.emplace(slot, index);
+  material_index_.emplace(key, index);
   return index;
 }
 
+json GlbBuilder::quantized_primitive(const EncodedPrimitive& e) {
+  const MeshPrimitive& p = *e.src;
+  json prim;
+  json& attributes = prim["attributes"];
+  const size_t nv = p.positions.size();
+  auto attr = [&](const char* semantic, size_t stride, int component, const char* type,
+                  bool normalized, const char* filter) {
+    const int view = add_meshopt_view(e.meshopt_attributes.at(semantic), nv, stride, "ATTRIBUTES",
+                                      kArrayBuffer, filter, true);
+    json a = {{"bufferView", view}, {"componentType", component}, {"count", nv}, {"type", type}};
+    if (normalized) a["normalized"] = true;
+    return a;
+  };
+  json position = attr("POSITION", 8, kUshort, "VEC3", false, nullptr);
+  position["min"] = e.qmin, position["max"] = e.qmax;
+  attributes["POSITION"] = add_accessor(std::move(position));
+  const bool int8 = params_.meshopt.normal_bits <= 8;
+  if (e.meshopt_attributes.count("NORMAL"))
+    attributes["NORMAL"] = add_accessor(attr("NORMAL", int8 ? 4 : 8, int8 ? kByte : kShort,
+                                             "VEC3", true, "OCTAHEDRAL"));
+  if (e.meshopt_attributes.count("TANGENT"))
+    attributes["TANGENT"] = add_accessor(attr("TANGENT", int8 ? 4 : 8, int8 ? kByte : kShort,
+                                              "VEC4", true, "OCTAHEDRAL"));
+  if (e.meshopt_attributes.count("TEXCOORD_0"))
+    attributes["TEXCOORD_0"] = add_accessor(attr("TEXCOORD_0", 4, kUshort, "VEC2", false, nullptr));
+  const bool small = nv <= 65535;
+  const int view = add_meshopt_view(e.meshopt_indices, p.indices.size(), small ? 2 : 4,
+                                    "TRIANGLES", kElementArrayBuffer);
+  prim["indices"] = add_accessor({{"bufferView", view}, {"componentType", small ? kUshort : kUint},
+                                  {"count", p.indices.size()}, {"type", "SCALAR"}});
+  prim["material"] = material(p.material, p, p.uvs.empty() ? nullptr : &e.uv);
+  used_.insert("KHR_mesh_quantization");
+  required_.insert("KHR_mesh_quantization");
+  return prim;
+}
+
+void GlbBuilder::place_node(json& node, const PositionGrid* grid, const InstanceTransform* x) const {
+  glm::dvec3 t(0.0), scale(1.0);
+  glm::dquat r(1, 0, 0, 0);
+  if (x) t = glm::dvec3(x->translation), r = glm::dquat(x->rotation), scale = glm::dvec3(x->scale);
+  if (grid) {
+    t += r * (scale * grid->offset());
+    scale *= grid->scale();
+  }
+  if (x || grid) node["translation"] = {static_cast<float>(t.x), static_cast<float>(t.y),
+                                        static_cast<float>(t.z)};
+  if (x && x->rotation != glm::quat(1, 0, 0, 0))
+    node["rotation"] = {x->rotation.x, x->rotation.y, x->rotation.z, x->rotation.w};
+  if (grid || (x && x->scale != glm::vec3(1.0f)))
+    node["scale"] = {static_cast<float>(scale.x), static_cast<float>(scale.y),
+                     static_cast<float>(scale.z)};
+}
+
 json GlbBuilder::primitive(const EncodedPrimitive& e) {
+  if (e.quantized) return quantized_primitive(e);
   const MeshPrimitive& p = *e.src;
   json prim;
   json& attributes = prim["attributes"];
@@ -357,7 +576,7 @@ json GlbBuilder::primitive(const EncodedPrimitive& e) {
     };
     attr("POSITION", "VEC3");
     if (!p.normals.empty()) attr("NORMAL", "VEC3");
-    if (!p.tangents.empty()) attr("TANGENT", "VEC4");
+    if (d.attribute_ids.count("TANGENT")) attr("TANGENT", "VEC4");
     if (!p.uvs.empty()) attr("TEXCOORD_0", "VEC2");
     prim["indices"] = add_accessor({{"componentType", d.points <= 65535 ? kUshort : kUint},
                                     {"count", size_t(d.faces) * 3}, {"type", "SCALAR"}});
@@ -378,7 +597,7 @@ json GlbBuilder::primitive(const EncodedPrimitive& e) {
     };
     attr("POSITION", p.positions.data(), 12, "VEC3");
     if (!p.normals.empty()) attr("NORMAL", p.normals.data(), 12, "VEC3");
-    if (!p.tangents.empty()) attr("TANGENT", p.tangents.data(), 16, "VEC4");
+    if (params_.tangents && !p.tangents.empty()) attr("TANGENT", p.tangents.data(), 16, "VEC4");
     if (!p.uvs.empty()) attr("TEXCOORD_0", p.uvs.data(), 8, "VEC2");
     int view;
     if (codec_ == Codec::kMeshopt) {
@@ -482,12 +701,22 @@ int GlbBuilder::instanced_group_node(uint32_t g, const std::vector<uint32_t>& me
   const InstanceGroup& group = content_.groups[g];
   const size_t n = members.size();
   std::vector<float> t(3 * n), r(4 * n), s(3 * n), ids;
+  // quantised positions: the dequantisation folded into every instance (see PositionGrid)
+  const PositionGrid* grid = codec_ == Codec::kMeshopt ? &pool_.model_grids[group.model] : nullptr;
   for (size_t k = 0; k < n; ++k) {
     const InstanceTransform& x = group.instances[members[k]];
     std::memcpy(&t[3 * k], &x.translation.x, 12);
     const float q[4] = {x.rotation.x, x.rotation.y, x.rotation.z, x.rotation.w};
     std::memcpy(&r[4 * k], q, 16);
     std::memcpy(&s[3 * k], &x.scale.x, 12);
+    if (grid) {
+      const glm::dvec3 scale(x.scale);
+      const glm::dvec3 moved = glm::dvec3(x.translation) + glm::dquat(x.rotation) * (scale * grid->offset());
+      for (int c = 0; c < 3; ++c) {
+        t[3 * k + static_cast<size_t>(c)] = static_cast<float>(moved[c]);
+        s[3 * k + static_cast<size_t>(c)] = static_cast<float>(scale[c] * grid->scale());
+      }
+    }
   }
   const InstanceParams& ip = params_.instances;
   const bool squeeze = ip.compress && codec_ != Codec::kNone;
@@ -570,12 +799,10 @@ int GlbBuilder::expanded_group_node(uint32_t g, const std::vector<uint32_t>& mem
   json children = json::array();
   for (uint32_t i : members) {
     const InstanceTransform& x = group.instances[i];
+    const PositionGrid* grid = codec_ == Codec::kMeshopt ? &pool_.model_grids[group.model] : nullptr;
     auto make_node = [&](size_t lod) {
-      json node = {{"mesh", model_mesh(group.model, lod)},
-                   {"translation", {x.translation.x, x.translation.y, x.translation.z}}};
-      if (x.rotation != glm::quat(1, 0, 0, 0))
-        node["rotation"] = {x.rotation.x, x.rotation.y, x.rotation.z, x.rotation.w};
-      if (x.scale != glm::vec3(1.0f)) node["scale"] = {x.scale.x, x.scale.y, x.scale.z};
+      json node = {{"mesh", model_mesh(group.model, lod)}};
+      place_node(node, grid, &x);
       return node;
     };
     json node = make_node(0);
@@ -604,8 +831,10 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
   json terrain_children = json::array();
   for (size_t t = 0; t < content_.terrain.size(); ++t) {
     if (!sel.terrain[t] || terrain_[t].empty()) continue;
-    nodes_.push_back({{"name", content_.terrain[t].name},
-                      {"mesh", mesh(terrain_[t], content_.terrain[t].name)}});
+    json node = {{"name", content_.terrain[t].name},
+                 {"mesh", mesh(terrain_[t], content_.terrain[t].name)}};
+    if (terrain_[t][0].quantized) place_node(node, &terrain_[t][0].position, nullptr);
+    nodes_.push_back(std::move(node));
     terrain_children.push_back(nodes_.size() - 1);
   }
   // ---- trees, then ground cover
@@ -873,11 +1102,24 @@ std::string TileEncoder::encode(const ExportScene& content, const std::string& l
                                 const std::map<std::string, std::string>& extras,
                                 ExportStats* stats) const {
   const auto t0 = std::chrono::steady_clock::now();
-  const Codec codec = codec_of(impl_->params);
-  // terrain meshes in parallel into fixed slots (bytes independent of the thread count)
+  // terrain meshes in parallel into fixed slots (bytes independent of the thread count);
+  // quantised meshopt: a grid per tile and uv grids over this tile's terrain (materials
+  // are per file, one per slot and grid)
+  const ExportParams& params = impl_->params;
+  UvGrids uv;
+  std::vector<PositionGrid> grids(content.terrain.size());
+  EncodeSettings settings{codec_of(params), &params, &uv};
+  if (settings.codec == Codec::kMeshopt) {
+    std::vector<const Mesh*> all;
+    for (size_t t = 0; t < content.terrain.size(); ++t) {
+      all.push_back(&content.terrain[t].mesh);
+      grids[t] = position_grid(std::span(&all.back(), 1), params.meshopt.position_grid);
+    }
+    add_uv_grids(all, params.meshopt.texcoord_grid, uv);
+  }
   std::vector<EncodedMesh> terrain(content.terrain.size());
   tbb::parallel_for(size_t(0), terrain.size(), [&](size_t t) {
-    terrain[t] = encode_mesh(content.terrain[t].mesh, codec, impl_->params.draco);
+    terrain[t] = encode_mesh(content.terrain[t].mesh, settings, &grids[t]);
   });
   GlbBuilder builder(impl_->models, content, impl_->params, impl_->pool, terrain,
                      &impl_->library, LibraryMode::kUse, library_uri);

@@ -10,7 +10,11 @@
 // The synthetic demo forest is written as a real dataset (scene file, meshes, materials) by
 // the tests' sylva_test_scene tool (default: beside SYLVA_EXPORT) and exported from there.
 // With SYLVA_CLIENT_DATASET=DIR the same checks run on DIR/export/forest.glb (a dataset the
-// driver made, e.g. from recipes/default.yaml) instead of the synthetic demo scenes.
+// driver made, e.g. from recipes/default.yaml) and on a quantised meshopt export of the same
+// scene, instead of the synthetic demo scenes.
+// The meshopt file must be quantised (KHR_mesh_quantization required, uint16 positions) and
+// show the same forest as the Draco one: the same instance counts and LOD fills in three.js,
+// screenshots painted alike.
 // Exits 77 (ctest: skipped) when the npm packages are not installed.
 'use strict';
 const fs = require('fs');
@@ -81,6 +85,16 @@ const modes = dataset ? {} : {
 // the folder holding export/forest.glb of a mode
 const dirOf = (mode) => (mode === 'dataset' ? path.resolve(dataset) : path.join(work, mode));
 const files = dataset ? [path.join(dirOf('dataset'), 'export/forest.glb')] : [];
+if (dataset) {
+  // the dataset's own scene, exported again with compression meshopt
+  const dir = path.join(work, 'meshopt');
+  fs.rmSync(dir, { recursive: true, force: true });
+  const lock = path.join(dirOf('dataset'), 'recipe.lock.yaml');
+  execFileSync(exe, ['--scene', path.join(dirOf('dataset'), 'quadtree/scene.sylvascene'), '-o',
+                     path.join(dir, 'export/forest.glb'), '-q', '--compression', 'meshopt',
+                     ...(fs.existsSync(lock) ? ['--recipe', lock] : [])], { stdio: 'inherit' });
+  files.push(path.join(dir, 'export/forest.glb'));
+}
 for (const [mode, args] of Object.entries(modes)) {
   const dir = path.join(work, mode);
   fs.rmSync(dir, { recursive: true, force: true });
@@ -105,7 +119,7 @@ for (const [mode, args] of Object.entries(modes)) {
 
   // ---- 2. gltf-transform inspect
   const cli = path.join(here, 'node_modules/.bin/gltf-transform');
-  for (const mode of dataset ? ['dataset'] : ['draco', 'meshopt', 'noinst']) {
+  for (const mode of dataset ? ['dataset', 'meshopt'] : ['draco', 'meshopt', 'noinst']) {
     const f = path.join(dirOf(mode), 'export/forest.glb');
     const doc = readGlbJson(f);
     const out = execFileSync(cli, ['inspect', f, '--format', 'md'],
@@ -129,7 +143,16 @@ for (const [mode, args] of Object.entries(modes)) {
   }
 
   // ---- 3. three.js in headless Chromium (one browser, one server per dataset)
-  const browserModes = dataset ? ['dataset'] : ['draco', 'meshopt'];
+  // ---- quantised meshopt (KHR_mesh_quantization, as gltfpack writes it)
+  {
+    const doc = readGlbJson(path.join(dirOf('meshopt'), 'export/forest.glb'));
+    const positions = doc.meshes.flatMap((m) => m.primitives.map((p) => doc.accessors[p.attributes.POSITION]));
+    check((doc.extensionsRequired || []).includes('KHR_mesh_quantization') &&
+          positions.every((a) => a.componentType === 5123),
+          `meshopt: KHR_mesh_quantization required, ${positions.length} POSITION accessors uint16`);
+  }
+
+  const browserModes = dataset ? ['dataset', 'meshopt'] : ['draco', 'meshopt'];
   const args = [path.join(here, 'browser_check.js'), exe];
   for (const mode of browserModes) args.push(dirOf(mode), path.join(work, `three_${mode}.png`));
   const lines = execFileSync('node', args, { encoding: 'utf8' }).trim().split('\n').filter((l) => l.startsWith('{'));
@@ -151,6 +174,14 @@ for (const [mode, args] of Object.entries(modes)) {
     check((r.outsideRequests || []).length === 0, `three.js ${mode}: nothing fetched from outside`);
     check(fs.existsSync(shot) && fs.statSync(shot).size > 5000, `three.js ${mode}: screenshot ${shot}`);
   });
+  // The same forest from both codecs: the first mode is Draco, the second meshopt.
+  const [a, b] = lines.map((l) => JSON.parse(l));
+  if (a && b) {
+    check(JSON.stringify(a.lodTotals) === JSON.stringify(b.lodTotals) && a.totalInstances === b.totalInstances,
+          `three.js draco and meshopt: the same instances at the same LODs (${a.totalInstances} = ${b.totalInstances})`);
+    check(Math.abs(a.painted - b.painted) < 0.01,
+          `three.js draco and meshopt: screenshots painted alike (${a.painted} vs ${b.painted})`);
+  }
   console.log(`${passes} passed, ${failures} failed`);
   process.exit(failures ? 1 : 0);
 })().catch((err) => { console.error(err); process.exit(1); });

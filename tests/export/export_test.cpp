@@ -15,6 +15,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/formats/mesh_quantize.h"
 #include "pipeline/scene/scene.h"
 #include "stages/export/export.h"
 #include "stages/export/stage.h"
@@ -347,7 +348,7 @@ TEST(export_structure, NoInstancingExpandsEveryInstanceWithExtras) {
 // Every decoded vertex must match an original vertex (position, normal, uv) within the
 // quantisation error; Draco's edgebreaker reorders vertices, so match through a grid.
 void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrimitive& p,
-                          const DracoParams& q) {
+                          const DracoParams& q, bool with_tangents) {
   glm::vec3 lo(1e30f), hi(-1e30f);
   for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
   const float range = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
@@ -366,14 +367,16 @@ void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrim
                            static_cast<int>(std::floor(v.z / cell)));
   };
   for (uint32_t i = 0; i < p.positions.size(); ++i) grid[key(p.positions[i])].push_back(i);
-  auto attr = [&](const char* name) {
+  auto attr = [&](const char* name) -> const draco::PointAttribute* {
+    if (!ext["attributes"].contains(name)) return nullptr;
     return dm.GetAttributeByUniqueId(ext["attributes"][name].get<uint32_t>());
   };
   const draco::PointAttribute* pos = attr("POSITION");
   const draco::PointAttribute* nrm = attr("NORMAL");
   const draco::PointAttribute* uv = attr("TEXCOORD_0");
   const draco::PointAttribute* tan = attr("TANGENT");
-  ASSERT_TRUE(pos && nrm && uv && tan);
+  ASSERT_TRUE(pos && nrm && uv);
+  ASSERT_EQ(tan != nullptr, with_tangents);
   size_t bad = 0;
   for (draco::PointIndex i(0); i < dm.num_points(); ++i) {
     glm::vec3 v, n;
@@ -382,7 +385,7 @@ void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrim
     pos->GetMappedValue(i, &v.x);
     nrm->GetMappedValue(i, &n.x);
     uv->GetMappedValue(i, &t.x);
-    tan->GetMappedValue(i, &tg.x);
+    if (tan) tan->GetMappedValue(i, &tg.x);
     const auto [kx, ky, kz] = key(v);
     bool found = false;
     for (int dx = -1; dx <= 1 && !found; ++dx)
@@ -396,7 +399,7 @@ void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrim
             if (glm::length(p.normals[o] - n) > normal_tol) continue;
             const glm::vec2 du = glm::abs(p.uvs[o] - t);
             if (std::max(du.x, du.y) > uv_tol) continue;
-            if (std::abs(p.tangents[o].w - tg.w) > 0.01f) continue;
+            if (tan && std::abs(p.tangents[o].w - tg.w) > 0.01f) continue;
             found = true;
             break;
           }
@@ -407,8 +410,11 @@ void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrim
 }
 
 TEST(export_codec, DracoRoundTripWithinQuantisation) {
+  // export.tangents: false (the default) leaves TANGENT out; true stores it
+  for (const bool tangents : {false, true}) {
   const ExportScene& s = tiny_scene();
-  const ExportParams params = params_with("draco");
+  ExportParams params = params_with("draco");
+  params.tangents = tangents;
   const Glb g = parse_glb(export_glb(s, params));
   const auto sources = meshes_by_name(s);
   size_t checked = 0;
@@ -430,69 +436,230 @@ TEST(export_codec, DracoRoundTripWithinQuantisation) {
       EXPECT_EQ(g.doc["accessors"][prim["attributes"]["POSITION"].get<size_t>()]["count"], dm.num_points());
       EXPECT_EQ(g.doc["accessors"][prim["indices"].get<size_t>()]["count"], 3 * dm.num_faces());
       EXPECT_EQ(dm.num_faces(), p.indices.size() / 3);
-      expect_draco_matches(dm, ext, p, params.draco);
+      expect_draco_matches(dm, ext, p, params.draco, tangents);
+      EXPECT_EQ(prim["attributes"].contains("TANGENT"), tangents);
       ++checked;
     }
   }
   EXPECT_EQ(checked, 2u * 3u * 2u + 1u + 4u);
+  }
 }
 
-TEST(export_codec, MeshoptRoundTripIsLossless) {
-  const ExportScene& s = tiny_scene();
-  const Glb g = parse_glb(export_glb(s, params_with("meshopt")));
-  const json& d = g.doc;
-  ASSERT_EQ(d["buffers"].size(), 2u);
-  EXPECT_TRUE(d["buffers"][1]["extensions"]["EXT_meshopt_compression"]["fallback"].get<bool>());
-  auto decode = [&](int accessor, size_t elem) {
-    const json& a = d["accessors"][static_cast<size_t>(accessor)];
-    const json& ext = d["bufferViews"][a["bufferView"].get<size_t>()]["extensions"]["EXT_meshopt_compression"];
-    const size_t count = ext["count"], stride = ext["byteStride"];
-    EXPECT_EQ(stride, elem);
-    const std::string_view src = std::string_view(g.bin).substr(ext["byteOffset"], ext["byteLength"]);
-    std::vector<uint8_t> out(count * stride);
-    int rc;
-    if (ext["mode"] == "TRIANGLES")
-      rc = meshopt_decodeIndexBuffer(out.data(), count, stride,
-                                     reinterpret_cast<const unsigned char*>(src.data()), src.size());
-    else
-      rc = meshopt_decodeVertexBuffer(out.data(), count, stride,
-                                      reinterpret_cast<const unsigned char*>(src.data()), src.size());
-    EXPECT_EQ(rc, 0);
-    return out;
+// ---- quantised meshopt (KHR_mesh_quantization) --------------------------------------------
+
+// The raw elements of a meshopt-compressed view (filters decoded in place).
+std::vector<uint8_t> meshopt_view(const Glb& g, int accessor, size_t* stride_out = nullptr) {
+  const json& a = g.doc["accessors"][static_cast<size_t>(accessor)];
+  const json& ext = g.doc["bufferViews"][a["bufferView"].get<size_t>()]["extensions"]["EXT_meshopt_compression"];
+  const size_t count = ext["count"], stride = ext["byteStride"];
+  const std::string_view src = std::string_view(g.bin).substr(ext["byteOffset"], ext["byteLength"]);
+  std::vector<uint8_t> out(count * stride);
+  const auto* in = reinterpret_cast<const unsigned char*>(src.data());
+  const int rc = ext["mode"] == "TRIANGLES"
+                     ? meshopt_decodeIndexBuffer(out.data(), count, stride, in, src.size())
+                     : meshopt_decodeVertexBuffer(out.data(), count, stride, in, src.size());
+  EXPECT_EQ(rc, 0);
+  if (ext.value("filter", "") == "OCTAHEDRAL") meshopt_decodeFilterOct(out.data(), count, stride);
+  if (stride_out) *stride_out = stride;
+  return out;
+}
+
+template <class T> T element(const std::vector<uint8_t>& raw, size_t stride, size_t i, size_t c) {
+  T v;
+  std::memcpy(&v, raw.data() + i * stride + c * sizeof(T), sizeof(T));
+  return v;
+}
+
+// The demo scene with every position on the mesh files' grid 2^-11 m and every uv on
+// 2^-12, as a dataset's meshes are (pipeline/formats/mesh_quantize.h).
+ExportScene snapped(ExportScene s) {
+  auto snap_mesh = [](Mesh& m) {
+    for (MeshPrimitive& p : m.primitives) {
+      for (glm::vec3& v : p.positions)
+        for (int c = 0; c < 3; ++c) v[c] = static_cast<float>(quant::snap(v[c], -11));
+      for (glm::vec2& u : p.uvs)
+        for (int c = 0; c < 2; ++c) u[c] = static_cast<float>(quant::snap(u[c], -12));
+    }
   };
+  for (PooledModel& m : s.models)
+    for (Mesh& l : m.lods) snap_mesh(l);
+  for (TerrainTile& t : s.terrain) snap_mesh(t.mesh);
+  return s;
+}
+
+struct QuantErrors {
+  double position = 0;  // metres, world space, per component
+  double normal_deg = 0;
+  double uv = 0;        // texture units, per component
+  size_t vertices = 0;
+};
+
+// Decodes every mesh node of a quantised meshopt export made without instancing and
+// compares each vertex in world space (node TRS over the uint16 positions) with the source
+// instance's vertex; normals and uvs (through the material's KHR_texture_transform) with
+// the source's. Checks the triangles as well (up to rotation, same winding).
+QuantErrors quantized_errors(const ExportScene& s, const Glb& g) {
+  const json& d = g.doc;
+  QuantErrors err;
   const auto sources = meshes_by_name(s);
-  for (const json& mesh : d["meshes"]) {
-    const Mesh& src = *sources.at(mesh["name"]);
+  std::map<std::string, const InstanceGroup*> groups;
+  for (const InstanceGroup& gr : s.groups) groups[gr.name] = &gr;
+  auto check_node = [&](const json& node, const Mesh& src, const InstanceTransform* x) {
+    const glm::dvec3 t = node.contains("translation")
+                             ? glm::dvec3(node["translation"][0], node["translation"][1], node["translation"][2])
+                             : glm::dvec3(0.0);
+    const glm::dvec3 sc = node.contains("scale") ? glm::dvec3(node["scale"][0], node["scale"][1], node["scale"][2])
+                                                 : glm::dvec3(1.0);
+    const glm::dquat r = node.contains("rotation")
+                             ? glm::dquat(node["rotation"][3], node["rotation"][0], node["rotation"][1], node["rotation"][2])
+                             : glm::dquat(1, 0, 0, 0);
+    const json& mesh = d["meshes"][node["mesh"].get<size_t>()];
+    EXPECT_EQ(mesh["primitives"].size(), src.primitives.size());
     for (size_t k = 0; k < src.primitives.size(); ++k) {
       const MeshPrimitive& p = src.primitives[k];
       const json& prim = mesh["primitives"][k];
-      const auto pos = decode(prim["attributes"]["POSITION"], 12);
-      ASSERT_EQ(pos.size(), p.positions.size() * 12);
-      EXPECT_EQ(std::memcmp(pos.data(), p.positions.data(), pos.size()), 0);
-      const auto tan = decode(prim["attributes"]["TANGENT"], 16);
-      EXPECT_EQ(std::memcmp(tan.data(), p.tangents.data(), tan.size()), 0);
-      const auto idx = decode(prim["indices"], p.positions.size() <= 65535 ? 2 : 4);
-      const bool narrow = idx.size() == p.indices.size() * 2;
-      auto index_at = [&](size_t i) {
-        uint32_t v = 0;
-        if (narrow) {
-          uint16_t h;
-          std::memcpy(&h, idx.data() + 2 * i, 2);
-          v = h;
-        } else {
-          std::memcpy(&v, idx.data() + 4 * i, 4);
+      const json& pa = d["accessors"][prim["attributes"]["POSITION"].get<size_t>()];
+      EXPECT_EQ(pa["componentType"], 5123);
+      EXPECT_FALSE(pa.value("normalized", false));
+      size_t ps = 0, ns = 0, us = 0, is = 0;
+      const auto pos = meshopt_view(g, prim["attributes"]["POSITION"], &ps);
+      const auto nrm = meshopt_view(g, prim["attributes"]["NORMAL"], &ns);
+      const auto uvs = meshopt_view(g, prim["attributes"]["TEXCOORD_0"], &us);
+      const auto idx = meshopt_view(g, prim["indices"], &is);
+      EXPECT_EQ(ps, 8u);
+      EXPECT_FALSE(prim["attributes"].contains("TANGENT"));  // export.tangents: false
+      const json& mat = d["materials"][prim["material"].get<size_t>()];
+      const json& tt = mat["pbrMetallicRoughness"]["baseColorTexture"]["extensions"]["KHR_texture_transform"];
+      if (mat.contains("normalTexture"))  // one transform for every texture of the material
+        EXPECT_EQ(mat["normalTexture"]["extensions"]["KHR_texture_transform"], tt);
+      std::array<int64_t, 3> lo{65535, 65535, 65535}, hi{0, 0, 0};
+      for (size_t i = 0; i < p.positions.size(); ++i) {
+        glm::dvec3 q, v = glm::dvec3(p.positions[i]);
+        for (size_t c = 0; c < 3; ++c) {
+          const uint16_t e = element<uint16_t>(pos, ps, i, c);
+          q[static_cast<int>(c)] = e;
+          lo[c] = std::min<int64_t>(lo[c], e), hi[c] = std::max<int64_t>(hi[c], e);
         }
-        return v;
-      };
-      // The index codec may rotate a triangle's corners (same winding): compare triangles
-      // up to rotation.
-      for (size_t t = 0; t < p.indices.size() / 3; ++t) {
-        const uint32_t a = index_at(3 * t), b = index_at(3 * t + 1), c = index_at(3 * t + 2);
-        const uint32_t* o = &p.indices[3 * t];
-        const bool same = (a == o[0] && b == o[1] && c == o[2]) ||
-                          (a == o[1] && b == o[2] && c == o[0]) ||
-                          (a == o[2] && b == o[0] && c == o[1]);
-        ASSERT_TRUE(same) << "triangle " << t;
+        const glm::dvec3 got = t + r * (sc * q);
+        const glm::dvec3 want = x ? glm::dvec3(x->translation) + glm::dquat(x->rotation) * (glm::dvec3(x->scale) * v) : v;
+        const glm::dvec3 dp = glm::abs(got - want);
+        err.position = std::max({err.position, dp.x, dp.y, dp.z});
+        glm::dvec3 n;
+        for (size_t c = 0; c < 3; ++c) n[static_cast<int>(c)] = element<int8_t>(nrm, ns, i, c) / 127.0;
+        const double cosine = std::clamp(glm::dot(glm::normalize(n), glm::dvec3(p.normals[i])), -1.0, 1.0);
+        err.normal_deg = std::max(err.normal_deg, std::acos(cosine) * 180.0 / M_PI);
+        for (size_t c = 0; c < 2; ++c) {
+          const double u = tt["offset"][c].get<double>() + tt["scale"][c].get<double>() * element<uint16_t>(uvs, us, i, c);
+          err.uv = std::max(err.uv, std::abs(u - p.uvs[i][static_cast<int>(c)]));
+        }
+        ++err.vertices;
+      }
+      EXPECT_EQ(pa["min"], json(lo));
+      EXPECT_EQ(pa["max"], json(hi));
+      for (size_t tri = 0; tri < p.indices.size() / 3; ++tri) {
+        uint32_t a[3];
+        for (size_t c = 0; c < 3; ++c)
+          a[c] = is == 2 ? element<uint16_t>(idx, 2, 3 * tri + c, 0) : element<uint32_t>(idx, 4, 3 * tri + c, 0);
+        const uint32_t* o = &p.indices[3 * tri];
+        EXPECT_TRUE((a[0] == o[0] && a[1] == o[1] && a[2] == o[2]) ||
+                    (a[0] == o[1] && a[1] == o[2] && a[2] == o[0]) ||
+                    (a[0] == o[2] && a[1] == o[0] && a[2] == o[1])) << "triangle " << tri;
+      }
+    }
+  };
+  size_t nodes = 0;
+  for (int n : scene_nodes(d)) {
+    const json& node = d["nodes"][static_cast<size_t>(n)];
+    if (!node.contains("mesh")) continue;
+    const std::string name = node["name"];
+    const size_t slash = name.rfind('/');
+    if (slash == std::string::npos) {  // a terrain tile, in world coordinates
+      check_node(node, *sources.at(name), nullptr);
+      ++nodes;
+      continue;
+    }
+    const InstanceGroup& gr = *groups.at(name.substr(0, slash));
+    const InstanceTransform& x = gr.instances[std::stoul(name.substr(slash + 1))];
+    const PooledModel& model = s.models[gr.model];
+    check_node(node, model.lods[0], &x);
+    ++nodes;
+    if (node.contains("extensions") && node["extensions"].contains("MSFT_lod"))
+      for (size_t l = 0; l < node["extensions"]["MSFT_lod"]["ids"].size(); ++l)
+        check_node(d["nodes"][node["extensions"]["MSFT_lod"]["ids"][l].get<size_t>()], model.lods[l + 1], &x);
+  }
+  EXPECT_EQ(nodes, s.instance_count() + s.terrain.size());
+  return err;
+}
+
+TEST(export_codec, QuantizedMeshoptKeepsTheMeshFilesGridsExactly) {
+  // On the mesh files' grids (a dataset's meshes) positions and uvs come back exactly: the
+  // only error left is float rounding of the folded node translation (≪ the 0.24 mm a
+  // second quantisation on 2^-11 would add).
+  const ExportScene s = snapped(tiny_scene());
+  const Glb g = parse_glb(export_glb(s, params_with("meshopt", false)));
+  const std::set<std::string> required(g.doc["extensionsRequired"].begin(), g.doc["extensionsRequired"].end());
+  EXPECT_TRUE(required.count("KHR_mesh_quantization"));
+  EXPECT_TRUE(required.count("EXT_meshopt_compression"));
+  const QuantErrors e = quantized_errors(s, g);
+  EXPECT_GT(e.vertices, 1000u);
+  EXPECT_LT(e.position, 2e-5);
+  EXPECT_LT(e.uv, 1e-6);
+  EXPECT_LT(e.normal_deg, 1.5);  // int8 octahedral (8 bits): ≤ 1.5° (FORMATS.md)
+}
+
+TEST(export_codec, QuantizedMeshoptWithinTheStatedBounds) {
+  // Off-grid floats (the demo scene as built): half a grid step per model-space component
+  // at most, so ≤ √3 · S · 2^-12 m in world space (any rotation, instance scale S ≤ 2);
+  // uvs ≤ 2^-13.
+  const ExportScene& s = tiny_scene();
+  const Glb g = parse_glb(export_glb(s, params_with("meshopt", false)));
+  const QuantErrors e = quantized_errors(s, g);
+  double max_scale = 1;
+  for (const InstanceGroup& gr : s.groups)
+    for (const InstanceTransform& x : gr.instances)
+      max_scale = std::max({max_scale, double(x.scale.x), double(x.scale.y), double(x.scale.z)});
+  ASSERT_LE(max_scale, 2.0);
+  EXPECT_LE(e.position, std::sqrt(3.0) * max_scale * std::ldexp(1.0, -12) + 2e-5);
+  EXPECT_GT(e.position, 1e-5);  // the demo's floats are off the grid: this is not vacuous
+  EXPECT_LE(e.uv, std::ldexp(1.0, -13) + 1e-7);
+  EXPECT_LT(e.normal_deg, 1.5);
+  // A coarser grid (export.meshopt.position_grid = -8): within half its step.
+  ExportParams coarse = params_with("meshopt", false);
+  coarse.meshopt.position_grid = -8;
+  const QuantErrors c = quantized_errors(s, parse_glb(export_glb(s, coarse)));
+  EXPECT_LE(c.position, std::sqrt(3.0) * max_scale * std::ldexp(1.0, -9) + 2e-5);
+  EXPECT_GT(c.position, e.position);
+}
+
+TEST(export_codec, QuantizedMeshoptInstancesCarryTheDequantisation) {
+  // Instanced: T' = T + R·(S ⊙ o), S' = S·2^e per instance, the same streams for every
+  // LOD node; a vertex placed through the decoded streams lands where the source puts it,
+  // within the instance filters' error.
+  const ExportScene s = snapped(tiny_scene());
+  const ExportParams params = params_with("meshopt");
+  const Glb g = parse_glb(export_glb(s, params));
+  const Glb flat = parse_glb(export_glb(s, params_with("meshopt", false)));
+  const json& d = g.doc;
+  std::map<std::string, int> node_by_name, flat_by_name;
+  for (size_t i = 0; i < d["nodes"].size(); ++i)
+    if (d["nodes"][i].contains("name")) node_by_name[d["nodes"][i]["name"]] = static_cast<int>(i);
+  for (size_t i = 0; i < flat.doc["nodes"].size(); ++i)
+    if (flat.doc["nodes"][i].contains("name")) flat_by_name[flat.doc["nodes"][i]["name"]] = static_cast<int>(i);
+  const float t_tol = 64.0f / static_cast<float>(1 << params.instances.translation_bits);
+  const float s_rel = 2.0f / static_cast<float>(1 << params.instances.scale_bits);
+  for (const InstanceGroup& gr : s.groups) {
+    const json& node = d["nodes"][static_cast<size_t>(node_by_name.at(gr.name))];
+    EXPECT_FALSE(node.contains("translation") || node.contains("scale"));  // all in the streams
+    const json& attrs = node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
+    const std::vector<float> t = decoded_accessor(g, attrs["TRANSLATION"]);
+    const std::vector<float> sc = decoded_accessor(g, attrs["SCALE"]);
+    for (size_t i = 0; i < gr.instances.size(); ++i) {
+      // the expanded node of the same instance holds the exact fold
+      const json& e = flat.doc["nodes"][static_cast<size_t>(flat_by_name.at(gr.name + "/" + std::to_string(i)))];
+      for (size_t c = 0; c < 3; ++c) {
+        EXPECT_NEAR(t[3 * i + c], e["translation"][c].get<float>(), t_tol);
+        EXPECT_NEAR(sc[3 * i + c], e["scale"][c].get<float>(), s_rel * e["scale"][c].get<float>());
+        EXPECT_LT(e["scale"][c].get<float>(), gr.instances[i].scale[static_cast<int>(c)] * 0.01f);
       }
     }
   }
