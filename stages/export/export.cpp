@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -1131,6 +1132,95 @@ std::string TileEncoder::encode(const ExportScene& content, const std::string& l
   return bytes;
 }
 
+namespace {
+
+// asset.generator of a Sylva glTF binary or tileset ("" when the file is not one).
+std::string generator_of(const std::filesystem::path& file, bool glb) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec)) return "";
+  json doc;
+  if (glb) {
+    std::ifstream in(file, std::ios::binary);
+    char head[20];
+    if (!in.read(head, 20) || std::memcmp(head, "glTF", 4) != 0 || std::memcmp(head + 16, "JSON", 4) != 0)
+      return "";
+    uint32_t len;
+    std::memcpy(&len, head + 12, 4);
+    if (len > (uint32_t{1} << 28)) return "";
+    std::string text(len, '\0');
+    if (!in.read(text.data(), len)) return "";
+    doc = json::parse(text, nullptr, false);
+  } else {
+    doc = json::parse(read_file(file), nullptr, false);
+  }
+  if (doc.is_discarded() || !doc.is_object() || !doc.contains("asset") || !doc["asset"].is_object())
+    return "";
+  const json g = doc["asset"].value("generator", json());
+  return g.is_string() ? g.get<std::string>() : "";
+}
+
+// Every content uri of a tileset's tiles (3D Tiles 1.0 `content` and 1.1 `contents`).
+void content_uris(const json& tile, std::vector<std::string>& out) {
+  if (!tile.is_object()) return;
+  auto add = [&](const json& c) {
+    if (c.is_object() && c.contains("uri") && c["uri"].is_string()) out.push_back(c["uri"]);
+  };
+  if (tile.contains("content")) add(tile["content"]);
+  if (tile.contains("contents") && tile["contents"].is_array())
+    for (const json& c : tile["contents"]) add(c);
+  if (tile.contains("children") && tile["children"].is_array())
+    for (const json& c : tile["children"]) content_uris(c, out);
+}
+
+// `uri` resolved inside `dir`; empty when it would leave it (absolute, "..", a scheme).
+std::filesystem::path inside(const std::filesystem::path& dir, const std::string& uri) {
+  if (uri.empty() || uri.find(':') != std::string::npos) return {};
+  const std::filesystem::path rel = std::filesystem::path(uri).lexically_normal();
+  if (rel.is_absolute() || rel.empty() || *rel.begin() == "..") return {};
+  return dir / rel;
+}
+
+bool is_sylva(const std::string& generator) {
+  return generator.rfind(std::string(kGenerator), 0) == 0;
+}
+
+}  // namespace
+
+void remove_outputs_of_other_format(const std::filesystem::path& dir, const std::string& keep) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (keep == "3dtiles") {
+    const fs::path forest = dir / dataset::kForestName;
+    const std::string g = generator_of(forest, true);
+    if (is_sylva(g) && g.find("sylva-export") != std::string::npos) fs::remove(forest, ec);
+    return;
+  }
+  SYLVA_CHECK(keep == "glb");
+  const fs::path tileset = dir / dataset::kTilesetName;
+  if (!is_sylva(generator_of(tileset, false))) return;
+  const json doc = json::parse(read_file(tileset), nullptr, false);
+  std::vector<std::string> uris;
+  content_uris(doc.value("root", json()), uris);
+  std::set<fs::path> folders;
+  for (const std::string& u : uris) {
+    const fs::path f = inside(dir, u);
+    if (f.empty()) continue;
+    fs::remove(f, ec);
+    for (fs::path p = f.parent_path(); p != dir && p.has_relative_path() && p.string().size() > dir.string().size();
+         p = p.parent_path())
+      folders.insert(p);
+  }
+  // deepest first; a folder that still holds anything stays
+  for (auto it = folders.rbegin(); it != folders.rend(); ++it)
+    if (fs::is_directory(*it, ec) && fs::is_empty(*it, ec)) fs::remove(*it, ec);
+  const json extras = doc["asset"].value("extras", json::object());
+  if (extras.is_object() && extras.contains("mesh_library") && extras["mesh_library"].is_string()) {
+    const fs::path lib = inside(dir, extras["mesh_library"]);
+    if (!lib.empty()) fs::remove(lib, ec);
+  }
+  fs::remove(tileset, ec);
+}
+
 ExportStats write_export(const ExportScene& scene, const ExportParams& params,
                          const std::filesystem::path& out) {
   ExportStats stats;
@@ -1141,6 +1231,9 @@ ExportStats write_export(const ExportScene& scene, const ExportParams& params,
   const std::filesystem::path dir = out.parent_path();
   if (!dir.empty()) std::filesystem::create_directories(dir);
   write_file_atomic(out, bytes);
+  // an earlier export's tileset (3dtiles, or glb tiles of another level) goes before the
+  // new tiles are written
+  remove_outputs_of_other_format(dir.empty() ? std::filesystem::path(".") : dir, "glb");
   if (params.tiles > 0) {
     for (const TileFile& f : tiled.tiles) {
       const std::filesystem::path p = dir / f.path;

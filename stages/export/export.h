@@ -84,8 +84,21 @@ class TileEncoder {
 };
 
 // Writes `out` (forest.glb) and, with params.tiles > 0, tileset.json + tiles/ beside it.
-// Every file is written atomically; nothing is written when the scene is invalid.
+// Every file is written atomically; nothing is written when the scene is invalid. The
+// outputs of an earlier 3dtiles export in the same folder are removed (see
+// remove_outputs_of_other_format).
 ExportStats write_export(const ExportScene& scene, const ExportParams& params,
                          const std::filesystem::path& out);
+
+// Switching export.format must not leave the other format's files behind (a client would
+// open a stale tileset beside a new forest.glb, or the reverse). Removes from `dir` what an
+// earlier Sylva export of the other format wrote, recognised by its own header, never a
+// file of someone else:
+//   keep "glb":     a tileset.json whose asset.generator is Sylva's, the tile files it
+//                   names (then empty folders), and the mesh library it names (meshes.bin);
+//                   the glb export writes its own tileset and tiles again when it has tiles
+//   keep "3dtiles": forest.glb when its asset.generator is sylva-export's
+// Call after the new outputs are complete (a killed run keeps a consistent folder).
+void remove_outputs_of_other_format(const std::filesystem::path& dir, const std::string& keep);
 
 }  // namespace sylva::exporter

@@ -8,6 +8,7 @@
 #include "pipeline/recipe/recipe.h"
 #include "pipeline/scene/paged.h"
 #include "stages/export/scene_adapter.h"
+#include "stages/export/export.h"
 #include "stages/export/tileset.h"
 
 namespace sylva::exporter {
@@ -119,6 +120,7 @@ ExportStats run(const RunOptions& o) {
                                             "(tileset.json, meshes.bin, tiles/)");
     const ExportScene models = load_models(o);
     const TilesetStats t = write_tileset(o.scene, models, params, o.out);
+    remove_outputs_of_other_format(o.out, "3dtiles");  // a forest.glb of a glb run before
     log::info("wrote ", (o.out / dataset::kTilesetName).string(), ": ", t.tiles, " tiles (",
               t.tiles_reused, " kept from an earlier run), leaves at level ", t.leaf_level, ", ",
               t.instances, " instances (", t.plants, " trees), ", t.bytes, " bytes (mesh library ",

@@ -364,5 +364,57 @@ TEST(export_tiles_errors, BadInputExitsTwoAndWritesNoTileset) {
   fs::remove_all(root);
 }
 
+
+TEST(export_tiles_format_switch, ARerunRemovesTheOtherFormatsOutputs) {
+  // glb → 3dtiles → glb in one folder (what the driver's export/ sees when export.format
+  // changes): each run leaves only its own format's files, and never a file it did not write.
+  const fs::path root = temp_dir("switch");
+  const fs::path out = root / "export";
+  fs::create_directories(out);
+  write_file_atomic(out / "notes.txt", "mine");
+  const std::string scene = "--scene " + dataset().scene.string() + " -q ";
+  ASSERT_EQ(run(scene + "-o " + (out / "forest.glb").string()), 0);
+  ASSERT_TRUE(fs::exists(out / "forest.glb"));
+
+  ASSERT_EQ(run(scene + "--format 3dtiles --tiles 2 -o " + out.string()), 0);
+  EXPECT_FALSE(fs::exists(out / "forest.glb"));
+  EXPECT_TRUE(fs::exists(out / "tileset.json"));
+  EXPECT_TRUE(fs::exists(out / "meshes.bin"));
+  EXPECT_TRUE(fs::is_directory(out / "tiles"));
+
+  ASSERT_EQ(run(scene + "-o " + (out / "forest.glb").string()), 0);
+  EXPECT_TRUE(fs::exists(out / "forest.glb"));
+  EXPECT_EQ(files_of(out).size(), 2u) << "left: forest.glb and notes.txt only";
+  EXPECT_FALSE(fs::exists(out / "tiles"));
+  EXPECT_EQ(read_file(out / "notes.txt"), "mine");
+
+  // glb tiles of another level: the old level's files go with the old tileset
+  ASSERT_EQ(run(scene + "--tiles 1 -o " + (out / "forest.glb").string()), 0);
+  ASSERT_TRUE(fs::is_directory(out / "tiles/1"));
+  ASSERT_EQ(run(scene + "--tiles 2 -o " + (out / "forest.glb").string()), 0);
+  EXPECT_FALSE(fs::exists(out / "tiles/1"));
+  EXPECT_TRUE(fs::is_directory(out / "tiles/2"));
+  for (const auto& [name, bytes] : files_of(out))
+    EXPECT_TRUE(name == "forest.glb" || name == "notes.txt" || name == "tileset.json" ||
+                name.rfind("tiles/2/", 0) == 0) << name;
+
+  // someone else's tileset and glTF files are not ours to remove
+  const fs::path other = root / "other";
+  fs::create_directories(other / "tiles");
+  write_file_atomic(other / "tileset.json",
+                    R"({"asset":{"version":"1.1","generator":"someone"},"geometricError":1,)"
+                    R"("root":{"geometricError":0,"content":{"uri":"tiles/a.glb"}}})");
+  write_file_atomic(other / "tiles/a.glb", "x");
+  ASSERT_EQ(run(scene + "-o " + (other / "forest.glb").string()), 0);
+  EXPECT_TRUE(fs::exists(other / "tileset.json"));
+  EXPECT_TRUE(fs::exists(other / "tiles/a.glb"));
+  const fs::path third = root / "third";
+  fs::create_directories(third);
+  write_file_atomic(third / "forest.glb", "not a glb");
+  ASSERT_EQ(run(scene + "--format 3dtiles -o " + third.string()), 0);
+  EXPECT_EQ(read_file(third / "forest.glb"), "not a glb");
+  fs::remove_all(root);
+}
+
 }  // namespace
 }  // namespace sylva::exporter
