@@ -378,7 +378,7 @@ ShadowPass::ShadowPass(int size, int layers)
 }
 
 uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world,
-                         int layer) {
+                         int layer, const glm::ivec4& rect) {
   const GLuint fbo = fbos_.at(static_cast<size_t>(layer)).get();
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glViewport(0, 0, size_, size_);
@@ -390,11 +390,16 @@ uint64_t ShadowPass::run(GpuScene& scene, const DrawList& casters, const glm::ma
   glEnable(GL_DEPTH_CLAMP);
   const float one = 1.0f;
   glClearNamedFramebufferfv(fbo, GL_DEPTH, 0, &one);
+  // fragments outside the texels receivers read are not shaded (llvmpipe bins by tile, so
+  // whole tiles outside the rectangle cost nothing)
+  glEnable(GL_SCISSOR_TEST);
+  glScissor(rect.x, rect.y, std::max(0, rect.z - rect.x), std::max(0, rect.w - rect.y));
   scene.bind_textures();
   scene.upload_instances(casters);
   uint64_t tris = scene.draw(casters, programs_, 0, true, [&](GLuint program) {
     set_uniform(program, "u_clip_from_world", light_from_world);
   });
+  glDisable(GL_SCISSOR_TEST);
   glDisable(GL_DEPTH_CLAMP);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   check_gl("shadow pass");

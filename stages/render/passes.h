@@ -129,8 +129,10 @@ class ShadowPass {
  public:
   ShadowPass(int size, int layers);
   // Renders `casters` into `layer` with light matrix `light_from_world` (ShadowCascade: depth
-  // 0 towards the sun, ZERO_TO_ONE); returns the triangles drawn.
-  uint64_t run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world, int layer);
+  // 0 towards the sun, ZERO_TO_ONE), drawing only into the texels of `rect` (x0, y0, x1, y1,
+  // exclusive; the rest of the layer is cleared to "lit"); returns the triangles drawn.
+  uint64_t run(GpuScene& scene, const DrawList& casters, const glm::mat4& light_from_world, int layer,
+               const glm::ivec4& rect);
   GLuint map() const { return map_.get(); }
   int size() const { return size_; }
   int layers() const { return static_cast<int>(fbos_.size()); }

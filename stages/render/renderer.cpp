@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <ctime>
 #include <limits>
 #include <optional>
 
@@ -192,10 +193,10 @@ void InstanceVisibility::select(const RenderScene& scene, const CameraView& view
 }
 
 void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
-                           const glm::dmat4* clip_from_world) {
+                           const ShadowCascade* cascade) {
   out.clear();
   std::optional<scene_frustum::Planes> volume;
-  if (clip_from_world) volume.emplace(*clip_from_world);
+  if (cascade) volume.emplace(cascade->cull_from_world);
   for (const DrawBatch& b : scene.batches) {
     if (!b.casts_shadow || b.instance_ids.empty()) continue;
     size_t l = std::min(static_cast<size_t>(std::max(lod, 0)), b.lods.size() - 1);
@@ -205,8 +206,11 @@ void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
     const uint32_t first = static_cast<uint32_t>(out.instances.size());
     for (size_t i = 0; i < b.instance_ids.size(); ++i) {
       const glm::mat4& m = b.world_from_object[i];
-      if (volume && !volume->sphere_visible(glm::dvec3(m * glm::vec4(centre, 1)), radius * max_scale(m)))
-        continue;
+      if (volume) {
+        const glm::dvec3 c(m * glm::vec4(centre, 1));
+        const double r = radius * max_scale(m);
+        if (!volume->sphere_visible(c, r) || !cascade->may_shade(c, r)) continue;
+      }
       out.instances.push_back({m, b.instance_ids[i], {0, 0, 0}});
     }
     const uint32_t count = static_cast<uint32_t>(out.instances.size()) - first;
@@ -214,9 +218,9 @@ void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
   }
 }
 
-void Visibility::select_casters(const RenderScene& scene, const glm::dmat4& clip_from_world, int lod,
+void Visibility::select_casters(const RenderScene& scene, const ShadowCascade& cascade, int lod,
                                 DrawList& out) {
-  select_shadow_casters(scene, lod, out, &clip_from_world);
+  select_shadow_casters(scene, lod, out, &cascade);
 }
 
 // ---- cascaded shadow maps -------------------------------------------------------------
@@ -266,6 +270,7 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
   // rows: x = (p·ax - cx)/r, y = (p·ay - cy)/r, depth = (z_near - p·d)/(z_near - z_far)
   auto set_box = [&](ShadowCascade& sc, double cx, double cy, double z_near, double z_far) {
     sc.texel = 2 * sc.radius / size;
+    sc.texel_rect = glm::ivec4(0, 0, s.shadow_map_size, s.shadow_map_size);
     sc.depth_range = z_near - z_far;
     sc.centre = ax * cx + ay * cy + d * (0.5 * (z_near + z_far));
     glm::dmat4 m(0.0);
@@ -280,6 +285,77 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
     glm::dmat4 gl = m;
     for (int i = 0; i < 4; ++i) gl[i][2] = 2 * m[i][2] - (i == 3 ? 1.0 : 0.0);
     sc.cull_from_world = gl;
+  };
+  // ShadowCascade::caster_planes of the slice [lo, hi] of view depth, dilated by 4 texels.
+  const glm::dvec3 right = glm::normalize(glm::dvec3(world_from_camera[0]));
+  const glm::dvec3 up = glm::normalize(glm::dvec3(world_from_camera[1]));
+  auto cull_receivers = [&](ShadowCascade& sc, double lo, double hi, double cx, double cy) {
+    // plus half a percent of the depth for the receivers' positions, which the lighting pass
+    // reconstructs from the depth buffer in single precision
+    const double reach = 4 * sc.texel + 0.005 * hi;
+    glm::dvec3 corner[8];
+    glm::dvec3 mid(0);
+    for (int k = 0; k < 8; ++k) {
+      const double z = (k & 4) ? hi : lo;
+      corner[k] = eye + forward * z + right * (((k & 1) ? tx : -tx) * z) + up * (((k & 2) ? ty : -ty) * z);
+      mid += corner[k] / 8.0;
+    }
+    std::vector<glm::dvec4> planes;
+    auto add = [&](glm::dvec3 nrm, const glm::dvec3& on) {
+      const double len = glm::length(nrm);
+      if (!(len > 1e-12)) return;
+      nrm /= len;
+      if (glm::dot(nrm, mid - on) < 0) nrm = -nrm;  // inwards
+      planes.emplace_back(nrm, -glm::dot(nrm, on) + reach);
+    };
+    // the slice's faces that turn away from the sun: near, far, left, right, bottom, top
+    // (each spanned by two edges of the slice)
+    const int faces[6][3] = {{0, 1, 2}, {4, 6, 5}, {0, 2, 4}, {1, 5, 3}, {0, 4, 1}, {2, 3, 6}};
+    const size_t before = planes.size();
+    for (const auto& f : faces) {
+      const glm::dvec3 nrm = glm::cross(corner[f[1]] - corner[f[0]], corner[f[2]] - corner[f[0]]);
+      add(nrm, corner[f[0]]);
+      if (planes.size() > before && glm::dot(glm::dvec3(planes.back()), d) < 0) planes.pop_back();
+    }
+    // the convex hull of the corners seen along the sun (Andrew's monotone chain)
+    std::vector<glm::dvec2> p(8);
+    for (int k = 0; k < 8; ++k) p[k] = {glm::dot(corner[k], ax), glm::dot(corner[k], ay)};
+    std::sort(p.begin(), p.end(), [](const glm::dvec2& a, const glm::dvec2& b) {
+      return a.x < b.x || (a.x == b.x && a.y < b.y);
+    });
+    auto turn = [](const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b) {
+      return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+    };
+    std::vector<glm::dvec2> hull(16);
+    size_t h = 0;
+    for (int k = 0; k < 8; ++k) {
+      while (h >= 2 && turn(hull[h - 2], hull[h - 1], p[k]) <= 0) --h;
+      hull[h++] = p[k];
+    }
+    for (int k = 6, lower = static_cast<int>(h) + 1; k >= 0; --k) {
+      while (static_cast<int>(h) >= lower && turn(hull[h - 2], hull[h - 1], p[k]) <= 0) --h;
+      hull[h++] = p[k];
+    }
+    hull.resize(h > 0 ? h - 1 : 0);
+    glm::dvec2 lo2(std::numeric_limits<double>::infinity()), hi2(-std::numeric_limits<double>::infinity());
+    for (size_t k = 0; k < hull.size(); ++k) {
+      const glm::dvec2 e = hull[(k + 1) % hull.size()] - hull[k];
+      const glm::dvec2 n2(-e.y, e.x);
+      const glm::dvec3 nrm = ax * n2.x + ay * n2.y;
+      const glm::dvec3 on = ax * hull[k].x + ay * hull[k].y;
+      add(nrm, on);
+      lo2 = glm::min(lo2, hull[k]), hi2 = glm::max(hi2, hull[k]);
+    }
+    sc.caster_planes = std::move(planes);
+    // the texels a receiver can read: the hull's rectangle, dilated by the reach
+    auto texel_of = [&](double v, double c) { return ((v - c) / sc.radius * 0.5 + 0.5) * size; };
+    auto clamp_texel = [&](double t) { return static_cast<int>(std::clamp(t, 0.0, size)); };
+    const double pad = reach / sc.texel;
+    if (!hull.empty())
+      sc.texel_rect = glm::ivec4(clamp_texel(std::floor(texel_of(lo2.x, cx) - pad)),
+                                 clamp_texel(std::floor(texel_of(lo2.y, cy) - pad)),
+                                 clamp_texel(std::ceil(texel_of(hi2.x, cx) + pad)),
+                                 clamp_texel(std::ceil(texel_of(hi2.y, cy) + pad)));
   };
   for (int c = 0; c < n; ++c) {
     ShadowCascade sc;
@@ -318,6 +394,7 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
     const double z_far = std::floor((cz - sc.radius) / q) * q;
     const double z_near = std::max(std::ceil(top / q) * q, z_far + q);
     set_box(sc, cx, cy, z_near, z_far);
+    cull_receivers(sc, lo, hi, cx, cy);
     out.push_back(sc);
   }
   return out;
@@ -394,6 +471,14 @@ bool ground_cover_colour(const RenderScene& scene, glm::vec3& colour) {
 
 // ---- renderer -------------------------------------------------------------------------
 
+namespace {
+double process_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+}  // namespace
+
 struct Renderer::Impl {
   RenderSettings settings;
   const RenderScene& scene;
@@ -447,13 +532,22 @@ struct Renderer::Impl {
   // LOD 1 and a twentieth at LOD 2, and the further cascades' texels are centimetres to
   // decimetres wide. (The first cascade keeps the view's LOD: leaves shaded by a coarser
   // stand-in of themselves show dark blotches.)
-  void render_shadows(const CameraView& view, PassTimes& pt) {
+  void render_shadows(const CameraView& view, PassTimes& pt, bool timed) {
     cascades = fit_cascades(view, settings, glm::dvec3(scene.bounds_min), glm::dvec3(scene.bounds_max));
     for (size_t c = 0; c < cascades.size(); ++c) {
       const ShadowCascade& sc = cascades[c];
-      if (layer_box[c] && layer_box[c]->same_box(sc)) continue;
-      visibility->select_casters(scene, sc.cull_from_world, settings.shadow_lod + static_cast<int>(c), list);
-      pt.shadow_triangles += shadow.run(gpu, list, glm::mat4(sc.light_from_world), static_cast<int>(c));
+      if (layer_box[c] && layer_box[c]->same_map(sc)) continue;
+      const auto t0 = std::chrono::steady_clock::now();
+      const double cpu0 = timed ? process_cpu_ms() : 0;
+      visibility->select_casters(scene, sc, settings.shadow_lod + static_cast<int>(c), list);
+      const uint64_t tris = shadow.run(gpu, list, glm::mat4(sc.light_from_world), static_cast<int>(c), sc.texel_rect);
+      pt.shadow_triangles += tris;
+      pt.shadow_cascade_triangles[c] = tris;
+      if (timed) {
+        glFinish();
+        pt.shadow_cascade_ms[c] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        pt.shadow_cascade_cpu_ms[c] = process_cpu_ms() - cpu0;
+      }
       ++pt.shadow_cascades_drawn;
       layer_box[c] = sc;
     }
@@ -514,7 +608,7 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
 
   // shadow cascades around the camera (each only when its light box moved)
   if (s.shadow_map_size > 0 && s.shadow_cascades > 0) {
-    im.render_shadows(view, pt);
+    im.render_shadows(view, pt, timed);
     lap(&pt.shadow_ms);
   }
 

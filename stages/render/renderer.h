@@ -118,8 +118,31 @@ struct ShadowCascade {
   // ZERO_TO_ONE, depth test LESS); the same box in OpenGL clip conventions (-w <= x, y, z <= w)
   // for Visibility::select_casters.
   glm::dmat4 light_from_world{1}, cull_from_world{1};
-  // The same snapped light box: a map rendered for one serves the other.
+  // The same snapped light box (the fit's texel grid stays put).
   bool same_box(const ShadowCascade& o) const { return light_from_world == o.light_from_world; }
+  // Caster culling tighter than the light box (empty: every caster in the box). A caster
+  // shades points away from the sun, so it matters only if that sweep meets the receivers
+  // this cascade is read for: the view-frustum slice [near − blend band, far], dilated by
+  // what a lookup reaches (normal offset 1.5 texels + PCF 1 texel + rounding, 4 texels in
+  // all). Planes (world, unit normal, inside >= 0, the dilation in w) that separate such a
+  // sweep from the slice: the edges of the slice's convex hull seen along the sun (normals
+  // across the sun) and the slice's own faces that turn away from the sun (n·sun >= 0, so
+  // the sweep only moves further out). Culling by them leaves every texel a receiver reads
+  // as it was (the nearest caster on that texel's ray is kept), so the frame is unchanged.
+  // The scene-sized box (fits_scene) keeps every caster: its map then serves every view.
+  std::vector<glm::dvec4> caster_planes;
+  // The texels those receivers read (x0, y0, x1, y1; x1, y1 exclusive): the hull's rectangle
+  // dilated by the same reach; the shadow pass draws only these (the rest is never read).
+  glm::ivec4 texel_rect{0};
+  bool may_shade(const glm::dvec3& centre, double radius) const {
+    for (const glm::dvec4& p : caster_planes)
+      if (p.x * centre.x + p.y * centre.y + p.z * centre.z + p.w < -radius) return false;
+    return true;
+  }
+  // A map rendered for `o` holds every texel this cascade reads (the same box and casters).
+  bool same_map(const ShadowCascade& o) const {
+    return same_box(o) && caster_planes == o.caster_planes && texel_rect == o.texel_rect;
+  }
 };
 
 // The cascades of `view` (none when s.shadow_map_size or s.shadow_cascades is 0): consecutive,
@@ -154,11 +177,11 @@ class Visibility {
   virtual ~Visibility() = default;
   virtual void select(const RenderScene& scene, const CameraView& view,
                       const RenderSettings& settings, DrawList& out) = 0;
-  // The shadow casters of one shadow map at LOD `lod` (clamped per model): every casting
-  // instance whose bounds may intersect the volume of `clip_from_world` (OpenGL clip
-  // conventions, -w <= x, y, z <= w; an orthographic light box). The default culls
-  // RenderScene::batches' casters against it (select_shadow_casters).
-  virtual void select_casters(const RenderScene& scene, const glm::dmat4& clip_from_world, int lod,
+  // The shadow casters of one cascade's map at LOD `lod` (clamped per model): every casting
+  // instance whose bounds may intersect the volume of `cascade.cull_from_world` (OpenGL clip
+  // conventions, -w <= x, y, z <= w; an orthographic light box) and that `cascade.may_shade`.
+  // The default culls RenderScene::batches' casters (select_shadow_casters).
+  virtual void select_casters(const RenderScene& scene, const ShadowCascade& cascade, int lod,
                               DrawList& out);
   // Mesh `index` of scene.meshes with its data loaded, for upload. Streaming visibilities load
   // on demand (IoError naming the file when it cannot be read); the default returns
@@ -187,9 +210,9 @@ class InstanceVisibility final : public Visibility {
   std::vector<std::vector<InstanceRecord>> buckets_;  // reused per LOD
 };
 // Every shadow-casting instance at LOD `lod` (clamped per batch) whose bounding sphere may
-// intersect the volume of `clip_from_world` (OpenGL clip conventions); null = no culling.
+// intersect the light box of `cascade` and that it may_shade; null = no culling.
 void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
-                           const glm::dmat4* clip_from_world = nullptr);
+                           const ShadowCascade* cascade = nullptr);
 
 struct PassTimes {
   double shadow_ms = 0, geometry_ms = 0, lighting_ms = 0, post_ms = 0, readback_ms = 0,
@@ -197,6 +220,10 @@ struct PassTimes {
   uint64_t triangles = 0, draws = 0, instances = 0;         // geometry pass
   uint64_t shadow_triangles = 0;                            // shadow pass (when it ran)
   uint32_t shadow_cascades_drawn = 0;  // cascades re-rendered this frame (the others were kept)
+  // per cascade (timed frames only: each cascade is finished before the next); CPU = process
+  // CPU time, llvmpipe's threads included (steadier than wall time on a shared machine)
+  double shadow_cascade_ms[kMaxShadowCascades] = {}, shadow_cascade_cpu_ms[kMaxShadowCascades] = {};
+  uint64_t shadow_cascade_triangles[kMaxShadowCascades] = {};
 };
 
 // One rendered frame, rows top-down (EXR order).

@@ -326,20 +326,24 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     }
   }
 
-  // Shadow casters: trees of the leaves whose bounds meet the light volume, each tested by
-  // its own sphere (its model's coarsest-LOD box), and the terrain tiles one level above the
-  // leaves (a quarter of the leaves' triangles, finer than the cascades' texels over most
-  // terrains). Order: by mesh slot, then scene order (deterministic).
-  void select_casters(const RenderScene&, const glm::dmat4& clip_from_world, int lod_index,
+  // Shadow casters: trees of the leaves whose bounds meet the light volume and may shade the
+  // cascade's receivers (ShadowCascade::may_shade), each tested by its own sphere (its
+  // model's coarsest-LOD box), and the terrain tiles one level above the leaves (a quarter of
+  // the leaves' triangles, finer than the cascades' texels over most terrains). Order: by mesh
+  // slot, then scene order (deterministic).
+  void select_casters(const RenderScene&, const ShadowCascade& cascade, int lod_index,
                       DrawList& out) override {
     out.clear();
     for (auto& [mesh, list] : buckets) list.clear();
-    const scene::Frustum volume = scene::Frustum::from_matrix(clip_from_world);
+    const scene::Frustum volume = scene::Frustum::from_matrix(cascade.cull_from_world);
+    auto culled = [&](const scene::Sphere& s) {
+      return volume.outside(s) || !cascade.may_shade(s.centre, s.radius);
+    };
     const scene::Scene& sc = index.scene;
     const int tile_level = std::max(0, sc.depth - 1);
     auto visit = [&](auto&& self, uint32_t node, int level) -> void {
       const auto spheres = scene::node_spheres(sc, node);
-      if (volume.outside(spheres[0]) && volume.outside(spheres[1])) return;
+      if (culled(spheres[0]) && culled(spheres[1])) return;
       if (level == tile_level && tile_mesh[node] >= 0)
         add(static_cast<uint32_t>(tile_mesh[node]), glm::mat4(1), kTerrainIdBase + node);
       if (level == sc.depth) {
@@ -348,7 +352,7 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
           const glm::mat4& m = p.world_from_object;
           const double scale = glm::length(glm::vec3(m[0]));
           scene::Sphere sphere{glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale};
-          if (volume.outside(sphere)) return;
+          if (culled(sphere)) return;
           const auto& lods = model_lods[p.model];
           add(lods[std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1)], m, p.id);
         });

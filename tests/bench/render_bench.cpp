@@ -6,7 +6,10 @@
 // start view (0.2, 0.4, 1) so that the scattering pass runs there; its median is over the
 // frames where the sun was in front. "shadow" is the shadow cascades' median per frame (part of
 // "total"): consecutive views differ, so every cascade is re-rendered in every frame, the worst
-// case of the per-cascade cache; "shadow tris" is their mean per frame.
+// case of the per-cascade cache; "shadow tris" is their mean per frame; "per cascade" gives
+// each cascade's median wall ms / median process CPU ms (llvmpipe's threads included: steadier
+// on a shared machine) / mean triangles per frame (0 where the map was kept: the far cascade
+// of a small scene holds the whole scene and is drawn once).
 // Usage: render_bench [--frames N] [--width W --height H] [--scene FILE [--materials FILE]]
 //                     [--quality LIST] [--threads LIST] [--set key=value]...
 // --quality picks configurations (default low,high-off,high), --threads the LP_NUM_THREADS
@@ -133,6 +136,8 @@ int child(const std::string& quality, int frames, int width, int height, const I
   PassTimes first;
   renderer.render(views[0], img, &first);  // JIT
   std::vector<double> geo, light, post, read, cull, total, write, ssao, scatter, cpu, shadow;
+  std::vector<double> cascade_ms[kMaxShadowCascades], cascade_cpu[kMaxShadowCascades];
+  uint64_t cascade_tris[kMaxShadowCascades] = {};
   uint64_t tris = 0, tris_max = 0, shadow_tris = 0;
   for (int rep = 0; rep < 2; ++rep)
     for (const CameraView& v : views) {
@@ -144,6 +149,9 @@ int child(const std::string& quality, int frames, int width, int height, const I
       read.push_back(t.readback_ms), cull.push_back(t.cull_ms), total.push_back(t.total_ms);
       ssao.push_back(t.ssao_ms);
       shadow.push_back(t.shadow_ms), shadow_tris += t.shadow_triangles;
+      for (int c = 0; c < kMaxShadowCascades; ++c)
+        cascade_ms[c].push_back(t.shadow_cascade_ms[c]), cascade_cpu[c].push_back(t.shadow_cascade_cpu_ms[c]),
+            cascade_tris[c] += t.shadow_cascade_triangles[c];
       if (t.scatter_ms > 0.5) scatter.push_back(t.scatter_ms);
       tris += t.triangles, tris_max = std::max(tris_max, t.triangles);
       auto w0 = std::chrono::steady_clock::now();
@@ -153,8 +161,16 @@ int child(const std::string& quality, int frames, int width, int height, const I
       write.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
     }
   const char* lp = std::getenv("LP_NUM_THREADS");
-  std::printf("| %s | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
-              quality.c_str(), lp ? lp : "default", median(shadow), median(cull), median(geo),
+  // per cascade: median ms, median CPU ms and mean triangles per frame (0 where kept)
+  std::string per_cascade;
+  for (int c = 0; c < settings.shadow_cascades && c < kMaxShadowCascades; ++c) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s%.0f / %.0f / %.2f M", c ? ", " : "", median(cascade_ms[c]),
+                  median(cascade_cpu[c]), cascade_tris[c] / 1e6 / static_cast<double>(total.size()));
+    per_cascade += buf;
+  }
+  std::printf("| %s | %s | %.0f | %s | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f | **%.0f** | %.0f | %.0f | %.2f M (max %.2f M) | %.2f M |\n",
+              quality.c_str(), lp ? lp : "default", median(shadow), per_cascade.c_str(), median(cull), median(geo),
               median(ssao), median(light), median(scatter),
               median(post), median(read), setup_ms, median(total), median(cpu), median(write),
               tris / 1e6 / static_cast<double>(total.size()), tris_max / 1e6,
@@ -204,8 +220,8 @@ int main(int argc, char** argv) {
   std::printf("sylva-render benchmark: %dx%d, %s%s, %d views x 2, medians (ms)\n", width, height,
               in.synthetic ? "synthetic forest (test scene)" : in.scene.c_str(),
               in.materials.empty() ? "" : (" + " + in.materials).c_str(), frames);
-  std::printf("| quality | LP threads | shadow | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | CPU/frame | EXR write | tris/frame | shadow tris |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| quality | LP threads | shadow | per cascade (ms / CPU ms / tris) | cull | geometry | SSAO+blur | lighting (+translucency) | scattering | post | readback | set-up | total | CPU/frame | EXR write | tris/frame | shadow tris |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::fflush(stdout);
   for (const std::string& q : qualities)
     for (const std::string& threads : thread_counts) {

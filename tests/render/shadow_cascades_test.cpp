@@ -491,3 +491,103 @@ TEST(render_shadow_cascades, cascades_are_re_rendered_only_when_their_box_moves)
   EXPECT_TRUE(img.rgba == first.rgba);
   EXPECT_EQ(r.light_from_world(), glm::mat4(r.shadow_cascades()[0].light_from_world));
 }
+
+// ---- caster culling and the scissor -----------------------------------------------------
+
+// Every point a cascade is read for (its slice of the view frustum, from where the previous
+// cascade starts blending into it) lies inside its caster planes by their reach, and every
+// texel its lookup reads (normal offset 1.5 texels, PCF one more) inside its texel rectangle;
+// the culling is tighter than the light box (planes, a rectangle smaller than the map).
+TEST(render_shadow_cascades, caster_planes_and_texel_rectangle_hold_every_receiver) {
+  const RenderSettings s = settings_for("high");
+  const glm::dvec3 lo(-500, 0, -500), hi(500, 30, 500);
+  uint64_t state = 12345;
+  auto uniform = [&]() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  int smaller = 0, cascades = 0;
+  for (int v = 0; v < 24; ++v) {
+    const CameraView view = view_of(s, {uniform() * 100 - 50, 1 + uniform() * 20, uniform() * 100 - 50},
+                                    uniform() * 360, uniform() * 100 - 50);
+    const auto cs = fit_cascades(view, s, lo, hi);
+    const double tx = 1 / view.clip_from_camera[0][0], ty = 1 / view.clip_from_camera[1][1];
+    const glm::dmat4 world_from_camera = view.world_from_camera_gl();
+    for (size_t c = 0; c < cs.size(); ++c) {
+      const ShadowCascade& sc = cs[c];
+      ASSERT_FALSE(sc.fits_scene);
+      EXPECT_FALSE(sc.caster_planes.empty());
+      ++cascades;
+      const glm::ivec4 r = sc.texel_rect;
+      if ((r.z - r.x) * static_cast<int64_t>(r.w - r.y) < static_cast<int64_t>(s.shadow_map_size) * s.shadow_map_size)
+        ++smaller;
+      const double z0 = c == 0 ? sc.near : sc.near - kCascadeBlend * (sc.near - (c == 1 ? view.near : cs[c - 2].far));
+      for (int k = 0; k < 400; ++k) {
+        // corners and edges often: the extremes of the slice
+        auto pick = [&]() { const double u = uniform(); return u < 0.2 ? 0.0 : u > 0.8 ? 1.0 : u; };
+        const double z = z0 + (sc.far - z0) * pick();
+        const glm::dvec3 p(world_from_camera * glm::dvec4((2 * pick() - 1) * tx * z, (2 * pick() - 1) * ty * z, -z, 1));
+        for (const glm::dvec4& pl : sc.caster_planes)
+          ASSERT_GE(glm::dot(glm::dvec3(pl), p) + pl.w, 3.0 * sc.texel) << "view " << v << " cascade " << c;
+        const glm::dvec3 l = light_point(sc, p);
+        const double size = s.shadow_map_size;
+        const double u = (l.x * 0.5 + 0.5) * size, w = (l.y * 0.5 + 0.5) * size;
+        EXPECT_GE(u - 3, r.x) << "view " << v << " cascade " << c;
+        EXPECT_GE(w - 3, r.y) << "view " << v << " cascade " << c;
+        EXPECT_LE(u + 3, r.z) << "view " << v << " cascade " << c;
+        EXPECT_LE(w + 3, r.w) << "view " << v << " cascade " << c;
+      }
+    }
+  }
+  std::printf("%d of %d cascades draw into less than their whole map\n", smaller, cascades);
+  EXPECT_GT(smaller, cascades / 2);
+}
+
+namespace {
+
+// Every caster in each cascade's light box: the culling by caster planes switched off.
+class AllCasters final : public Visibility {
+ public:
+  void select(const RenderScene& scene, const CameraView& view, const RenderSettings& s, DrawList& out) override {
+    inner_.select(scene, view, s, out);
+  }
+  void select_casters(const RenderScene& scene, const ShadowCascade& cascade, int lod, DrawList& out) override {
+    ShadowCascade box_only = cascade;
+    box_only.caster_planes.clear();
+    select_shadow_casters(scene, lod, out, &box_only);
+  }
+
+ private:
+  InstanceVisibility inner_;
+};
+
+}  // namespace
+
+// A field of poles all around the camera, under a low sun: the frame with the culled casters
+// is the frame with every caster in the boxes, bit for bit, for less shadow-map work.
+TEST(render_shadow_cascades, caster_culling_leaves_the_frame_unchanged) {
+  gl();
+  RenderSettings s = analytic_settings(320, 180);
+  s.sun_direction = glm::normalize(glm::dvec3(0.6, 0.35, -0.5));
+  std::vector<Pole> poles;
+  for (int i = -8; i <= 8; ++i)
+    for (int j = -8; j <= 8; ++j)
+      poles.push_back({i * 7.0 + 0.3 * j, j * 7.0 - 0.2 * i, 0.4, 4.0 + ((i * 7 + j * 3) & 7) * 2.5});
+  const RenderScene scene = pole_scene(poles);
+  AllCasters all;
+  Renderer culled(s, scene, grey_sky()), every(s, scene, grey_sky(), &all);
+  uint64_t culled_tris = 0, every_tris = 0;
+  for (const CameraView& v : {view_of(s, {1, 2, 3}, 0, -15), view_of(s, {-10, 6, 4}, 130, -30),
+                              view_of(s, {5, 1.5, -8}, 250, 5)}) {
+    FrameImage a, b;
+    PassTimes ta, tb;
+    culled.render(v, a, &ta);
+    every.render(v, b, &tb);
+    EXPECT_TRUE(a.rgba == b.rgba);
+    EXPECT_TRUE(a.depth == b.depth);
+    culled_tris += ta.shadow_triangles, every_tris += tb.shadow_triangles;
+  }
+  std::printf("shadow triangles: %llu culled, %llu in the boxes\n",
+              static_cast<unsigned long long>(culled_tris), static_cast<unsigned long long>(every_tris));
+  EXPECT_LT(culled_tris, every_tris * 3 / 4);
+}
