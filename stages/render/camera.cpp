@@ -592,6 +592,7 @@ constexpr int kStartTries = 256;
 constexpr int kGoalTries = 64;
 constexpr double kGoalReached = 2;     // m
 constexpr double kGoalTimeout = 40;    // s
+constexpr double kGoalReach = 60;      // m: farthest goal candidate
 constexpr double kRolloutStep = 0.1;   // s
 double approach(double from, double to, double step) { return from + std::clamp(to - from, -step, step); }
 }  // namespace
@@ -640,12 +641,24 @@ void PathWalk::next_goal() {
   const glm::dvec2 from = states_.back().p;
   const double want = std::min(15.0, 0.35 * std::min(hi_.x - lo_.x, hi_.y - lo_.y));
   RandomStream rs(seed_, {hash64("render.camera.path.goal"), static_cast<uint64_t>(goal_index_)});
+  // Candidates lie want..kGoalReach from here, not anywhere on the terrain: on a 10 km region a
+  // far goal would make the obstacle queries and the navigation field below span kilometres
+  // (every scene page read for one step). Ones outside the walk's square are drawn again (a
+  // goal clamped onto its edge is one the walk, kept inside, may never reach); the last try
+  // is pulled inside.
+  auto candidate = [&](bool last) {
+    const double a = rs.uniform(0, 2 * kPi), r = rs.uniform(want, kGoalReach);
+    const glm::dvec2 c = from + r * glm::dvec2(std::sin(a), std::cos(a));
+    const bool inside = c.x >= lo_.x && c.x <= hi_.x && c.y >= lo_.y && c.y <= hi_.y;
+    if (inside || !last) return std::pair{c, inside};
+    return std::pair{glm::mix(glm::clamp(c, lo_, hi_), 0.5 * (lo_ + hi_), 0.1), true};
+  };
   glm::dvec2 g{0};
   std::vector<Trunk> around;
   bool have = false;
   for (int attempt = 0; attempt < kGoalTries; ++attempt) {
-    const glm::dvec2 c = {rs.uniform(lo_.x, hi_.x), rs.uniform(lo_.y, hi_.y)};
-    if (glm::length(c - from) < want && attempt + 1 < kGoalTries) continue;
+    const auto [c, inside] = candidate(attempt + 1 == kGoalTries);
+    if (!inside) continue;
     around.clear();
     const double r = spec_.clearance + 0.5;
     if (scene_.trunk_query) {
@@ -662,7 +675,7 @@ void PathWalk::next_goal() {
     if (!have || f.reachable) g = c, nav_ = std::move(f), have = true;
     if (nav_.reachable) break;
   }
-  if (!have) g = {rs.uniform(lo_.x, hi_.x), rs.uniform(lo_.y, hi_.y)}, nav_ = nav_field(from, g);
+  if (!have) g = candidate(true).first, nav_ = nav_field(from, g);
   goal_ = g;
   goal_steps_ = 0;
 }
