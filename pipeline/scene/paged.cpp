@@ -442,6 +442,10 @@ std::string encode_page_records(uint32_t node, std::span<const TreeInstance> tre
 }
 }  // namespace
 
+std::string encode_page(uint32_t node, std::span<const TreeInstance> trees, std::span<const CoverInstance> cover) {
+  return encode_page_records(node, trees, cover);
+}
+
 std::string encode_page(const Scene& s, uint32_t node) {
   SYLVA_CHECK_LT(node, s.nodes.size());
   const QuadNode& n = s.nodes[node];
@@ -818,6 +822,25 @@ void PagedSceneWriter::write_page(size_t k, std::span<const TreeInstance> trees,
   PageRef& p = pages_[k];
   p = {node, page_file_name(node), bytes.size(), hash64(bytes)};
   write_whole_file(temp_ / p.file, bytes);
+}
+
+void PagedSceneWriter::adopt_page(size_t k, const fs::path& file, const PageRef& ref) {
+  SYLVA_CHECK_LT(k, pages_.size());
+  SYLVA_CHECK(!temp_.empty());
+  const uint32_t node = static_cast<uint32_t>(Scene::node_count(page_level_ - 1)) + static_cast<uint32_t>(k);
+  if (ref.node != node || ref.file != page_file_name(node))
+    throw IoError("scene page '" + file.string() + "' is recorded as " + ref.file + " (node " +
+                  std::to_string(ref.node) + "), expected " + page_file_name(node));
+  if (!page_file_matches(file, ref))
+    throw IoError("scene page '" + file.string() + "' is missing or differs from its record (size " +
+                  std::to_string(ref.bytes) + ", XXH3-64); rerun the task that wrote it");
+  std::error_code ec;
+  fs::create_hard_link(file, temp_ / ref.file, ec);
+  if (ec) {
+    fs::copy_file(file, temp_ / ref.file, fs::copy_options::overwrite_existing, ec);
+    if (ec) throw IoError("cannot copy '" + file.string() + "' into '" + temp_.string() + "': " + ec.message());
+  }
+  pages_[k] = ref;
 }
 
 void PagedSceneWriter::finish(const Scene& head, uint64_t trees_total, uint64_t cover_total,

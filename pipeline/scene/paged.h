@@ -142,6 +142,10 @@ class PagedSceneWriter {
   // Page k (node node_count(page_level − 1) + k) holding the node's trees and cover in
   // order. Thread-safe for distinct k; each page is written once.
   void write_page(size_t k, std::span<const TreeInstance> trees, std::span<const CoverInstance> cover);
+  // Takes page k from a page file written earlier (a farm task's part of the scene): the
+  // file is hard-linked (copied where links are not possible) into the pages folder after
+  // its size and XXH3-64 are checked against `ref` (IoError naming it when they differ).
+  void adopt_page(size_t k, const std::filesystem::path& file, const PageRef& ref);
   // `head`: width, depth, models and nodes with their final ranges and bounds (its trees
   // and cover are not read); every page written. Stamps the LOD files and tiles when
   // `options` has none (stamp_files). IoError on failure.
@@ -161,6 +165,8 @@ void remove_pages_folders(const std::filesystem::path& dir, const std::string& k
 
 // A page file's bytes for node `node` of `scene` (its tree and cover ranges).
 std::string encode_page(const Scene& scene, uint32_t node);
+// The same from the node's instances.
+std::string encode_page(uint32_t node, std::span<const TreeInstance> trees, std::span<const CoverInstance> cover);
 // Decodes a page; InputError naming `name` when malformed. `cover_bytes` (optional): the
 // size of its cover section; `compact`: whether the cover is in the compact encoding.
 Page decode_page(std::string_view bytes, const std::string& name, uint64_t* cover_bytes = nullptr,

@@ -1,5 +1,7 @@
 #include "stages/quadtree/quadtree_stage.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -13,6 +15,8 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "pipeline/formats/binary_io.h"
+#include "pipeline/core/hash.h"
 #include "pipeline/core/log.h"
 #include "pipeline/core/text.h"
 #include "pipeline/dataset/layout.h"
@@ -24,6 +28,7 @@
 #include "pipeline/terrain/ground_cover.h"
 #include "pipeline/terrain/heightfield.h"
 #include "pipeline/terrain/quadtree_grid.h"
+#include "stages/quadtree/streamed.h"
 
 namespace sylva::quadtree {
 
@@ -38,22 +43,6 @@ Aabb mesh_bounds(const fs::path& file) {
   for (const auto& p : m.primitives)
     for (const auto& v : p.positions) b.extend(glm::dvec3(v));
   return b;
-}
-
-// World bounds of a local box under translate(t) · rotate(q) · scale(s).
-Aabb transform_bounds(const Aabb& local, const glm::dvec3& t, const glm::dquat& q,
-                      const glm::dvec3& s) {
-  Aabb out;
-  if (local.empty()) {
-    out.extend(t);
-    return out;
-  }
-  for (int k = 0; k < 8; ++k) {
-    glm::dvec3 c((k & 1) ? local.max.x : local.min.x, (k & 2) ? local.max.y : local.min.y,
-                 (k & 4) ? local.max.z : local.min.z);
-    out.extend(t + q * (s * c));
-  }
-  return out;
 }
 
 // terrain.json's ground_cover.instances_stored (true when absent: a terrain folder from
@@ -188,12 +177,11 @@ scene::CoverInstance cover_instance(const Instance& in, uint32_t model) {
 }
 
 Aabb cover_world_bounds(const std::vector<Aabb>& model_local, const scene::CoverInstance& c) {
-  glm::dquat q(c.rotation.w, c.rotation.x, c.rotation.y, c.rotation.z);
-  return transform_bounds(model_local[c.model], glm::dvec3(c.position), q, glm::dvec3(c.scale));
+  return world_bounds(model_local[c.model], c);
 }
 
 Aabb tree_world_bounds(const std::vector<Aabb>& model_local, const scene::TreeInstance& t) {
-  return transform_bounds(model_local[t.model], t.position, t.rotation, glm::dvec3(t.scale));
+  return world_bounds(model_local[t.model], t);
 }
 
 // The plants as tree instances (pool entries appended per species, stage and variant).
@@ -329,170 +317,192 @@ scene::Scene build(const Options& o, scene::PagedSceneOptions* paged) {
   return std::move(h.s);
 }
 
-// ---- the streamed write ----------------------------------------------------------------
+namespace {
 
-StreamedTotals write_streamed(const fs::path& index_file, scene::Scene head,
-                              const std::vector<Aabb>& model_local, const LeafCover& leaf_cover,
-                              const scene::PagedSceneOptions& options) {
-  scene::Scene& s = head;
-  const int D = s.depth;
-  const int page_level = scene::page_level_for(s.width, D, options.page_width);
-  const terrain::QuadtreeGrid grid(s.width, D);
-  const int64_t L = grid.side(D);                       // leaves per side
-  const int64_t P = grid.side(page_level);              // pages per side
-  const int shift = D - page_level;                     // leaf -> page: >> shift
-  SYLVA_CHECK(s.cover.empty());
-  for (const auto& t : s.trees)
-    if (t.model >= s.models.size() || s.models[t.model].kind != scene::ModelKind::kTree)
-      throw InputError(SourceLoc{index_file.string()}, "invalid scene: a tree refers to model " +
-                                                           std::to_string(t.model) + ", which is not a tree model");
+// The head of a streamed build: the cover models (the plan's table, first and in order, as
+// the in-memory build pools them), the trees, the stamps of every file referenced.
+struct StreamedHead {
+  Head h;
+  scene::PagedSceneOptions paged;
+  int page_level = 0;
+  uint64_t plan_key = 0;
+};
 
-  // ---- trees: few enough to sort whole (Z-order, node ranges), as build_index does
-  std::vector<Aabb> base(s.nodes.size());
-  for (size_t n = 0; n < s.nodes.size(); ++n) base[n] = s.nodes[n].bounds;
-  {
-    std::vector<Aabb> tb;
-    for (const auto& t : s.trees) tb.push_back(tree_world_bounds(model_local, t));
-    scene::build_index(s, tb, {});
-  }
-
-  // ---- cover, page row by page row. Leaf rows are generated in order (row-major, as the
-  //      in-memory build concatenates them) and each instance goes to the page of the leaf
-  //      its position falls in: a float position can land on the next leaf's edge (or, below
-  //      a leaf's first edge, on the previous leaf), one leaf away at most, so page row J is
-  //      complete once leaf row (J + 1)·R has been generated. In memory: about R + 1 leaf rows.
-  const int64_t R = int64_t{1} << shift;
-  const int64_t leaves = L * L;
-  std::vector<uint64_t> leaf_count(static_cast<size_t>(leaves), 0);  // by Morton code
-  std::vector<Aabb> leaf_bounds(static_cast<size_t>(leaves));        // by Morton code
-  std::map<int64_t, std::vector<std::vector<scene::CoverInstance>>> rows;  // page row -> P buckets
-  scene::PagedSceneWriter writer(index_file, page_level);
-  const uint32_t first_page_node = static_cast<uint32_t>(scene::Scene::node_count(page_level - 1));
-  auto bucket_row = [&](int64_t J) -> std::vector<std::vector<scene::CoverInstance>>& {
-    auto it = rows.find(J);
-    if (it == rows.end()) it = rows.emplace(J, std::vector<std::vector<scene::CoverInstance>>(static_cast<size_t>(P))).first;
-    return it->second;
-  };
-  auto finish_row = [&](int64_t J) {
-    auto& buckets = bucket_row(J);
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, P, 1), [&](const tbb::blocked_range<int64_t>& rg) {
-      for (int64_t I = rg.begin(); I < rg.end(); ++I) {
-        std::vector<scene::CoverInstance>& c = buckets[static_cast<size_t>(I)];
-        // Z-order of the leaf each falls in, stable (build_index's order, restricted to the page)
-        std::vector<uint64_t> code(c.size());
-        for (size_t k = 0; k < c.size(); ++k) {
-          const terrain::TileKey leaf = grid.leaf_at(c[k].position.x, c[k].position.z);
-          code[k] = scene::morton(static_cast<uint32_t>(leaf.i), static_cast<uint32_t>(leaf.j));
-        }
-        std::vector<uint32_t> order(c.size());
-        for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<uint32_t>(k);
-        std::stable_sort(order.begin(), order.end(), [&](uint32_t a, uint32_t b) { return code[a] < code[b]; });
-        std::vector<scene::CoverInstance> sorted(c.size());
-        for (size_t k = 0; k < order.size(); ++k) sorted[k] = c[order[k]];
-        std::vector<scene::CoverInstance>().swap(c);
-        scene::quantise_page_cover(sorted);
-        for (size_t k = 0; k < sorted.size(); ++k) {
-          const uint64_t m = code[order[k]];
-          ++leaf_count[m];
-          leaf_bounds[m].extend(cover_world_bounds(model_local, sorted[k]));
-        }
-        const scene::QuadNode& pn = s.nodes[first_page_node + static_cast<size_t>(J * P + I)];
-        writer.write_page(static_cast<size_t>(J * P + I),
-                          std::span<const scene::TreeInstance>(s.trees.data() + pn.first_tree, pn.tree_count),
-                          sorted);
-      }
-    });
-    rows.erase(J);
-  };
-  std::vector<std::vector<scene::CoverInstance>> generated(static_cast<size_t>(L));
-  int64_t next_row = 0;  // the first page row not yet written
-  for (int64_t r = 0; r < L; ++r) {
-    tbb::parallel_for(tbb::blocked_range<int64_t>(0, L, 1), [&](const tbb::blocked_range<int64_t>& rg) {
-      for (int64_t i = rg.begin(); i < rg.end(); ++i)
-        generated[static_cast<size_t>(i)] = leaf_cover(static_cast<int>(i), static_cast<int>(r));
-    });
-    for (int64_t i = 0; i < L; ++i) {
-      for (const scene::CoverInstance& c : generated[static_cast<size_t>(i)]) {
-        if (c.model >= s.models.size() || s.models[c.model].kind != scene::ModelKind::kGroundCover)
-          throw InputError(SourceLoc{index_file.string()}, "invalid scene: a cover instance refers to model " +
-                                                               std::to_string(c.model) +
-                                                               ", which is not a ground-cover model");
-        const terrain::TileKey leaf = grid.leaf_at(c.position.x, c.position.z);
-        if (std::abs(leaf.j - r) > 1 || std::abs(leaf.i - i) > 1)
-          throw InternalError("ground-cover instance " + std::to_string(c.id) + " of leaf (" + std::to_string(i) +
-                              ", " + std::to_string(r) + ") lies in leaf (" + std::to_string(leaf.i) + ", " +
-                              std::to_string(leaf.j) + "), more than one leaf away");
-        SYLVA_CHECK_GE(leaf.j >> shift, next_row);
-        bucket_row(leaf.j >> shift)[static_cast<size_t>(leaf.i >> shift)].push_back(c);
-      }
-      std::vector<scene::CoverInstance>().swap(generated[static_cast<size_t>(i)]);
-    }
-    // Page row J takes instances from leaf rows J·R − 1 .. (J + 1)·R only.
-    for (; next_row < P && ((next_row + 1) * R <= r || r == L - 1); ++next_row) finish_row(next_row);
-  }
-  SYLVA_CHECK_EQ(next_row, P);
-
-  // ---- cover ranges (Z-order prefix sums) and bounds (terrain ∪ instances, bottom-up)
-  std::vector<uint64_t> first_by_code(static_cast<size_t>(leaves) + 1, 0);
-  for (int64_t m = 0; m < leaves; ++m) first_by_code[static_cast<size_t>(m) + 1] = first_by_code[static_cast<size_t>(m)] + leaf_count[static_cast<size_t>(m)];
-  const uint64_t cover_total = first_by_code.back();
-  if (cover_total > UINT32_MAX)
-    throw LimitError("the scene has " + std::to_string(cover_total) + " ground-cover instances, more than the " +
-                     "scene's 32-bit ranges hold; lower the densities");
-  std::vector<Aabb> tree_bounds;
-  tree_bounds.reserve(s.trees.size());
-  for (const auto& t : s.trees) tree_bounds.push_back(tree_world_bounds(model_local, t));
-  for (int64_t n = 0; n < static_cast<int64_t>(s.nodes.size()); ++n) {
-    const terrain::TileKey k = grid.key(n);
-    const int sh = 2 * (D - k.level);
-    const uint64_t lo = scene::morton(static_cast<uint32_t>(k.i), static_cast<uint32_t>(k.j)) << sh;
-    const uint64_t hi = lo + (uint64_t{1} << sh);
-    scene::QuadNode& q = s.nodes[static_cast<size_t>(n)];
-    q.first_cover = static_cast<uint32_t>(first_by_code[lo]);
-    q.cover_count = static_cast<uint32_t>(first_by_code[hi] - first_by_code[lo]);
-    q.bounds = base[static_cast<size_t>(n)];
-    if (k.level == D) {
-      for (uint32_t t = q.first_tree; t < q.first_tree + q.tree_count; ++t) q.bounds.extend(tree_bounds[t]);
-      q.bounds.extend(leaf_bounds[lo]);
-    }
-  }
-  for (int level = D - 1; level >= 0; --level)
-    for (int j = 0; j < grid.side(level); ++j)
-      for (int i = 0; i < grid.side(level); ++i) {
-        scene::QuadNode& q = s.nodes[static_cast<size_t>(grid.index({level, i, j}))];
-        for (int b = 0; b < 2; ++b)
-          for (int a = 0; a < 2; ++a)
-            q.bounds.extend(s.nodes[static_cast<size_t>(grid.index({level + 1, 2 * i + a, 2 * j + b}))].bounds);
-      }
-  const uint64_t trees_total = s.trees.size();
-  writer.finish(s, trees_total, cover_total, options);
-  return {trees_total, cover_total, static_cast<uint64_t>(P * P)};
+StreamedHead streamed_head(const Options& o) {
+  StreamedHead sh{read_head(o), {}, 0, 0};
+  Head& h = sh.h;
+  const Recipe& r = h.lr.recipe;
+  const InstanceList table = terrain::tile_instance_list(*h.plan, {h.s.depth, 0, 0}, {});
+  std::map<std::string, uint32_t> cover_model;
+  for (size_t m = 0; m < table.models.size(); ++m)
+    SYLVA_CHECK_EQ(pool_cover_model(h, o, table, table.models[m], cover_model, o.terrain), m);
+  add_trees(h, o);
+  check_instance_limit(r, h.s.trees.size(), static_cast<uint64_t>(h.plan->planned_total()));
+  sh.paged.page_width = r.quadtree.page_width;
+  sh.paged.ground = scene::ground_grid(h.hf);
+  scene::stamp_files(h.s, h.scene_dir.empty() ? fs::path(".") : h.scene_dir, sh.paged, true);
+  sh.page_level = scene::page_level_for(h.s.width, h.s.depth, r.quadtree.page_width);
+  // The plan: the recipe's terrain section (its hash, which terrain.json carries), the seed
+  // and the planned total.
+  bin::Writer w;
+  const Hash128 params = terrain::cover_params_hash(r.terrain);
+  w.raw(&params, sizeof params);
+  w.u64(h.plan->seed());
+  w.u64(static_cast<uint64_t>(h.plan->planned_total()));
+  sh.plan_key = hash64(w.take());
+  return sh;
 }
+
+LeafCover regenerating(const terrain::CoverPlan& plan, int depth) {
+  return [&plan, depth](int i, int j) { return regenerated_cover(plan, depth, i, j); };
+}
+
+void check_parts(const Options& o, int64_t page_side) {
+  if (o.parts < 1 || o.parts > page_side)
+    throw InputError(SourceLoc{"--part"}, "expected 1 to " + std::to_string(page_side) +
+                                              " parts (the scene has " + std::to_string(page_side) +
+                                              " page rows), found " + std::to_string(o.parts));
+  if (o.parts_dir.empty()) throw InputError(SourceLoc{"--parts-dir"}, "missing the parts folder (--parts-dir DIR)");
+}
+
+// Part o.part of o.parts: its pages and record into <parts_dir>/part-K-of-N/, atomically.
+void write_part(const Options& o) {
+  StreamedHead sh = streamed_head(o);
+  const int64_t P = int64_t{1} << sh.page_level;
+  check_parts(o, P);
+  if (o.part < 0 || o.part >= o.parts)
+    throw InputError(SourceLoc{"--part"}, "part " + std::to_string(o.part) + " of " + std::to_string(o.parts) +
+                                              ": expected 0 to " + std::to_string(o.parts - 1));
+  PartRecord rec;
+  rec.part = static_cast<uint32_t>(o.part), rec.parts = static_cast<uint32_t>(o.parts);
+  part_rows(o.part, o.parts, P, rec.row0, rec.row1);
+  const terrain::CoverPlan& plan = *sh.h.plan;
+  const int depth = sh.h.s.depth;
+  StreamedBuild b(std::move(sh.h.s), sh.h.model_local, sh.page_level, o.out.string());
+  rec.key = part_key(b.head(), sh.paged, sh.page_level, sh.plan_key, o.parts);
+  const fs::path final_dir = o.parts_dir / part_dir_name(o.part, o.parts);
+  std::error_code ec;
+  fs::create_directories(o.parts_dir, ec);
+  // Written into <part>.tmp-<pid> (removed on failure), then renamed: a killed task leaves
+  // no folder that looks like a part.
+  struct TempFolder {
+    fs::path path;
+    ~TempFolder() {
+      std::error_code e;
+      if (!path.empty()) fs::remove_all(path, e);
+    }
+    const fs::path& temp() const { return path; }
+  } temp{fs::path(final_dir.string() + ".tmp-" + std::to_string(::getpid()))};
+  fs::remove_all(temp.temp(), ec);
+  if (!fs::create_directory(temp.temp(), ec))
+    throw IoError("cannot create '" + temp.temp().string() + "': " + ec.message());
+  const uint32_t first = static_cast<uint32_t>(scene::Scene::node_count(sh.page_level - 1));
+  rec.pages.resize(static_cast<size_t>((rec.row1 - rec.row0) * P));
+  b.rows(rec.row0, rec.row1, regenerating(plan, depth),
+         [&](size_t k, std::span<const scene::TreeInstance> t, std::span<const scene::CoverInstance> c) {
+           const uint32_t node = first + static_cast<uint32_t>(k);
+           const std::string bytes = scene::encode_page(node, t, c);
+           scene::PageRef& ref = rec.pages[k - static_cast<size_t>(rec.row0 * P)];
+           ref = {node, scene::page_file_name(node), bytes.size(), hash64(bytes)};
+           write_file_atomic(temp.temp() / ref.file, bytes);
+         });
+  const int64_t R = int64_t{1} << (depth - sh.page_level), L = int64_t{1} << depth;
+  rec.leaf_row0 = rec.row0 * R, rec.leaf_row1 = rec.row1 * R, rec.leaf_side = L;
+  for (int64_t j = rec.leaf_row0; j < rec.leaf_row1; ++j)
+    for (int64_t i = 0; i < L; ++i) {
+      rec.counts.push_back(b.leaf_count(static_cast<int>(i), static_cast<int>(j)));
+      rec.bounds.push_back(b.leaf_bounds(static_cast<int>(i), static_cast<int>(j)));
+    }
+  write_file_atomic(temp.temp() / kPartRecordName, encode_part_record(rec));
+  // The folder replaces an earlier one whole (rename over a non-empty folder is not possible:
+  // the old one is moved aside first).
+  if (fs::exists(final_dir, ec)) {
+    const fs::path aside = final_dir.string() + ".old.tmp-" + std::to_string(::getpid());
+    fs::rename(final_dir, aside, ec);
+    if (ec) throw IoError("cannot move '" + final_dir.string() + "' aside: " + ec.message());
+    fs::remove_all(aside, ec);
+  }
+  fs::rename(temp.temp(), final_dir, ec);
+  if (ec) throw IoError("cannot rename '" + temp.temp().string() + "' to '" + final_dir.string() + "': " + ec.message());
+  temp.path.clear();
+  log::info("wrote part ", o.part, " of ", o.parts, " (page rows ", rec.row0, "..", rec.row1 - 1, " of ", P, ", ",
+            rec.pages.size(), " pages) into ", final_dir.string());
+}
+
+// The scene from every part's record and pages: the index and pages folder one process writes.
+StreamedTotals merge_parts(const Options& o) {
+  StreamedHead sh = streamed_head(o);
+  const int64_t P = int64_t{1} << sh.page_level;
+  check_parts(o, P);
+  StreamedBuild b(std::move(sh.h.s), sh.h.model_local, sh.page_level, o.out.string());
+  const uint64_t key = part_key(b.head(), sh.paged, sh.page_level, sh.plan_key, o.parts);
+  scene::PagedSceneWriter writer(o.out, sh.page_level);
+  for (int k = 0; k < o.parts; ++k) {
+    const fs::path dir = o.parts_dir / part_dir_name(k, o.parts);
+    const fs::path file = dir / kPartRecordName;
+    std::error_code ec;
+    if (!fs::is_regular_file(file, ec))
+      throw IoError("scene part " + std::to_string(k) + " of " + std::to_string(o.parts) + " is missing ('" +
+                    file.string() + "'); run its task again (sylva farm resume)");
+    PartRecord rec;
+    try {
+      rec = decode_part_record(read_file(file), file.string());
+    } catch (const InputError& e) {
+      throw IoError(std::string("scene part record unreadable: ") + e.what() + "; run its task again");
+    }
+    int64_t row0 = 0, row1 = 0;
+    part_rows(k, o.parts, P, row0, row1);
+    if (rec.key != key || rec.part != static_cast<uint32_t>(k) || rec.parts != static_cast<uint32_t>(o.parts) ||
+        rec.row0 != row0 || rec.row1 != row1)
+      throw IoError("scene part '" + file.string() + "' was made from other inputs (recipe, terrain, plants or " +
+                    "meshes changed since); run its task again");
+    const int64_t L = int64_t{1} << b.head().depth;
+    if (rec.leaf_side != L || rec.counts.size() != static_cast<size_t>((rec.leaf_row1 - rec.leaf_row0) * L) ||
+        rec.pages.size() != static_cast<size_t>((row1 - row0) * P))
+      throw IoError("scene part '" + file.string() + "' is inconsistent; run its task again");
+    size_t at = 0;
+    for (int64_t j = rec.leaf_row0; j < rec.leaf_row1; ++j)
+      for (int64_t i = 0; i < L; ++i, ++at) {
+        b.leaf_count(static_cast<int>(i), static_cast<int>(j)) = rec.counts[at];
+        b.leaf_bounds(static_cast<int>(i), static_cast<int>(j)) = rec.bounds[at];
+      }
+    for (size_t p = 0; p < rec.pages.size(); ++p)
+      writer.adopt_page(static_cast<size_t>(row0 * P) + p, dir / rec.pages[p].file, rec.pages[p]);
+  }
+  const uint64_t cover = b.finish_nodes();
+  writer.finish(b.head(), b.head().trees.size(), cover, sh.paged);
+  return {b.head().trees.size(), cover, static_cast<uint64_t>(P * P)};
+}
+
+}  // namespace
 
 void run(const Options& o) {
   uint64_t trees = 0, cover = 0, models = 0, nodes = 0;
+  if (o.part >= 0 || o.merge) {
+    if (o.format != scene::SceneFormat::kBinary)
+      throw InputError(SourceLoc{"--format"}, "scene parts are written in the binary (paged) form only");
+    if (cover_instances_stored(o.terrain))
+      throw InputError(SourceLoc{(o.terrain / dataset::kTerrainInfoName).string()},
+                       "scene parts need the ground cover regenerated on demand "
+                       "(terrain.ground_cover.store_instances: false); this terrain stores its lists");
+  }
+  if (o.part >= 0) {
+    write_part(o);
+    return;
+  }
   if (o.format == scene::SceneFormat::kBinary) {
-    Head h = read_head(o);
-    if (h.plan) {
+    if (o.merge || !cover_instances_stored(o.terrain)) {
       // Cover regenerated on demand: the scene is written page row by page row and never
-      // held whole (a 100 km² region's cover does not fit in memory).
-      const Recipe& r = h.lr.recipe;
-      const InstanceList table = terrain::tile_instance_list(*h.plan, {h.s.depth, 0, 0}, {});
-      std::map<std::string, uint32_t> cover_model;
-      for (size_t m = 0; m < table.models.size(); ++m)
-        SYLVA_CHECK_EQ(pool_cover_model(h, o, table, table.models[m], cover_model, o.terrain), m);
-      add_trees(h, o);
-      check_instance_limit(r, h.s.trees.size(), static_cast<uint64_t>(h.plan->planned_total()));
-      scene::PagedSceneOptions paged;
-      paged.page_width = r.quadtree.page_width;
-      paged.ground = scene::ground_grid(h.hf);
-      scene::stamp_files(h.s, h.scene_dir.empty() ? fs::path(".") : h.scene_dir, paged, true);
-      models = h.s.models.size(), nodes = h.s.nodes.size();
-      const terrain::CoverPlan& plan = *h.plan;
-      const int depth = h.s.depth;
-      const StreamedTotals t = write_streamed(
-          o.out, std::move(h.s), h.model_local,
-          [&](int i, int j) { return regenerated_cover(plan, depth, i, j); }, paged);
+      // held whole (a 100 km² region's cover does not fit in memory), in this process or
+      // from the farm's parts.
+      StreamedTotals t;
+      if (o.merge) {
+        t = merge_parts(o);
+      } else {
+        StreamedHead sh = streamed_head(o);
+        models = sh.h.s.models.size(), nodes = sh.h.s.nodes.size();
+        t = write_streamed(o.out, std::move(sh.h.s), sh.h.model_local, regenerating(*sh.h.plan, sh.h.s.depth), sh.paged);
+      }
       trees = t.trees, cover = t.cover;
     } else {
       scene::PagedSceneOptions paged;
@@ -511,13 +521,14 @@ void run(const Options& o) {
   if (o.format == scene::SceneFormat::kBinary) {
     // Decoded only (no check_files_inside): a scene written outside a dataset stays valid output.
     const scene::SceneIndex x = scene::decode_scene_index(read_file(o.out), o.out.string());
+    models = x.scene.models.size(), nodes = x.scene.nodes.size();
     uint64_t page_bytes = 0;
     for (const auto& p : x.pages) page_bytes += p.bytes;
     pages = ", " + std::to_string(x.pages.size()) + " pages (level " + std::to_string(x.page_level) + ") of " +
             std::to_string(page_bytes) + " bytes in " + x.pages_dir + "/";
   }
   log::info("wrote ", o.out.string(), ": ", nodes, " nodes, ", models, " pooled models, ", trees, " trees, ",
-            cover, " ground-cover instances, ", bytes, " bytes", pages);
+            cover, " ground-cover instances, ", bytes, " bytes", pages, o.merge ? " (from " + std::to_string(o.parts) + " parts)" : "");
 }
 
 }  // namespace sylva::quadtree

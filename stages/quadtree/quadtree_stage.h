@@ -42,6 +42,11 @@ struct Options {
   std::filesystem::path mesh;          // --mesh DIR
   std::filesystem::path out;           // -o scene file
   scene::SceneFormat format = scene::SceneFormat::kBinary;
+  // Farm parts (stages/quadtree/streamed.h; cover regenerated on demand only): with part ≥ 0
+  // write part `part` of `parts` into parts_dir; with merge, write the scene from all of them.
+  int part = -1, parts = 0;
+  bool merge = false;
+  std::filesystem::path parts_dir;
 };
 
 // Builds the scene in memory (no output written). InputError / IoError / LimitError.

@@ -108,6 +108,57 @@ TEST(quadtree_streamed, real_cover_and_trees_give_the_whole_build_byte_for_byte)
     EXPECT_TRUE(a.at(name) == bytes) << name << " differs";
   }
   EXPECT_EQ(scene::read_scene_file(o.out), s);
+
+  // ---- farm parts: three tasks and a merge give the same files (4 page rows: 1, 1, 2)
+  quadtree::Options part = o;
+  part.parts_dir = d.path / "parts";
+  part.parts = 3;
+  for (int k = 2; k >= 0; --k) {  // any order
+    part.part = k;
+    quadtree::run(part);
+    EXPECT_TRUE(fs::exists(part.parts_dir / ("part-" + std::to_string(k) + "-of-3") / "part.sylvapart"));
+  }
+  quadtree::Options merge = o;
+  merge.out = d.path / "merged/scene.sylvascene";
+  merge.merge = true;
+  merge.parts = 3;
+  merge.parts_dir = part.parts_dir;
+  quadtree::run(merge);
+  const auto m = files_under(d.path / "merged");
+  ASSERT_EQ(m.size(), a.size());
+  for (const auto& [name, bytes] : a) {
+    ASSERT_TRUE(m.count(name)) << name;
+    EXPECT_TRUE(m.at(name) == bytes) << name << " differs";
+  }
+  // More parts than page rows, a missing part, a part made from other inputs: refused,
+  // and the merged scene stays as it was.
+  part.parts = 5, part.part = 0;
+  EXPECT_THROW(quadtree::run(part), InputError);
+  fs::rename(part.parts_dir / "part-1-of-3", d.path / "part-1-aside");
+  try {
+    quadtree::run(merge);
+    FAIL() << "merged without part 1";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("part 1 of 3 is missing"), std::string::npos) << e.what();
+  }
+  fs::rename(d.path / "part-1-aside", part.parts_dir / "part-1-of-3");
+  quadtree::Options stale = part;
+  stale.parts = 3, stale.part = 2;
+  stale.sets = {"terrain.ground_cover.fern1.scale=0.8"};
+  // (the terrain must match the recipe it is read with: one made for the changed recipe)
+  terrain::TerrainOptions t2 = t;
+  t2.out = d.path / "terrain-stale";
+  t2.sets = stale.sets;
+  terrain::run(t2);
+  stale.terrain = t2.out;
+  quadtree::run(stale);
+  try {
+    quadtree::run(merge);
+    FAIL() << "merged a part made from other inputs";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("other inputs"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(files_under(d.path / "merged"), m);
 }
 
 namespace {
