@@ -1,7 +1,9 @@
 #pragma once
 // Recipe section `export`: the glTF 2.0 forest written by sylva-export (DESIGN.md "Stages").
-// Quantisation defaults are glTF-Transform's / the Draco glTF defaults (position 14 bits,
-// normal 10, texcoord 12; tangent 10), measured on our meshes in dependencies.md §4.
+// Draco quantisation: texcoord 12 bits and tangent 10 are glTF-Transform's defaults; POSITION
+// takes the fewest bits (≤ 14, glTF-Transform's) that keep the error within 1 mm per axis,
+// NORMAL 8 octahedral bits (glTF-Transform: 10): on the default scene 0.90× the size of
+// `gltf-transform draco` of the same forest (tests/bench/export_peers_bench.sh).
 
 #include <cstdint>
 #include <string>
@@ -12,14 +14,21 @@
 namespace sylva {
 
 struct DracoParams {
-  int position_bits = 14;  // POSITION quantisation (per mesh bounding box)
-  int normal_bits = 10;    // NORMAL quantisation (octahedral)
+  int position_bits = 14;  // POSITION quantisation (per primitive bounding box): at most
+  // POSITION error bound (metres, per axis): a primitive gets the fewest bits ≤ position_bits
+  // whose half step L/(2·(2^b − 1)) is within it (L: its bounding box's largest side);
+  // 0 = always position_bits
+  double position_error = 0.001;
+  int normal_bits = 8;     // NORMAL quantisation (octahedral; 8: ≤ 1° as meshopt's int8)
   int texcoord_bits = 12;  // TEXCOORD_0 quantisation
   int tangent_bits = 10;   // TANGENT quantisation (stored as a generic Draco attribute)
   int speed = 5;           // encoder and decoder speed: 0 = smallest/slowest, 10 = fastest
 
   template <class V> void visit(V& v) {
-    v.field("position_bits", position_bits, "POSITION quantisation bits", params::between(8, 30));
+    v.field("position_bits", position_bits, "POSITION quantisation bits (at most)", params::between(8, 30));
+    v.field("position_error", position_error,
+            "POSITION error bound in metres (fewer bits where it allows; 0 = position_bits)",
+            params::between(0.0, 1.0));
     v.field("normal_bits", normal_bits, "NORMAL quantisation bits", params::between(6, 30));
     v.field("texcoord_bits", texcoord_bits, "TEXCOORD_0 quantisation bits",
             params::between(6, 30));
@@ -52,27 +61,30 @@ struct InstanceParams {
 };
 
 // Quantisation of compression `meshopt` (KHR_mesh_quantization, as gltfpack writes it).
-// Grids are powers of two (pipeline/formats/mesh_quantize.h), absolute (origin 0): the
-// mesh files of a dataset are already on such grids (positions 2^-11 m, uvs ≥ 2^-12), so
-// the defaults store their positions and uvs exactly; a coarser grid snaps again (error ≤
-// half its step more). Every bound below is per component, in model units.
+// Grids are powers of two (pipeline/formats/mesh_quantize.h), absolute (origin 0). The
+// mesh files of a dataset are already on such grids (positions 2^-11 m, uvs ≥ 2^-12):
+// position_grid -11 and texcoord_grid -12 store them exactly; the defaults snap once more
+// to a coarser grid, error ≤ half its step: positions ≤ 2^-10 m (0.98 mm) per axis in
+// model units, uvs ≤ 2^-11 (half a texel of a 1024-pixel texture), which makes the default
+// scene 1.04× the size of `gltfpack -cc` (whose 14-bit scene grid errs up to 3 mm there)
+// instead of 1.18× (tests/bench/export_peers_bench.sh).
 struct MeshoptParams {
   // POSITION: uint16 on the grid 2^e m per model (shared by its LODs) or terrain tile,
   // e ≥ position_grid (coarser only when the mesh spans more than 65535 steps)
-  int position_grid = -11;
+  int position_grid = -9;
   int normal_bits = 8;     // NORMAL (and TANGENT) octahedral bits: int8 up to 8, else int16
   // TEXCOORD_0: uint16 on a grid 2^e per material and axis (KHR_texture_transform holds
   // the offset and scale), e ≥ texcoord_grid
-  int texcoord_grid = -12;
+  int texcoord_grid = -10;
 
   template <class V> void visit(V& v) {
     v.field("position_grid", position_grid,
-            "finest POSITION grid exponent e (2^e m; error ≤ 2^(e-1)); -11 = the mesh files' grid",
+            "finest POSITION grid exponent e (2^e m; error ≤ 2^(e-1)); -11 = the mesh files' (exact)",
             params::between(-16, 4));
     v.field("normal_bits", normal_bits, "NORMAL/TANGENT octahedral bits (≤ 8: int8 storage)",
             params::between(4, 16));
     v.field("texcoord_grid", texcoord_grid,
-            "finest TEXCOORD_0 grid exponent e (2^e texture units); -12 = the mesh files' grid",
+            "finest TEXCOORD_0 grid exponent e (2^e texture units); -12 = the mesh files' (exact)",
             params::between(-16, 0));
   }
 };

@@ -1,10 +1,14 @@
 #include "stages/export/codecs.h"
 
+#include <glm/common.hpp>
+
 #include <draco/compression/encode.h>
 #include <draco/compression/expert_encode.h>
 #include <draco/mesh/mesh.h>
 #include <meshoptimizer.h>
 
+#include <algorithm>
+#include <cmath>
 #include <mutex>
 
 #include "pipeline/core/error.h"
@@ -25,6 +29,17 @@ int add_float_attribute(draco::Mesh& mesh, draco::GeometryAttribute::Type type, 
 
 }  // namespace
 
+int draco_position_bits(const MeshPrimitive& p, const DracoParams& q) {
+  if (!(q.position_error > 0) || p.positions.empty()) return q.position_bits;
+  glm::dvec3 lo(p.positions[0]), hi(p.positions[0]);
+  for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+  const double side = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+  // Draco's step is side / (2^b - 1); its error at most half of it
+  int bits = 1;
+  while (bits < q.position_bits && side / (2.0 * (std::ldexp(1.0, bits) - 1.0)) > q.position_error) ++bits;
+  return bits;
+}
+
 DracoPrimitive draco_encode(const MeshPrimitive& p, const DracoParams& q, bool tangents) {
   const size_t nv = p.positions.size();
   draco::Mesh mesh;
@@ -40,7 +55,7 @@ DracoPrimitive draco_encode(const MeshPrimitive& p, const DracoParams& q, bool t
   slots.push_back({"POSITION",
                    add_float_attribute(mesh, draco::GeometryAttribute::POSITION, 3,
                                        &p.positions[0].x, nv),
-                   q.position_bits});
+                   draco_position_bits(p, q)});
   if (!p.normals.empty())
     slots.push_back({"NORMAL",
                      add_float_attribute(mesh, draco::GeometryAttribute::NORMAL, 3,

@@ -24,6 +24,10 @@ struct DracoPrimitive {
 // travels as a generic Draco attribute (any KHR_draco decoder maps it by unique id).
 // Throws InternalError when Draco refuses the mesh.
 DracoPrimitive draco_encode(const MeshPrimitive& primitive, const DracoParams& q, bool tangents);
+// The POSITION bits of a primitive: the fewest within q.position_bits that keep Draco's
+// error (half its step, L/(2·(2^b − 1)), L the bounding box's largest side) within
+// q.position_error; q.position_bits when that is 0.
+int draco_position_bits(const MeshPrimitive& primitive, const DracoParams& q);
 
 // meshoptimizer codecs (bitstream version 0 for vertices, as EXT_meshopt_compression
 // defines; the index codec writes its own version byte).

@@ -17,6 +17,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/formats/mesh_quantize.h"
 #include "pipeline/scene/scene.h"
+#include "stages/export/codecs.h"
 #include "stages/export/export.h"
 #include "stages/export/stage.h"
 #include "sylva/version.h"
@@ -352,7 +353,13 @@ void expect_draco_matches(const draco::Mesh& dm, const json& ext, const MeshPrim
   glm::vec3 lo(1e30f), hi(-1e30f);
   for (const glm::vec3& v : p.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
   const float range = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
-  const float pos_tol = range / static_cast<float>((1 << q.position_bits) - 1);
+  // the stated bound: half of Draco's step at the primitive's bits, and within
+  // q.position_error whenever fewer bits than position_bits were enough
+  const int bits = draco_position_bits(p, q);
+  const float pos_tol = 0.5f * range / static_cast<float>((1 << bits) - 1) * 1.0001f + 1e-6f;
+  if (bits < q.position_bits) {
+    EXPECT_LE(pos_tol, q.position_error * 1.0001 + 1e-6);
+  }
   float uv_range = 0;
   glm::vec2 ulo(1e30f), uhi(-1e30f);
   for (const glm::vec2& u : p.uvs) ulo = glm::min(ulo, u), uhi = glm::max(uhi, u);
@@ -417,7 +424,7 @@ TEST(export_codec, DracoRoundTripWithinQuantisation) {
   params.tangents = tangents;
   const Glb g = parse_glb(export_glb(s, params));
   const auto sources = meshes_by_name(s);
-  size_t checked = 0;
+  size_t checked = 0, fewer_bits = 0;
   for (const json& mesh : g.doc["meshes"]) {
     const Mesh& src = *sources.at(mesh["name"]);
     ASSERT_EQ(mesh["primitives"].size(), src.primitives.size());
@@ -437,11 +444,13 @@ TEST(export_codec, DracoRoundTripWithinQuantisation) {
       EXPECT_EQ(g.doc["accessors"][prim["indices"].get<size_t>()]["count"], 3 * dm.num_faces());
       EXPECT_EQ(dm.num_faces(), p.indices.size() / 3);
       expect_draco_matches(dm, ext, p, params.draco, tangents);
+      fewer_bits += draco_position_bits(p, params.draco) < params.draco.position_bits;
       EXPECT_EQ(prim["attributes"].contains("TANGENT"), tangents);
       ++checked;
     }
   }
   EXPECT_EQ(checked, 2u * 3u * 2u + 1u + 4u);
+  EXPECT_GT(fewer_bits, 0u) << "the 1 mm bound gives small primitives fewer bits";
   }
 }
 
@@ -530,8 +539,9 @@ QuantErrors quantized_errors(const ExportScene& s, const Glb& g) {
       EXPECT_FALSE(prim["attributes"].contains("TANGENT"));  // export.tangents: false
       const json& mat = d["materials"][prim["material"].get<size_t>()];
       const json& tt = mat["pbrMetallicRoughness"]["baseColorTexture"]["extensions"]["KHR_texture_transform"];
-      if (mat.contains("normalTexture"))  // one transform for every texture of the material
+      if (mat.contains("normalTexture")) {  // one transform for every texture of the material
         EXPECT_EQ(mat["normalTexture"]["extensions"]["KHR_texture_transform"], tt);
+      }
       std::array<int64_t, 3> lo{65535, 65535, 65535}, hi{0, 0, 0};
       for (size_t i = 0; i < p.positions.size(); ++i) {
         glm::dvec3 q, v = glm::dvec3(p.positions[i]);
@@ -596,7 +606,9 @@ TEST(export_codec, QuantizedMeshoptKeepsTheMeshFilesGridsExactly) {
   // only error left is float rounding of the folded node translation (≪ the 0.24 mm a
   // second quantisation on 2^-11 would add).
   const ExportScene s = snapped(tiny_scene());
-  const Glb g = parse_glb(export_glb(s, params_with("meshopt", false)));
+  ExportParams exact = params_with("meshopt", false);
+  exact.meshopt.position_grid = -11, exact.meshopt.texcoord_grid = -12;
+  const Glb g = parse_glb(export_glb(s, exact));
   const std::set<std::string> required(g.doc["extensionsRequired"].begin(), g.doc["extensionsRequired"].end());
   EXPECT_TRUE(required.count("KHR_mesh_quantization"));
   EXPECT_TRUE(required.count("EXT_meshopt_compression"));
@@ -608,9 +620,9 @@ TEST(export_codec, QuantizedMeshoptKeepsTheMeshFilesGridsExactly) {
 }
 
 TEST(export_codec, QuantizedMeshoptWithinTheStatedBounds) {
-  // Off-grid floats (the demo scene as built): half a grid step per model-space component
-  // at most, so ≤ √3 · S · 2^-12 m in world space (any rotation, instance scale S ≤ 2);
-  // uvs ≤ 2^-13.
+  // The default grids (positions 2^-9 m, uvs 2^-10) over off-grid floats (the demo scene
+  // as built): half a grid step per model-space component at most, so ≤ √3 · S · 2^-10 m
+  // in world space (any rotation, instance scale S ≤ 2); uvs ≤ 2^-11.
   const ExportScene& s = tiny_scene();
   const Glb g = parse_glb(export_glb(s, params_with("meshopt", false)));
   const QuantErrors e = quantized_errors(s, g);
@@ -619,15 +631,16 @@ TEST(export_codec, QuantizedMeshoptWithinTheStatedBounds) {
     for (const InstanceTransform& x : gr.instances)
       max_scale = std::max({max_scale, double(x.scale.x), double(x.scale.y), double(x.scale.z)});
   ASSERT_LE(max_scale, 2.0);
-  EXPECT_LE(e.position, std::sqrt(3.0) * max_scale * std::ldexp(1.0, -12) + 2e-5);
-  EXPECT_GT(e.position, 1e-5);  // the demo's floats are off the grid: this is not vacuous
-  EXPECT_LE(e.uv, std::ldexp(1.0, -13) + 1e-7);
+  EXPECT_LE(e.position, std::sqrt(3.0) * max_scale * std::ldexp(1.0, -10) + 2e-5);
+  EXPECT_GT(e.position, std::ldexp(1.0, -12));  // coarser than the mesh files' grid: not vacuous
+  EXPECT_LE(e.uv, std::ldexp(1.0, -11) + 1e-7);
+  EXPECT_GT(e.uv, std::ldexp(1.0, -13));
   EXPECT_LT(e.normal_deg, 1.5);
-  // A coarser grid (export.meshopt.position_grid = -8): within half its step.
+  // A coarser grid (export.meshopt.position_grid = -7): within half its step.
   ExportParams coarse = params_with("meshopt", false);
-  coarse.meshopt.position_grid = -8;
+  coarse.meshopt.position_grid = -7;
   const QuantErrors c = quantized_errors(s, parse_glb(export_glb(s, coarse)));
-  EXPECT_LE(c.position, std::sqrt(3.0) * max_scale * std::ldexp(1.0, -9) + 2e-5);
+  EXPECT_LE(c.position, std::sqrt(3.0) * max_scale * std::ldexp(1.0, -8) + 2e-5);
   EXPECT_GT(c.position, e.position);
 }
 
