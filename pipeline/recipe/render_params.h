@@ -216,7 +216,7 @@ struct RenderParams {
   int max_resident_pages = 4096;      // scene pages held in memory at once
   double memory_budget_mb = 1024;     // MiB of pages + meshes (CPU and GPU copies) kept resident
   double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
-  double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high: by the quadtree only)
+  double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high 75)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
   double cover_tint = 0.85;           // terrain beyond the drawn cover takes this much of its colour
   double exposure = 0.6;              // E in 1 - exp(-E c)
@@ -280,8 +280,8 @@ struct RenderParams {
     v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 or coarser (m); 0 = preset (low: all trees, high: 60)",
             params::at_least(0));
     v.field("far_lod_distance", far_lod_distance,
-            "distance beyond which trees use their far LOD 2 (m); 0 = preset (low: 40, high: "
-            "only where the quadtree selects it)",
+            "distance beyond which trees use their far LOD 2 (m), whatever the quadtree selects; "
+            "0 = preset (low: 40, high: 75)",
             params::at_least(0));
     v.field("cover_distance", cover_distance,
             "distance beyond which ground cover is culled (m); 0 = preset", params::at_least(0));

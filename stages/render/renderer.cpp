@@ -51,9 +51,12 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
   // low: most of a frame's triangles are trees at LOD 1 beyond 40 m, which the far LOD
   // (merged leaf cards, ≤ 10 % of LOD 0) draws at a fraction of the vertex work, which
-  // llvmpipe does on one thread
-  s.far_lod_distance = p.far_lod_distance > 0 ? p.far_lod_distance
-                                              : (high ? std::numeric_limits<double>::infinity() : 40);
+  // llvmpipe does on one thread. high: 75 m, where the quadtree's node LOD of the 1 ha
+  // default scene reaches LOD 2 (τ 1.5 × its 50 m level-1 nodes). The node LOD scales with
+  // the leaf width, which grows with the forest (15.6 m at 1 km², LOD 2 only beyond ~190 m),
+  // so without a distance of its own a larger forest drew the same trees at the same
+  // distance finer: a 1 km² frame drew 17 M triangles where a 1 ha one drew 3.3 M.
+  s.far_lod_distance = p.far_lod_distance > 0 ? p.far_lod_distance : (high ? 75 : 40);
   s.cover_tint = p.cover_tint;
   s.terrain_haze = p.terrain_haze;
   s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;

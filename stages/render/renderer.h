@@ -59,7 +59,7 @@ struct RenderSettings {
   double shadow_distance = 200;  // view depth (m) the cascades cover (low 120, high 200)
   double shadow_split_lambda = 0.9;   // split depths: 0 uniform ... 1 logarithmic
   double lod_distance = 60, cover_distance = 60;
-  double far_lod_distance = std::numeric_limits<double>::infinity();  // trees at LOD 2 beyond
+  double far_lod_distance = 75;  // trees at LOD 2 beyond (low 40, high 75)
   double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour
   double terrain_haze = 150;  // metres past the terrain's edge over which ground fades to sky
   double exposure = 0.6, gamma = 2.2, ambient = 0.4, specular_power = 16;

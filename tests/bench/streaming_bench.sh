@@ -2,14 +2,18 @@
 # Issue 16's render targets, measured in one run: one render process per forest size, the
 # same shot settings (random cameras over forest of the same densities), figures side by side.
 #
-#   tests/bench/streaming_bench.sh [OUT] [RECIPE...]    # default: recipes default landscape
+#   tests/bench/streaming_bench.sh [OUT] [RECIPE | NAME=DATASET ...]    # default: default landscape
 #
 # For each recipe it generates the dataset (sylva run; stages already up to date are
-# skipped), then runs sylva-render on it twice (quality high and low, frames 1-8) under
+# skipped); NAME=DATASET renders an existing dataset directory instead, read-only (its frames
+# go to OUT/NAME-render-Q), e.g. to compare two sylva-render builds on the same data
+# (SYLVA_BIN=dir-with-sylva-render). Then it runs sylva-render on it twice (quality high and
+# low, frames 1-8) under
 # /usr/bin/time -v and prints: peak RSS of the render process, time to first frame (process
 # start → frame.0001.exr written), the median frame time of frames 2-8 (the renderer's log),
 # and the pages and meshes the streaming renderer read and released. Ratios are against the
-# first recipe. Record the figures with the machine in BENCHMARKS.md.
+# first recipe. Record the figures with the machine in BENCHMARKS.md. SYLVA_BENCH_FRAMES
+# picks other frames; SYLVA_BENCH_SET='--set render.KEY=VALUE ...' adds settings to every render.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BIN=${SYLVA_BIN:-$ROOT/build/bin}
@@ -25,18 +29,25 @@ median() { sort -n | awk '{a[NR]=$1} END {if (NR == 0) print "nan"; else if (NR 
 printf '%-10s %-5s %10s %10s %10s %12s %s\n' recipe q "RSS MiB" "TTFF s" "steady ms" "dataset MiB" "stream (last frame)"
 declare -A base_rss base_ttff base_steady
 for recipe in "${RECIPES[@]}"; do
-  dataset=$OUT/$recipe
-  "$BIN/sylva" run "$ROOT/recipes/$recipe.yaml" -o "$dataset" -q >"$OUT/$recipe.run.log" 2>&1 ||
-    { echo "sylva run $recipe failed: $OUT/$recipe.run.log" >&2; exit 1; }
+  if [[ $recipe == *=* ]]; then
+    dataset=${recipe#*=} recipe=${recipe%%=*}
+    [ -f "$dataset/recipe.lock.yaml" ] || { echo "$dataset: no recipe.lock.yaml (not a dataset)" >&2; exit 2; }
+    shots=$OUT/$recipe-render
+  else
+    dataset=$OUT/$recipe
+    "$BIN/sylva" run "$ROOT/recipes/$recipe.yaml" -o "$dataset" -q >"$OUT/$recipe.run.log" 2>&1 ||
+      { echo "sylva run $recipe failed: $OUT/$recipe.run.log" >&2; exit 1; }
+    shots=$dataset/render/bench
+  fi
   mib=$(du -sbL --exclude=render "$dataset/" | awk '{printf "%.1f", $1 / 1048576}')
   for q in high low; do
-    shot=$dataset/render/bench-$q
+    shot=$shots-$q
     rm -rf "$shot"
     log=$OUT/$recipe-$q.log
     start=$(date +%s.%N)
     (cd "$dataset" && /usr/bin/time -v -o "$OUT/$recipe-$q.time" "$BIN/sylva-render" \
       --recipe recipe.lock.yaml --scene quadtree/scene.sylvascene --materials materials/materials.json \
-      --frames "$FRAMES" --set render.quality=$q -o "render/bench-$q" >"$log" 2>&1) ||
+      --frames "$FRAMES" --set render.quality=$q ${SYLVA_BENCH_SET:-} -o "$shot" >"$log" 2>&1) ||
       { echo "sylva-render failed: $log" >&2; exit 1; }
     first=$(stat -c '%.6Y' "$shot/frame.0001.exr")
     ttff=$(awk -v a="$start" -v b="$first" 'BEGIN {printf "%.2f", b - a}')

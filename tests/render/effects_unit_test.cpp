@@ -103,7 +103,7 @@ TEST(render_effects_unit, low_preset_texture_costs_and_far_lod_are_overridable) 
   RenderSettings h = RenderSettings::from(p);
   EXPECT_TRUE(h.normal_maps);
   EXPECT_TRUE(h.trilinear);
-  EXPECT_TRUE(std::isinf(h.far_lod_distance));
+  EXPECT_DOUBLE_EQ(h.far_lod_distance, 75);
   EXPECT_DOUBLE_EQ(h.lod_distance, 60);
   p.quality = "low";
   RenderSettings l = RenderSettings::from(p);
