@@ -1,6 +1,7 @@
 #include "stages/export/export.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -387,6 +388,46 @@ class GlbBuilder {
 
   int material(const std::string& slot, const MeshPrimitive& first_user,
                const UvGrid* uv = nullptr);
+  // Compressed instance streams: every group's elements of one attribute are appended to
+  // one stream, compressed as one EXT_meshopt_compression view when the file is built, and
+  // each group's accessor reads its part by byteOffset. One view per attribute instead of
+  // one per group and attribute: ~200 bytes of JSON less per stream (1.3 MB on the default
+  // scene's 1677 groups), and the codec sees longer runs.
+  struct PackedStream {
+    size_t stride = 0;
+    const char* filter = nullptr;
+    std::string elements;  // filtered, not yet compressed
+    size_t count = 0;
+    std::vector<int> accessors;
+  };
+  static constexpr size_t kPackedTranslation = 0, kPackedRotation = 1, kPackedScale = 2,
+                          kPackedFeatureId = 3;
+  int packed_accessor(size_t stream, const std::string& elements, size_t n, int component,
+                      const char* type, bool normalized) {
+    static constexpr size_t strides[4] = {12, 8, 12, 4};
+    static constexpr const char* filters[4] = {"EXPONENTIAL", "QUATERNION", "EXPONENTIAL", nullptr};
+    PackedStream& p = packed_[stream];
+    p.stride = strides[stream], p.filter = filters[stream];
+    SYLVA_CHECK_EQ(elements.size(), n * p.stride);
+    json a = {{"bufferView", -1}, {"byteOffset", p.count * p.stride}, {"componentType", component},
+              {"count", n}, {"type", type}};
+    if (normalized) a["normalized"] = true;
+    const int index = add_accessor(std::move(a));
+    p.accessors.push_back(index);
+    p.elements += elements;
+    p.count += n;
+    return index;
+  }
+  // Writes the packed streams' views and points their accessors at them.
+  void flush_packed() {
+    for (PackedStream& p : packed_) {
+      if (p.count == 0) continue;
+      const int view = add_meshopt_view(meshopt_encode_vertices(p.elements.data(), p.count, p.stride),
+                                        p.count, p.stride, "ATTRIBUTES", 0, p.filter, true);
+      for (int a : p.accessors) accessors_[static_cast<size_t>(a)]["bufferView"] = view;
+      p = PackedStream{};
+    }
+  }
   json quantized_primitive(const EncodedPrimitive& e);
   // The dequantisation of quantised meshopt positions as a node's TRS (identity otherwise).
   void place_node(json& node, const PositionGrid* grid, const InstanceTransform* x) const;
@@ -415,6 +456,7 @@ class GlbBuilder {
 
   std::string bin_;
   size_t fallback_size_ = 0;
+  std::array<PackedStream, 4> packed_;
   json views_ = json::array(), accessors_ = json::array(), meshes_ = json::array(),
        nodes_ = json::array(), materials_ = json::array(), textures_ = json::array(),
        images_ = json::array();
@@ -727,23 +769,20 @@ int GlbBuilder::instanced_group_node(uint32_t g, const std::vector<uint32_t>& me
     if (normalized) a["normalized"] = true;
     return add_accessor(std::move(a));
   };
-  // Lossy filtered streams when squeezing; plain float streams otherwise.
-  auto exp_stream = [&](const std::vector<float>& v, size_t stride, int bits) {
-    if (!squeeze) return stream_view(v.data(), n, stride, 0);
-    const std::string filtered = meshopt_filter_exp(v.data(), n, stride, bits);
-    return add_meshopt_view(meshopt_encode_vertices(filtered.data(), n, stride), n, stride,
-                            "ATTRIBUTES", 0, "EXPONENTIAL");
-  };
-  attributes["TRANSLATION"] = vec_accessor(exp_stream(t, 12, ip.translation_bits), kFloat, "VEC3", false);
+  // Lossy filtered streams when squeezing (packed into one view per attribute for the whole
+  // file, see packed_accessor); plain float streams otherwise.
   if (squeeze) {
-    const std::string q = meshopt_filter_quat(r.data(), n, ip.rotation_bits);
-    const int view = add_meshopt_view(meshopt_encode_vertices(q.data(), n, 8), n, 8, "ATTRIBUTES",
-                                      0, "QUATERNION");
-    attributes["ROTATION"] = vec_accessor(view, kShort, "VEC4", true);
+    attributes["TRANSLATION"] = packed_accessor(kPackedTranslation, meshopt_filter_exp(t.data(), n, 12, ip.translation_bits),
+                                                n, kFloat, "VEC3", false);
+    attributes["ROTATION"] = packed_accessor(kPackedRotation, meshopt_filter_quat(r.data(), n, ip.rotation_bits),
+                                             n, kShort, "VEC4", true);
+    attributes["SCALE"] = packed_accessor(kPackedScale, meshopt_filter_exp(s.data(), n, 12, ip.scale_bits),
+                                          n, kFloat, "VEC3", false);
   } else {
+    attributes["TRANSLATION"] = vec_accessor(stream_view(t.data(), n, 12, 0), kFloat, "VEC3", false);
     attributes["ROTATION"] = vec_accessor(stream_view(r.data(), n, 16, 0), kFloat, "VEC4", false);
+    attributes["SCALE"] = vec_accessor(stream_view(s.data(), n, 12, 0), kFloat, "VEC3", false);
   }
-  attributes["SCALE"] = vec_accessor(exp_stream(s, 12, ip.scale_bits), kFloat, "VEC3", false);
   const bool plants = params_.metadata && !group.plants.empty();
   if (plants) {
     for (size_t k = 0; k < n; ++k) {
@@ -751,10 +790,10 @@ int GlbBuilder::instanced_group_node(uint32_t g, const std::vector<uint32_t>& me
       add_plant_row(group.plants[members[k]]);
     }
     // Feature ids are exact integers: meshopt without a filter is lossless.
-    const int view = squeeze ? add_meshopt_view(meshopt_encode_vertices(ids.data(), n, 4), n, 4,
-                                                "ATTRIBUTES", 0)
-                             : stream_view(ids.data(), n, 4, 0);
-    attributes["_FEATURE_ID_0"] = vec_accessor(view, kFloat, "SCALAR", false);
+    attributes["_FEATURE_ID_0"] =
+        squeeze ? packed_accessor(kPackedFeatureId, std::string(reinterpret_cast<const char*>(ids.data()), 4 * n),
+                                  n, kFloat, "SCALAR", false)
+                : vec_accessor(stream_view(ids.data(), n, 4, 0), kFloat, "SCALAR", false);
   }
   const PooledModel& model = scene_.models[group.model];
   // a group of a tile shows one LOD (the tileset's refinement picks it); else the chain
@@ -898,6 +937,7 @@ std::string GlbBuilder::build(const Selection& sel, ExportStats& stats) {
     doc["samplers"] = json::array({{{"magFilter", 9729}, {"minFilter", 9987},
                                     {"wrapS", 10497}, {"wrapT", 10497}}});
   }
+  flush_packed();
   if (!accessors_.empty()) doc["accessors"] = std::move(accessors_);
   while (bin_.size() % 4) bin_.push_back('\0');
   if (!views_.empty()) doc["bufferViews"] = std::move(views_);

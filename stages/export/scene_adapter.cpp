@@ -1,8 +1,11 @@
 #include "stages/export/scene_adapter.h"
 
 #include <cstring>
+#include <exception>
 #include <fstream>
 #include <map>
+
+#include <tbb/parallel_for.h>
 
 #include "pipeline/core/error.h"
 #include "pipeline/materials/material_set.h"
@@ -25,6 +28,24 @@ MaterialDef material_def(const materials::MaterialEntry& e, const fs::path& dir)
   return m;
 }
 
+// Reads every file of `files` into its slot, in parallel (the mesh files are independent and
+// decoding them is most of an export's load time); the first failure in list order is
+// rethrown, so the error does not depend on scheduling.
+std::vector<Mesh> read_meshes(const std::vector<fs::path>& files) {
+  std::vector<Mesh> out(files.size());
+  std::vector<std::exception_ptr> errors(files.size());
+  tbb::parallel_for(size_t(0), files.size(), [&](size_t i) {
+    try {
+      out[i] = read_mesh_glb(files[i]);
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+  return out;
+}
+
 }  // namespace
 
 bool is_quadtree_scene(const fs::path& file) {
@@ -45,12 +66,17 @@ ExportScene models_of_quadtree_scene(const scene::Scene& s, const fs::path& scen
       out.materials[e.name] = material_def(e, materials_json.parent_path());
   }
   // ---- pooled models
+  std::vector<fs::path> files;
+  for (const scene::PooledModel& pm : s.models)
+    for (const std::string& lod : pm.lods) files.push_back(scene_dir / lod);
+  std::vector<Mesh> meshes = read_meshes(files);
+  size_t next = 0;
   for (const scene::PooledModel& pm : s.models) {
     PooledModel m;
     m.name = pm.name;
     m.kind = pm.kind == scene::ModelKind::kTree ? ModelKind::kTree : ModelKind::kGroundCover;
-    for (const std::string& lod : pm.lods) {
-      Mesh mesh = read_mesh_glb(scene_dir / lod);
+    for (size_t l = 0; l < pm.lods.size(); ++l) {
+      Mesh mesh = std::move(meshes[next++]);
       if (m.kind == ModelKind::kTree)
         for (MeshPrimitive& p : mesh.primitives) {
           const std::string specific = materials::set_material_for_slot(set, p.material, pm.species);
@@ -69,11 +95,14 @@ ExportScene from_quadtree_scene(const scene::Scene& s, const fs::path& scene_dir
   ExportScene out = models_of_quadtree_scene(s, scene_dir, materials_json);
   // ---- terrain: leaf tiles
   const int64_t first_leaf = scene::Scene::node_count(s.depth - 1);
+  std::vector<fs::path> tiles;
   for (int64_t k = std::max<int64_t>(first_leaf, 0); k < static_cast<int64_t>(s.nodes.size()); ++k) {
     const scene::QuadNode& n = s.nodes[static_cast<size_t>(k)];
-    if (n.tile.empty()) continue;
-    out.terrain.push_back({fs::path(n.tile).stem().string(), read_mesh_glb(scene_dir / n.tile)});
+    if (!n.tile.empty()) tiles.push_back(scene_dir / n.tile);
   }
+  std::vector<Mesh> tile_meshes = read_meshes(tiles);
+  for (size_t t = 0; t < tiles.size(); ++t)
+    out.terrain.push_back({tiles[t].stem().string(), std::move(tile_meshes[t])});
   // ---- trees: one group per model (Z-order kept)
   std::map<uint32_t, size_t> tree_group;
   for (const scene::TreeInstance& t : s.trees) {

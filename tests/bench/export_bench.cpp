@@ -3,8 +3,10 @@
 // real dataset by the sylva_test_scene tool beside this executable and read back through the
 // exporter's scene reader): file size and time of the
 // uncompressed, Draco and meshopt exports, 1 vs 2 threads, against `gltf-transform draco`
-// run on our uncompressed file with the same quantisation (14/10/12, generic 10, speed 5),
-// all in one run. Medians of `kRuns` repetitions.
+// run on our uncompressed file with its default quantisation (14/10/12, generic 10, speed
+// 5; Sylva's Draco defaults: POSITION the fewest bits ≤ 14 within 1 mm, NORMAL 8), all in
+// one run. Medians of `kRuns` repetitions. tests/bench/export_peers_bench.sh compares a
+// real dataset against gltf-transform and gltfpack.
 //
 //   export_bench [GLTF_TRANSFORM]   (default: tests/export/node_modules/.bin/gltf-transform)
 

@@ -57,9 +57,10 @@ if [ ! -f "$DATA/quadtree/scene.sylvascene" ]; then
   "$BIN/sylva" run "$ROOT/recipes/default.yaml" -o "$DATA" --skip render -q
 fi
 SCENE=$DATA/quadtree/scene.sylvascene
-RECIPE=()
-[ -f "$DATA/recipe.lock.yaml" ] && RECIPE=(--recipe "$DATA/recipe.lock.yaml")
-[ "${SYLVA_BENCH_TANGENTS:-0}" = 1 ] && RECIPE+=(--set export.tangents=true)
+# sylva-export's current defaults, not the dataset's lock file: a dataset made before a
+# change of the export defaults pins the old ones (its recipe hash only names the file)
+EXTRA=()
+[ "${SYLVA_BENCH_TANGENTS:-0}" = 1 ] && EXTRA+=(--set export.tangents=true)
 
 median() { sort -n | awk '{a[NR]=$1} END {if (NR == 0) print "nan"; else if (NR % 2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
 
@@ -81,7 +82,7 @@ timed() {
 }
 
 export_sylva() {  # compression
-  timed "sylva_$1" "$OUT/sylva-$1.glb" "$BIN/sylva-export" --scene "$SCENE" "${RECIPE[@]}" \
+  timed "sylva_$1" "$OUT/sylva-$1.glb" "$BIN/sylva-export" --scene "$SCENE" "${EXTRA[@]}" \
     --compression "$1" --threads "$THREADS" -o "$OUT/sylva-$1.glb"
 }
 export_sylva none

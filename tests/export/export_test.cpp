@@ -86,15 +86,20 @@ std::vector<float> decoded_accessor(const Glb& g, int index) {
   const int comps = a["type"] == "SCALAR" ? 1 : a["type"] == "VEC3" ? 3 : 4;
   std::vector<uint8_t> raw;
   if (v.contains("extensions")) {
+    // the whole view (instance streams of several groups share one), then this accessor's part
     const json& ext = v["extensions"]["EXT_meshopt_compression"];
-    const size_t stride = ext["byteStride"];
-    raw.resize(count * stride);
+    const size_t stride = ext["byteStride"], all = ext["count"];
+    raw.resize(all * stride);
     const std::string_view src = std::string_view(g.bin).substr(ext["byteOffset"], ext["byteLength"]);
-    EXPECT_EQ(meshopt_decodeVertexBuffer(raw.data(), count, stride,
+    EXPECT_EQ(meshopt_decodeVertexBuffer(raw.data(), all, stride,
                                          reinterpret_cast<const unsigned char*>(src.data()), src.size()), 0);
     const std::string filter = ext.value("filter", "NONE");
-    if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(raw.data(), count, stride);
-    if (filter == "QUATERNION") meshopt_decodeFilterQuat(raw.data(), count, stride);
+    if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(raw.data(), all, stride);
+    if (filter == "QUATERNION") meshopt_decodeFilterQuat(raw.data(), all, stride);
+    const size_t at = a.value("byteOffset", size_t(0));
+    EXPECT_LE(at + count * stride, raw.size());
+    raw = std::vector<uint8_t>(raw.begin() + static_cast<std::ptrdiff_t>(at),
+                               raw.begin() + static_cast<std::ptrdiff_t>(at + count * stride));
   } else {
     const std::string_view b = view_bytes(g, a["bufferView"].get<int>());
     raw.assign(b.begin(), b.end());
