@@ -30,6 +30,9 @@ std::string farm_chunks_path() { return cat(kFarmDir, "chunks.txt"); }
 std::string farm_generate_script() { return cat(kFarmDir, "generate.sbatch"); }
 std::string farm_render_script() { return cat(kFarmDir, "render.sbatch"); }
 std::string farm_writers_script() { return cat(kFarmDir, "dataset.sbatch"); }
+std::string farm_scene_parts_dir() { return cat(kFarmDir, "scene-parts"); }
+std::string farm_scene_script() { return cat(kFarmDir, "scene.sbatch"); }
+std::string farm_assemble_script() { return cat(kFarmDir, "assemble.sbatch"); }
 
 // The writers write inside the shot folders, so their manifest lives beside the render
 // stage's instead of in a folder of its own.

@@ -59,6 +59,9 @@ std::string farm_chunks_path();        // "farm/chunks.txt": "<index> <frames>" 
 std::string farm_generate_script();    // "farm/generate.sbatch"
 std::string farm_render_script();      // "farm/render.sbatch"
 std::string farm_writers_script();     // "farm/dataset.sbatch": the dataset writers' job
+std::string farm_scene_parts_dir();    // "farm/scene-parts": the scene's parts (quadtree --part)
+std::string farm_scene_script();       // "farm/scene.sbatch": array task K writes scene part K
+std::string farm_assemble_script();    // "farm/assemble.sbatch": the scene merged, the export
 
 // ---- stage bookkeeping -----------------------------------------------------------------
 inline constexpr const char* kManifestName = "_stage.json";

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 
 #include "pipeline/core/atomic_file.h"
@@ -13,6 +14,8 @@
 #include "pipeline/dataset/validate.h"
 #include "pipeline/driver/pipeline.h"
 #include "pipeline/farm/farm.h"
+#include "pipeline/recipe/estimates.h"
+#include "pipeline/scene/paged.h"
 
 namespace sylva::driver {
 
@@ -85,6 +88,33 @@ void print_commands(const farm::Submission& s) {
 
 }  // namespace
 
+namespace {
+
+// Scene parts for a submission: as asked, or one per 25 M ground-cover instances (at most
+// 64 and the scene's page rows) when the cover is regenerated on demand, which parts need.
+constexpr double kCoverPerScenePart = 25e6;
+int scene_parts_for(const Recipe& r, int asked, bool twigs) {
+  const int rows = 1 << scene::page_level_for(r.terrain.width, r.terrain.depth, r.quadtree.page_width);
+  const bool on_demand = !r.terrain.ground_cover.store_instances;
+  if (asked == 1) return 1;
+  if (asked > 1) {
+    if (!on_demand)
+      throw InputError(SourceLoc{"--scene-parts " + std::to_string(asked)},
+                       "scene parts need the ground cover regenerated on demand: set "
+                       "terrain.ground_cover.store_instances: false (or --scene-parts 1)");
+    if (asked > rows)
+      throw InputError(SourceLoc{"--scene-parts " + std::to_string(asked)},
+                       "the scene has " + std::to_string(rows) + " page rows (quadtree.page_width " +
+                           format_double(r.quadtree.page_width) + " m): at most that many parts");
+    return asked;
+  }
+  if (!on_demand) return 1;
+  const double cover = static_cast<double>(total_instances(estimate_ground_cover(r.terrain, twigs)));
+  return std::clamp(static_cast<int>(std::ceil(cover / kCoverPerScenePart)), 1, std::min(rows, 64));
+}
+
+}  // namespace
+
 int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
   if (f.scheduler != "slurm")
     throw InputError(SourceLoc{"--scheduler " + f.scheduler}, "unknown scheduler (supported: slurm)");
@@ -100,6 +130,7 @@ int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
   so.time_limit = f.time;
   so.cpus_per_task = f.cpus_per_task;
   so.dry_run = f.dry_run;
+  so.scene_parts = scene_parts_for(d.recipe.recipe, f.scene_parts, !d.recipe.recipe.twig_species.empty());
   so.writers = !d.recipe.recipe.dataset.formats.empty() &&
                std::find(o.skip.begin(), o.skip.end(), "dataset") == o.skip.end() &&
                ::access((o.bin_dir / "sylva-dataset").c_str(), X_OK) == 0;
@@ -111,8 +142,11 @@ int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
       std::printf("dry run: would submit\n");
       print_commands(s);
     } else {
-      std::printf("generate job %s\nrender array job %s\n", s.generate_job.c_str(),
-                  s.render_job.c_str());
+      std::printf("generate job %s\n", s.generate_job.c_str());
+      if (!s.scene_job.empty())
+        std::printf("scene parts array job %s (%d parts)\nassemble job %s\n", s.scene_job.c_str(),
+                    so.scene_parts, s.assemble_job.c_str());
+      std::printf("render array job %s\n", s.render_job.c_str());
       if (!s.writers_job.empty()) std::printf("dataset writers job %s\n", s.writers_job.c_str());
     }
     return 0;
@@ -150,6 +184,9 @@ int cmd_farm_resume(const DriverOptions& o, bool dry_run) {
       std::printf("dry run: would submit\n");
       print_commands(s);
     } else {
+      if (!s.generate_job.empty()) std::printf("generation again: generate job %s\n", s.generate_job.c_str());
+      if (!s.scene_job.empty()) std::printf("scene parts array job %s\n", s.scene_job.c_str());
+      if (!s.assemble_job.empty()) std::printf("assemble job %s\n", s.assemble_job.c_str());
       std::printf("render array job %s\n", s.render_job.c_str());
       if (!s.writers_job.empty()) std::printf("dataset writers job %s\n", s.writers_job.c_str());
     }

@@ -57,6 +57,12 @@ int main_body(int argc, char** argv) {
   run->add_option("--frames", o.frames, "render only these frames of the shot: A-B[:STEP][,..]");
   run->add_option("--render-chunk", o.render_chunk, "frames per render node (default 10)")
       ->check(CLI::Range(1, 1000000));
+  run->add_option("--scene-parts", o.scene_parts,
+                  "build the scene in N page-row parts, then merge them (farm generation; the "
+                  "files are those of one process)")
+      ->check(CLI::Range(0, 4096));
+  run->add_option("--scene-part", o.scene_part, "with --scene-parts: run only part K's node (a farm task)")
+      ->check(CLI::Range(0, 4095));
   run->add_option("--progress", progress, "auto|bar|plain")->check(CLI::IsMember({"auto", "bar", "plain"}));
   run->add_flag("-q,--quiet", o.quiet, "no progress or summary (failures are still shown)");
   CLI::App* status = app.add_subcommand("status", "list the stale nodes and why");
@@ -66,6 +72,7 @@ int main_body(int argc, char** argv) {
   status->add_option("--frames", o.frames, "as 'run --frames'");
   status->add_option("--render-chunk", o.render_chunk, "as 'run --render-chunk'")
       ->check(CLI::Range(1, 1000000));
+  status->add_option("--scene-parts", o.scene_parts, "as 'run --scene-parts'")->check(CLI::Range(0, 4096));
   fs::path view_dataset;
   int view_port = 0;
   CLI::App* view = app.add_subcommand("view", "serve DATASET/export/forest.glb (sylva-export view)");
@@ -84,6 +91,10 @@ int main_body(int argc, char** argv) {
   fsubmit->add_option("--cpus-per-task", fo.cpus_per_task, "CPUs per job (default 2)")
       ->check(CLI::Range(1, 4096));
   fsubmit->add_flag("--dry-run", fo.dry_run, "write the job scripts, print the sbatch commands");
+  fsubmit->add_option("--scene-parts", fo.scene_parts,
+                      "array tasks that build the scene at once (0 = one per 25 M ground-cover "
+                      "instances, at most 64; 1 = the whole generation in one job)")
+      ->check(CLI::Range(0, 4096));
   CLI::App* fstatus = farm->add_subcommand("status", "frames done / missing / failed");
   add_recipe(fstatus, true);
   CLI::App* fresume = farm->add_subcommand("resume", "resubmit the chunks with missing frames");

@@ -71,6 +71,11 @@ fs::path dataset_dir(const LoadedRecipe& r, const fs::path& out) {
 
 // ---- parameters each node reads -------------------------------------------------------
 
+// Node id of part K of N of the scene ("quadtree/part-3-of-8").
+static std::string scene_part_id(int part, int parts) {
+  return "quadtree/part-" + std::to_string(part) + "-of-" + std::to_string(parts);
+}
+
 namespace {
 
 std::string seed_text(const Recipe& r) { return "seed = " + std::to_string(r.seed) + "\n"; }
@@ -298,9 +303,16 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
                   text_of(s.params.growth, "species." + s.name);
     n.outputs = {dataset::kEcosystemDir};
     bool scene = has("quadtree");
-    bool exporter = scene && has("export");
+    bool exporter = scene && has("export") && opts.scene_part < 0;
+    // The nodes that read the placed meshes: the scene (or its parts), the export.
+    std::vector<std::string> mesh_readers;
+    if (scene && opts.scene_part < 0) mesh_readers.push_back("quadtree");
+    if (scene && opts.scene_parts > 1)
+      for (int k = 0; k < opts.scene_parts; ++k)
+        if (opts.scene_part < 0 || opts.scene_part == k) mesh_readers.push_back(scene_part_id(k, opts.scene_parts));
+    if (exporter) mesh_readers.push_back("export");
     // Full meshes for exactly the placed (species, stage, variant) triples.
-    n.expand = [ctx, scene, exporter](const fs::path& dataset) {
+    n.expand = [ctx, mesh_readers](const fs::path& dataset) {
       std::vector<Node> more;
       std::map<std::string, const Species*> by_name;
       for (const auto& s : ctx->recipe->recipe.species) by_name[s.name] = &s;
@@ -313,8 +325,7 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
                                " variant " + std::to_string(v) + ", which the recipe does not define");
         if (v != 0) more.push_back(lsystem_node(*ctx, *it->second, g, v));
         Node m = mesh_node(*ctx, *it->second, g, v);
-        if (scene) m.feeds = {"quadtree"};
-        if (exporter) m.feeds.push_back("export");
+        m.feeds = mesh_readers;
         more.push_back(std::move(m));
       }
       return more;
@@ -337,7 +348,34 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     // folder, so that a damaged or removed page makes the node stale and a rerun clears
     // the old pages. Its consumers read the index, which holds every page's XXH3-64.
     n.outputs = {dataset::kQuadtreeDir};
-    nodes.push_back(std::move(n));
+    if (opts.scene_parts > 1) {
+      if (opts.scene_part >= opts.scene_parts)
+        throw InputError(SourceLoc{"--scene-part " + std::to_string(opts.scene_part)},
+                         "expected a part below --scene-parts " + std::to_string(opts.scene_parts));
+      // Part nodes: the same command plus --part (their records are checked by the merge
+      // against the inputs they were made from). The merge is told by the environment, so
+      // its command line, and so its fingerprint, is the one-process node's: a dataset
+      // built in parts is up to date for a plain `sylva run` (the files are the same).
+      const std::string parts_dir = dataset::farm_scene_parts_dir();
+      for (int k = 0; k < opts.scene_parts; ++k) {
+        if (opts.scene_part >= 0 && opts.scene_part != k) continue;
+        Node p = n;
+        p.id = scene_part_id(k, opts.scene_parts);
+        p.argv.insert(p.argv.end(), {"--part", std::to_string(k) + "/" + std::to_string(opts.scene_parts),
+                                     "--parts-dir", parts_dir});
+        p.outputs = {parts_dir + "/part-" + std::to_string(k) + "-of-" + std::to_string(opts.scene_parts)};
+        n.deps.push_back(p.id);
+        nodes.push_back(std::move(p));
+      }
+      n.env = {"SYLVA_SCENE_PARTS=" + parts_dir + ":" + std::to_string(opts.scene_parts)};
+    }
+    // A farm task of one part builds nothing that needs the whole scene.
+    if (opts.scene_part < 0) nodes.push_back(std::move(n));
+  }
+  if (opts.scene_part >= 0) {
+    ctx->available.erase("export");
+    ctx->available.erase("render");
+    ctx->available.erase("dataset");
   }
   // Materials read only the recipe: they run beside the whole tree/terrain branch. The
   // export and render nodes use them when the stage is built and not skipped.
@@ -553,6 +591,9 @@ void check_stage_names(const DriverOptions& o) {
   for (const auto& s : o.only) check("--only", s);
   for (const auto& s : o.skip) check("--skip", s);
   if (!o.from.empty()) check("--from", o.from);
+  if (o.scene_part >= 0 && o.scene_parts < 2)
+    sink.error(SourceLoc{"--scene-part " + std::to_string(o.scene_part)},
+               "--scene-part needs --scene-parts N (N >= 2)");
   sink.throw_if_any();
 }
 
@@ -643,6 +684,8 @@ GraphOptions graph_options(const DriverOptions& o) {
   g.skip = std::set<std::string>(o.skip.begin(), o.skip.end());
   g.frames = o.frames;
   g.render_chunk = o.render_chunk;
+  g.scene_parts = o.scene_parts;
+  g.scene_part = o.scene_part;
   return g;
 }
 
@@ -740,8 +783,12 @@ int cmd_run(const DriverOptions& o) {
   // temporaries of dead writers (the others may belong to a renderer of another task).
   bool render_only = o.only.size() > 0 &&
                      std::all_of(o.only.begin(), o.only.end(), [](const std::string& s) { return s == "render"; });
-  DatasetLock lock(dataset, render_only);
-  sweep_temporaries(dataset, render_only);
+  // So may the scene parts' tasks: each writes only its own part folder (and its record,
+  // merged into the manifest under the manifest's lock).
+  const bool part_task = o.scene_part >= 0 && o.only.size() == 1 && o.only[0] == "quadtree";
+  const bool shared = render_only || part_task;
+  DatasetLock lock(dataset, shared);
+  sweep_temporaries(dataset, shared);
   write_dataset_inputs(lr, dataset);
   if (std::any_of(nodes.begin(), nodes.end(), [](const Node& n) { return n.stage == "render"; }))
     if (int n = remove_frames_outside_the_shot(dataset, lr.recipe))
@@ -812,7 +859,7 @@ int cmd_run(const DriverOptions& o) {
     write_file_atomic(dataset / dataset::report_path(dataset::kDriverReport), rep.dump(1) + "\n");
   } catch (const IoError& e) {
     // Drivers sharing the dataset (farm tasks) race for the report; it is not an output.
-    if (!render_only) throw;
+    if (!shared) throw;
     log::warn("report not written: ", e.what());
   }
   if (code == 0 && !o.quiet) std::fprintf(o.console, "dataset: %s\n", dataset.c_str());

@@ -55,6 +55,11 @@ struct DriverOptions {
   std::vector<std::string> skip;   // --skip STAGE (repeatable): leave out it and its dependents
   std::string frames;              // --frames SPEC: render only these frames of the shot
   int render_chunk = 10;           // --render-chunk N: frames per render node
+  // --scene-parts N (> 1): the scene as N page-row parts (nodes quadtree/part-K-of-N, then
+  // the quadtree node merges them; stages/quadtree/streamed.h), which farm tasks run at
+  // once; --scene-part K: only part K's node (a farm task), nothing that needs the scene.
+  int scene_parts = 0;
+  int scene_part = -1;
   fs::path bin_dir;                // where the stage executables are
   int tty = -1;                    // progress: -1 detect, 0 plain lines, 1 live
   bool quiet = false;
@@ -78,6 +83,8 @@ struct GraphOptions {
   std::set<std::string> skip;  // stages left out, with everything that depends on them
   std::string frames;          // restrict the render nodes to these frames ("" = the shot)
   int render_chunk = 10;       // frames per render node
+  int scene_parts = 0;         // > 1: the scene built in this many parts (DriverOptions)
+  int scene_part = -1;         // >= 0: only this part's node
 };
 
 // Builds the graph's initial nodes (expanders add the placed meshes later). Only stages
@@ -109,6 +116,7 @@ struct FarmOptions {
   std::string time;            // --time limit of each job
   int cpus_per_task = 2;
   bool dry_run = false;
+  int scene_parts = 0;         // generation tasks for the scene (0 = by its size; 1 = one job)
 };
 // `sylva farm submit|status|resume` (pipeline/farm/farm.h). Exit codes: 0 ok, 2 bad input,
 // 3 when sbatch/squeue fail or are missing.

@@ -35,10 +35,16 @@ struct SubmitOptions {
   // Submit the dataset writers' job (`sylva run --only dataset`) after the whole array:
   // the recipe asks for dataset.formats and sylva-dataset is built.
   bool writers = false;
+  // > 1: the generation in parts (farm/generate.sbatch builds everything before the scene,
+  // the array farm/scene.sbatch writes scene part K in task K, farm/assemble.sbatch merges
+  // them and runs the export), so several nodes generate at once.
+  int scene_parts = 1;
 };
 
 struct Submission {
   std::string generate_job;            // job id ("" when not submitted)
+  std::string scene_job;               // scene parts' array job id (scene_parts > 1)
+  std::string assemble_job;            // the merge + export job (scene_parts > 1)
   std::string render_job;              // array job id
   std::string writers_job;             // dataset writers' job id ("" when not submitted)
   std::vector<std::string> commands;   // the sbatch command lines (printed by --dry-run)
@@ -67,11 +73,19 @@ FrameStatus status(const std::filesystem::path& dataset,
                    const std::function<bool(int frame)>& is_done, const CommandRunner& run);
 
 // Resubmits, as one new array, only the chunks that have missing frames, and the writers'
-// job after it when the submission had one. Returns the submission (render_job empty when
-// nothing was missing).
+// job after it when the submission had one. When the generation ended without the scene
+// (a generation task failed or was cancelled: no quadtree/scene.sylvascene and no
+// generation job queued), the generation is submitted again first — with scene parts, only
+// the parts whose record is missing — and the frames wait for it. Returns the submission
+// (render_job empty when nothing was missing).
 Submission resume(const std::filesystem::path& dataset,
                   const std::function<bool(int frame)>& is_done, const CommandRunner& run,
                   bool dry_run);
+
+// Submits the generation jobs for `parts` (see SubmitOptions::scene_parts); returns the job
+// the frames wait for. Used by submit and resume.
+std::string submit_generation(const SubmitOptions& o, const CommandRunner& run, const std::vector<int>& parts,
+                              Submission& sub);
 
 // The job scripts (exposed for tests: `bash -n` must accept them). The render array's task
 // list is given on the sbatch command line (`--array=0-4` on submit, `--array=1,3` on
@@ -79,10 +93,15 @@ Submission resume(const std::filesystem::path& dataset,
 std::string generate_script(const SubmitOptions& o);
 std::string render_script(const SubmitOptions& o);
 std::string writers_script(const SubmitOptions& o);
+std::string scene_script(const SubmitOptions& o);
+std::string assemble_script(const SubmitOptions& o);
 
 // The driver arguments a generation job and a render task run (after `sylva run
 // recipe.lock.yaml -o .`).
 inline const char* const kGenerateArgs[] = {"--skip", "render"};
+// With scene parts: everything before the scene; then the scene and the export.
+inline const char* const kGeneratePartsArgs[] = {"--skip", "quadtree"};
+inline const char* const kAssembleArgs[] = {"--skip", "render"};
 inline const char* const kRenderArgs[] = {"--only", "render"};
 inline const char* const kWritersArgs[] = {"--only", "dataset"};
 

@@ -43,6 +43,8 @@ fs::path dataset(const std::string& name) {
   write_file_atomic(d / "recipe.lock.yaml", "sylva_recipe: 1\nname: t\n");
   write_file_atomic(d / "bin/sylva", "#!/bin/sh\n");
   write_file_atomic(d / "bin/sylva-render", "#!/bin/sh\n");
+  // The generation has finished (resume regenerates a dataset without its scene).
+  write_file_atomic(d / "quadtree/scene.sylvascene", "index");
   return d;
 }
 
@@ -165,4 +167,67 @@ TEST(farm, bad_options_are_input_errors) {
   o.chunk = 0;
   EXPECT_THROW(farm::submit(o, slurm.runner()), InputError);
   EXPECT_THROW(farm::status(dataset("none"), [](int) { return false; }, slurm.runner()), InputError);
+}
+
+// With scene parts the generation is three jobs: everything before the scene, an array of
+// scene parts (several at once), the merge + export; the frames wait for the last.
+TEST(farm, scene_parts_chain_generation_jobs_and_resume_redoes_missing_parts) {
+  fs::path d = dataset("parts");
+  FakeSlurm slurm;
+  auto o = options(d);
+  o.scene_parts = 3;
+  auto sub = farm::submit(o, slurm.runner());
+  ASSERT_EQ(slurm.calls.size(), 4u);
+  EXPECT_EQ(sub.generate_job, "100");
+  EXPECT_EQ(sub.scene_job, "101");
+  EXPECT_EQ(sub.assemble_job, "102");
+  EXPECT_EQ(sub.render_job, "103");
+  const std::string sc = join(slurm.calls[1], " "), as = join(slurm.calls[2], " "), re = join(slurm.calls[3], " ");
+  EXPECT_NE(sc.find("--array=0-2"), std::string::npos) << sc;
+  EXPECT_NE(sc.find("--dependency=afterok:100"), std::string::npos) << sc;
+  EXPECT_NE(sc.find("farm/scene.sbatch"), std::string::npos) << sc;
+  EXPECT_NE(as.find("--dependency=afterok:101"), std::string::npos) << as;
+  EXPECT_NE(as.find("farm/assemble.sbatch"), std::string::npos) << as;
+  EXPECT_NE(re.find("--dependency=afterok:102"), std::string::npos) << re;
+  EXPECT_NE(read_file(d / "farm/generate.sbatch").find(" --skip quadtree"), std::string::npos);
+  EXPECT_NE(read_file(d / "farm/scene.sbatch").find("--only quadtree --scene-parts 3 --scene-part \"$task\""),
+            std::string::npos);
+  EXPECT_NE(read_file(d / "farm/assemble.sbatch").find("--scene-parts 3 --skip render"), std::string::npos);
+  for (const char* f : {"generate.sbatch", "scene.sbatch", "assemble.sbatch"}) {
+    EXPECT_EQ(read_file(d / "farm" / f).find(d.string()), std::string::npos) << f;
+    EXPECT_EQ(std::system(("bash -n " + (d / "farm" / f).string()).c_str()), 0) << f;
+  }
+  // While any generation job is queued the frames are "missing", not failed.
+  slurm.squeue["101"] = "RUNNING\n";
+  fs::remove(d / "quadtree/scene.sylvascene");
+  auto st = farm::status(d, [](int) { return false; }, slurm.runner());
+  EXPECT_EQ(st.missing.size(), 5u);
+  EXPECT_TRUE(st.failed.empty());
+  // Part 0's task was cancelled (no record), part 1 and 2 finished; nothing is queued: resume
+  // generates again with part 0 only, then every chunk after the assembly.
+  slurm.squeue.clear();
+  for (int k : {1, 2})
+    write_file_atomic(d / ("farm/scene-parts/part-" + std::to_string(k) + "-of-3/part.sylvapart"), "record");
+  slurm.calls.clear();
+  auto again = farm::resume(d, [](int) { return false; }, slurm.runner(), false);
+  std::vector<std::string> sbatch;
+  for (const auto& c : slurm.calls)
+    if (c[0] == "sbatch") sbatch.push_back(join(c, " "));
+  ASSERT_EQ(sbatch.size(), 4u);
+  EXPECT_NE(sbatch[0].find("farm/generate.sbatch"), std::string::npos) << sbatch[0];
+  EXPECT_NE(sbatch[1].find("--array=0 "), std::string::npos) << sbatch[1];
+  EXPECT_NE(sbatch[1].find("--dependency=afterok:" + again.generate_job), std::string::npos) << sbatch[1];
+  EXPECT_NE(sbatch[2].find("--dependency=afterok:" + again.scene_job), std::string::npos) << sbatch[2];
+  EXPECT_NE(sbatch[3].find("--array=0-2"), std::string::npos) << sbatch[3];
+  EXPECT_NE(sbatch[3].find("--dependency=afterok:" + again.assemble_job), std::string::npos) << sbatch[3];
+  // A finished generation is left alone: only frames.
+  write_file_atomic(d / "quadtree/scene.sylvascene", "index");
+  slurm.calls.clear();
+  farm::resume(d, [](int f) { return f != 3; }, slurm.runner(), false);
+  sbatch.clear();
+  for (const auto& c : slurm.calls)
+    if (c[0] == "sbatch") sbatch.push_back(join(c, " "));
+  ASSERT_EQ(sbatch.size(), 1u);
+  EXPECT_NE(sbatch[0].find("farm/render.sbatch"), std::string::npos) << sbatch[0];
+  EXPECT_EQ(sbatch[0].find("dependency"), std::string::npos) << sbatch[0];
 }
