@@ -22,7 +22,10 @@ struct DracoParams {
   int normal_bits = 8;     // NORMAL quantisation (octahedral; 8: ≤ 1° as meshopt's int8)
   int texcoord_bits = 12;  // TEXCOORD_0 quantisation
   int tangent_bits = 10;   // TANGENT quantisation (stored as a generic Draco attribute)
-  int speed = 5;           // encoder and decoder speed: 0 = smallest/slowest, 10 = fastest
+  // encoder and decoder speed: 0 = smallest/slowest, 10 = fastest. 6, not glTF-Transform's
+  // 5: the same size on the default scene (64.96 vs 64.98 MB; 1 and 3 were larger, 8 is
+  // 16 % larger) with 25 % less encoding time
+  int speed = 6;
 
   template <class V> void visit(V& v) {
     v.field("position_bits", position_bits, "POSITION quantisation bits (at most)", params::between(8, 30));
