@@ -5,6 +5,8 @@
 #include <cstddef>
 #include <utility>
 
+#include <tbb/task_arena.h>
+
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 #include <glm/gtc/type_precision.hpp>
@@ -240,8 +242,10 @@ uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int di
                         bool shadow_pass, const std::function<void(GLuint program)>& begin) {
   if (source_) {
     // What this list draws that is not on the GPU yet, read in parallel batches and uploaded
-    // batch by batch, so that at most one batch is held twice (CPU and GPU) at a time.
-    constexpr size_t kBatch = 16;
+    // batch by batch, so that at most one batch is held twice (CPU and GPU) at a time. Two
+    // meshes per reading thread keep the threads busy; a larger batch only holds more
+    // decoded meshes at once (16 on 2 cores: a few hundred MiB of the 1 km² peak RSS).
+    const size_t kBatch = std::max<size_t>(4, 2 * static_cast<size_t>(tbb::this_task_arena::max_concurrency()));
     std::vector<uint32_t> missing;
     for (const DrawRange& r : list.draws)
       if (r.count > 0 && !meshes_.at(r.mesh).resident &&
