@@ -32,6 +32,8 @@ std::string farm_render_script() { return cat(kFarmDir, "render.sbatch"); }
 std::string farm_writers_script() { return cat(kFarmDir, "dataset.sbatch"); }
 std::string farm_scene_parts_dir() { return cat(kFarmDir, "scene-parts"); }
 std::string farm_scene_script() { return cat(kFarmDir, "scene.sbatch"); }
+std::string farm_terrain_parts_dir() { return cat(kFarmDir, "terrain-parts"); }
+std::string farm_terrain_script() { return cat(kFarmDir, "terrain.sbatch"); }
 std::string farm_assemble_script() { return cat(kFarmDir, "assemble.sbatch"); }
 
 // The writers write inside the shot folders, so their manifest lives beside the render

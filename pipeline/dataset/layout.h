@@ -60,6 +60,8 @@ std::string farm_generate_script();    // "farm/generate.sbatch"
 std::string farm_render_script();      // "farm/render.sbatch"
 std::string farm_writers_script();     // "farm/dataset.sbatch": the dataset writers' job
 std::string farm_scene_parts_dir();    // "farm/scene-parts": the scene's parts (quadtree --part)
+std::string farm_terrain_parts_dir();  // "farm/terrain-parts": the tiles' parts (terrain --part)
+std::string farm_terrain_script();     // "farm/terrain.sbatch": array task K builds tile part K
 std::string farm_scene_script();       // "farm/scene.sbatch": array task K writes scene part K
 std::string farm_assemble_script();    // "farm/assemble.sbatch": the scene merged, the export
 

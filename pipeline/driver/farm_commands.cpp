@@ -90,8 +90,9 @@ void print_commands(const farm::Submission& s) {
 
 namespace {
 
-// Scene parts for a submission: as asked, or one per 25 M ground-cover instances (at most
-// 64 and the scene's page rows) when the cover is regenerated on demand, which parts need.
+// Generation parts (the terrain's tiles and the scene's page rows) for a submission: as
+// asked, or one per 25 M ground-cover instances (at most 64 and the scene's page rows) when
+// the cover is regenerated on demand, which scene parts need.
 constexpr double kCoverPerScenePart = 25e6;
 int scene_parts_for(const Recipe& r, int asked, bool twigs) {
   const int rows = 1 << scene::page_level_for(r.terrain.width, r.terrain.depth, r.quadtree.page_width);
@@ -99,11 +100,11 @@ int scene_parts_for(const Recipe& r, int asked, bool twigs) {
   if (asked == 1) return 1;
   if (asked > 1) {
     if (!on_demand)
-      throw InputError(SourceLoc{"--scene-parts " + std::to_string(asked)},
+      throw InputError(SourceLoc{"--parts " + std::to_string(asked)},
                        "scene parts need the ground cover regenerated on demand: set "
-                       "terrain.ground_cover.store_instances: false (or --scene-parts 1)");
+                       "terrain.ground_cover.store_instances: false (or --parts 1)");
     if (asked > rows)
-      throw InputError(SourceLoc{"--scene-parts " + std::to_string(asked)},
+      throw InputError(SourceLoc{"--parts " + std::to_string(asked)},
                        "the scene has " + std::to_string(rows) + " page rows (quadtree.page_width " +
                            format_double(r.quadtree.page_width) + " m): at most that many parts");
     return asked;
@@ -131,6 +132,7 @@ int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
   so.cpus_per_task = f.cpus_per_task;
   so.dry_run = f.dry_run;
   so.scene_parts = scene_parts_for(d.recipe.recipe, f.scene_parts, !d.recipe.recipe.twig_species.empty());
+  so.terrain_parts = so.scene_parts;  // the tiles in as many parts (there are more tiles than page rows)
   so.writers = !d.recipe.recipe.dataset.formats.empty() &&
                std::find(o.skip.begin(), o.skip.end(), "dataset") == o.skip.end() &&
                ::access((o.bin_dir / "sylva-dataset").c_str(), X_OK) == 0;
@@ -142,6 +144,8 @@ int cmd_farm_submit(const DriverOptions& o, const FarmOptions& f) {
       std::printf("dry run: would submit\n");
       print_commands(s);
     } else {
+      if (!s.terrain_job.empty())
+        std::printf("terrain parts array job %s (%d parts)\n", s.terrain_job.c_str(), so.terrain_parts);
       std::printf("generate job %s\n", s.generate_job.c_str());
       if (!s.scene_job.empty())
         std::printf("scene parts array job %s (%d parts)\nassemble job %s\n", s.scene_job.c_str(),
@@ -184,6 +188,7 @@ int cmd_farm_resume(const DriverOptions& o, bool dry_run) {
       std::printf("dry run: would submit\n");
       print_commands(s);
     } else {
+      if (!s.terrain_job.empty()) std::printf("terrain parts array job %s\n", s.terrain_job.c_str());
       if (!s.generate_job.empty()) std::printf("generation again: generate job %s\n", s.generate_job.c_str());
       if (!s.scene_job.empty()) std::printf("scene parts array job %s\n", s.scene_job.c_str());
       if (!s.assemble_job.empty()) std::printf("assemble job %s\n", s.assemble_job.c_str());

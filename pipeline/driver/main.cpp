@@ -63,6 +63,11 @@ int main_body(int argc, char** argv) {
       ->check(CLI::Range(0, 4096));
   run->add_option("--scene-part", o.scene_part, "with --scene-parts: run only part K's node (a farm task)")
       ->check(CLI::Range(0, 4095));
+  run->add_option("--terrain-parts", o.terrain_parts,
+                  "build the terrain's tiles in N parts, then take them from there (farm generation)")
+      ->check(CLI::Range(0, 4096));
+  run->add_option("--terrain-part", o.terrain_part, "with --terrain-parts: run only part K's node (a farm task)")
+      ->check(CLI::Range(0, 4095));
   run->add_option("--progress", progress, "auto|bar|plain")->check(CLI::IsMember({"auto", "bar", "plain"}));
   run->add_flag("-q,--quiet", o.quiet, "no progress or summary (failures are still shown)");
   CLI::App* status = app.add_subcommand("status", "list the stale nodes and why");
@@ -91,9 +96,10 @@ int main_body(int argc, char** argv) {
   fsubmit->add_option("--cpus-per-task", fo.cpus_per_task, "CPUs per job (default 2)")
       ->check(CLI::Range(1, 4096));
   fsubmit->add_flag("--dry-run", fo.dry_run, "write the job scripts, print the sbatch commands");
-  fsubmit->add_option("--scene-parts", fo.scene_parts,
-                      "array tasks that build the scene at once (0 = one per 25 M ground-cover "
-                      "instances, at most 64; 1 = the whole generation in one job)")
+  fsubmit->add_option("--parts", fo.scene_parts,
+                      "generation in N parts: array tasks that build the terrain's tiles and then the "
+                      "scene's pages at once (0 = one per 25 M ground-cover instances, at most 64; "
+                      "1 = the whole generation in one job)")
       ->check(CLI::Range(0, 4096));
   CLI::App* fstatus = farm->add_subcommand("status", "frames done / missing / failed");
   add_recipe(fstatus, true);

@@ -278,6 +278,34 @@ std::vector<Node> build_graph(const LoadedRecipe& lr, const fs::path& /*dataset*
     n.tool = tool_version(exe);
     n.params = seed_text(r) + text_of(r.terrain, "terrain");
     n.outputs = {dataset::kTerrainDir};
+    if (opts.terrain_parts > 1) {
+      // Part nodes build only tiles: the recipe is all they read (no twig meshes). The node
+      // that takes the tiles from them keeps the one-process command line (the parts are
+      // named by the environment), so its fingerprint is a local run's.
+      const std::string parts_dir = dataset::farm_terrain_parts_dir();
+      const std::string n_text = std::to_string(opts.terrain_parts);
+      if (opts.terrain_part >= opts.terrain_parts)
+        throw InputError(SourceLoc{"--terrain-part " + std::to_string(opts.terrain_part)},
+                         "expected a part below --terrain-parts " + n_text);
+      std::vector<Node> parts;
+      for (int k = 0; k < opts.terrain_parts; ++k) {
+        if (opts.terrain_part >= 0 && opts.terrain_part != k) continue;
+        Node p;
+        p.id = "terrain/part-" + std::to_string(k) + "-of-" + n_text;
+        p.stage = "terrain";
+        p.argv = {exe.string(), "--recipe", lock, "--seed", std::to_string(r.seed), "-o", dataset::kTerrainDir,
+                  "--part", std::to_string(k) + "/" + n_text, "--parts-dir", parts_dir};
+        p.tool = n.tool;
+        p.params = n.params;
+        p.outputs = {parts_dir + "/part-" + std::to_string(k) + "-of-" + n_text};
+        n.deps.push_back(p.id);
+        parts.push_back(std::move(p));
+      }
+      // A farm task of one part: that node alone (nothing else is up to date yet).
+      if (opts.terrain_part >= 0) return parts;
+      for (auto& p : parts) nodes.push_back(std::move(p));
+      n.env = {"SYLVA_TERRAIN_PARTS=" + parts_dir + ":" + n_text};
+    }
     nodes.push_back(std::move(n));
   }
   bool eco = has("ecosystem") && has("terrain") && (trees || r.species.empty());
@@ -594,6 +622,9 @@ void check_stage_names(const DriverOptions& o) {
   if (o.scene_part >= 0 && o.scene_parts < 2)
     sink.error(SourceLoc{"--scene-part " + std::to_string(o.scene_part)},
                "--scene-part needs --scene-parts N (N >= 2)");
+  if (o.terrain_part >= 0 && o.terrain_parts < 2)
+    sink.error(SourceLoc{"--terrain-part " + std::to_string(o.terrain_part)},
+               "--terrain-part needs --terrain-parts N (N >= 2)");
   sink.throw_if_any();
 }
 
@@ -686,6 +717,8 @@ GraphOptions graph_options(const DriverOptions& o) {
   g.render_chunk = o.render_chunk;
   g.scene_parts = o.scene_parts;
   g.scene_part = o.scene_part;
+  g.terrain_parts = o.terrain_parts;
+  g.terrain_part = o.terrain_part;
   return g;
 }
 
@@ -785,7 +818,8 @@ int cmd_run(const DriverOptions& o) {
                      std::all_of(o.only.begin(), o.only.end(), [](const std::string& s) { return s == "render"; });
   // So may the scene parts' tasks: each writes only its own part folder (and its record,
   // merged into the manifest under the manifest's lock).
-  const bool part_task = o.scene_part >= 0 && o.only.size() == 1 && o.only[0] == "quadtree";
+  const bool part_task = (o.scene_part >= 0 && o.only.size() == 1 && o.only[0] == "quadtree") ||
+                         (o.terrain_part >= 0 && o.only.size() == 1 && o.only[0] == "terrain");
   const bool shared = render_only || part_task;
   DatasetLock lock(dataset, shared);
   sweep_temporaries(dataset, shared);

@@ -60,6 +60,10 @@ struct DriverOptions {
   // once; --scene-part K: only part K's node (a farm task), nothing that needs the scene.
   int scene_parts = 0;
   int scene_part = -1;
+  // --terrain-parts N (> 1): the terrain's tiles as N parts (nodes terrain/part-K-of-N, then
+  // the terrain node takes its tiles from them); --terrain-part K: only part K's node.
+  int terrain_parts = 0;
+  int terrain_part = -1;
   fs::path bin_dir;                // where the stage executables are
   int tty = -1;                    // progress: -1 detect, 0 plain lines, 1 live
   bool quiet = false;
@@ -85,6 +89,8 @@ struct GraphOptions {
   int render_chunk = 10;       // frames per render node
   int scene_parts = 0;         // > 1: the scene built in this many parts (DriverOptions)
   int scene_part = -1;         // >= 0: only this part's node
+  int terrain_parts = 0;       // > 1: the terrain's tiles built in this many parts
+  int terrain_part = -1;       // >= 0: only this part's node (the graph holds nothing else)
 };
 
 // Builds the graph's initial nodes (expanders add the placed meshes later). Only stages

@@ -39,10 +39,13 @@ struct SubmitOptions {
   // the array farm/scene.sbatch writes scene part K in task K, farm/assemble.sbatch merges
   // them and runs the export), so several nodes generate at once.
   int scene_parts = 1;
+  // > 1 (with scene_parts): the terrain's tiles first, as the array farm/terrain.sbatch.
+  int terrain_parts = 1;
 };
 
 struct Submission {
   std::string generate_job;            // job id ("" when not submitted)
+  std::string terrain_job;             // terrain parts' array job id (terrain_parts > 1)
   std::string scene_job;               // scene parts' array job id (scene_parts > 1)
   std::string assemble_job;            // the merge + export job (scene_parts > 1)
   std::string render_job;              // array job id
@@ -82,10 +85,11 @@ Submission resume(const std::filesystem::path& dataset,
                   const std::function<bool(int frame)>& is_done, const CommandRunner& run,
                   bool dry_run);
 
-// Submits the generation jobs for `parts` (see SubmitOptions::scene_parts); returns the job
-// the frames wait for. Used by submit and resume.
-std::string submit_generation(const SubmitOptions& o, const CommandRunner& run, const std::vector<int>& parts,
-                              Submission& sub);
+// Submits the generation jobs (see SubmitOptions::scene_parts), with array tasks for the
+// listed terrain and scene parts only; returns the job the frames wait for. Used by submit
+// and resume.
+std::string submit_generation(const SubmitOptions& o, const CommandRunner& run, const std::vector<int>& terrain_parts,
+                              const std::vector<int>& scene_parts, Submission& sub);
 
 // The job scripts (exposed for tests: `bash -n` must accept them). The render array's task
 // list is given on the sbatch command line (`--array=0-4` on submit, `--array=1,3` on
@@ -94,13 +98,14 @@ std::string generate_script(const SubmitOptions& o);
 std::string render_script(const SubmitOptions& o);
 std::string writers_script(const SubmitOptions& o);
 std::string scene_script(const SubmitOptions& o);
+std::string terrain_script(const SubmitOptions& o);
 std::string assemble_script(const SubmitOptions& o);
 
 // The driver arguments a generation job and a render task run (after `sylva run
 // recipe.lock.yaml -o .`).
 inline const char* const kGenerateArgs[] = {"--skip", "render"};
 // With scene parts: everything before the scene; then the scene and the export.
-inline const char* const kGeneratePartsArgs[] = {"--skip", "quadtree"};
+inline const char* const kGeneratePartsArgs[] = {"--skip", "quadtree"};  // + --terrain-parts N
 inline const char* const kAssembleArgs[] = {"--skip", "render"};
 inline const char* const kRenderArgs[] = {"--only", "render"};
 inline const char* const kWritersArgs[] = {"--only", "dataset"};

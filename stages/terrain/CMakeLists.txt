@@ -6,6 +6,7 @@ add_library(sylva_terrain STATIC
   ground_cover.cpp
   model_import.cpp
   terrain_stage.cpp
+  tile_parts.cpp
 )
 add_library(sylva::terrain ALIAS sylva_terrain)
 target_link_libraries(sylva_terrain

@@ -24,6 +24,7 @@
 #include "pipeline/recipe/recipe.h"
 #include "stages/terrain/ground_cover.h"
 #include "stages/terrain/model_import.h"
+#include "stages/terrain/tile_parts.h"
 #include "sylva/version.h"
 
 namespace sylva::terrain {
@@ -153,7 +154,7 @@ void validate(const TerrainParams& p, const TerrainInputs& in) {
     if (m.material.empty() || m.material.find_first_of(" \t\n") != std::string::npos)
       sink.error(loc_of(in, key + ".material"), "'" + key + ".material': expected a name without spaces");
   }
-  if (gc.twigs.required && gc.twigs.density > 0 && in.twig_models.empty())
+  if (gc.twigs.required && gc.twigs.density > 0 && in.twig_models.empty() && in.part < 0)  // parts: tiles only
     sink.error(loc_of(in, "terrain.ground_cover.twigs.required"),
                "twigs are required (terrain.ground_cover.twigs.required) but no --twig-model file was given; "
                "make them with sylva-lsystem + sylva-mesh from recipes/species/twig.yaml");
@@ -236,6 +237,22 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
   }
   const TileBuilder tiles(layout, hf, noise);
   const QuadtreeGrid& grid = tiles.grid();
+  if (in.part >= 0 || in.merge) {
+    if (in.parts < 1 || in.parts > grid.node_count() || (in.part >= in.parts))
+      throw InputError(SourceLoc{"--part"}, "part " + std::to_string(in.part) + " of " + std::to_string(in.parts) +
+                                                ": expected 0 <= K < N <= " + std::to_string(grid.node_count()) +
+                                                " (the terrain's tiles)");
+    if (in.parts_dir.empty()) throw InputError(SourceLoc{"--parts-dir"}, "missing the parts folder (--parts-dir DIR)");
+  }
+  const uint64_t parts_key = tile_parts_key(p, in.seed, in.parts, grid.node_count());
+  if (in.part >= 0) {
+    // A farm task: this part's tiles only (no heightmap, cover or summary: the merge writes them).
+    write_tile_part(tiles, in.part, in.parts, in.parts_dir, parts_key);
+    nlohmann::json part;
+    part["part"] = in.part;
+    part["parts"] = in.parts;
+    return part;
+  }
 
   make_dir(out / dataset::kTilesDir);
   make_dir(out / dataset::kGroundCoverDir);
@@ -244,7 +261,9 @@ nlohmann::json run(const TerrainParams& p, const TerrainInputs& in, const fs::pa
 
   const int64_t node_count = grid.node_count();
   std::vector<int64_t> tile_tris(static_cast<size_t>(node_count));
-  {
+  if (in.merge) {
+    adopt_tile_parts(grid, in.parts, in.parts_dir, parts_key, out, tile_tris);
+  } else {
     Progress progress("terrain tiles", static_cast<uint64_t>(node_count));
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, node_count, 1), [&](const tbb::blocked_range<int64_t>& r) {
       for (int64_t k = r.begin(); k < r.end(); ++k) {
@@ -393,6 +412,7 @@ nlohmann::json run(const TerrainOptions& o) {
   in.twig_models = o.twig_models;
   in.plants = o.plants;
   in.format = o.format;
+  in.part = o.part, in.parts = o.parts, in.merge = o.merge, in.parts_dir = o.parts_dir;
   return run(lr.recipe.terrain, in, o.out);
 }
 

@@ -35,6 +35,11 @@ struct TerrainOptions {
   std::filesystem::path plants;                  // --plants plants.csv (optional)
   std::filesystem::path out;                     // -o
   InstanceFormat format = InstanceFormat::kBinary;
+  // Farm parts of the tiles (stages/terrain/tile_parts.h): part >= 0 writes only that part's
+  // tiles into parts_dir; merge builds the terrain with the tiles taken from the parts.
+  int part = -1, parts = 0;
+  bool merge = false;
+  std::filesystem::path parts_dir;
 };
 
 // Everything the stage reads besides the parameters.
@@ -46,6 +51,9 @@ struct TerrainInputs {
   std::vector<std::filesystem::path> twig_models;
   std::filesystem::path plants;
   InstanceFormat format = InstanceFormat::kBinary;
+  int part = -1, parts = 0;  // as TerrainOptions
+  bool merge = false;
+  std::filesystem::path parts_dir;
 };
 
 // Checks every constraint the parameter table cannot express (vertex counts per level,

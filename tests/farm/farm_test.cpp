@@ -169,43 +169,55 @@ TEST(farm, bad_options_are_input_errors) {
   EXPECT_THROW(farm::status(dataset("none"), [](int) { return false; }, slurm.runner()), InputError);
 }
 
-// With scene parts the generation is three jobs: everything before the scene, an array of
-// scene parts (several at once), the merge + export; the frames wait for the last.
-TEST(farm, scene_parts_chain_generation_jobs_and_resume_redoes_missing_parts) {
+// With parts the generation is four jobs: an array of terrain tile parts, everything else
+// before the scene, an array of scene parts (several at once), the merge + export; the frames
+// wait for the last.
+TEST(farm, generation_parts_chain_jobs_and_resume_redoes_missing_parts) {
   fs::path d = dataset("parts");
   FakeSlurm slurm;
   auto o = options(d);
   o.scene_parts = 3;
+  o.terrain_parts = 3;
   auto sub = farm::submit(o, slurm.runner());
-  ASSERT_EQ(slurm.calls.size(), 4u);
-  EXPECT_EQ(sub.generate_job, "100");
-  EXPECT_EQ(sub.scene_job, "101");
-  EXPECT_EQ(sub.assemble_job, "102");
-  EXPECT_EQ(sub.render_job, "103");
-  const std::string sc = join(slurm.calls[1], " "), as = join(slurm.calls[2], " "), re = join(slurm.calls[3], " ");
+  ASSERT_EQ(slurm.calls.size(), 5u);
+  EXPECT_EQ(sub.terrain_job, "100");
+  EXPECT_EQ(sub.generate_job, "101");
+  EXPECT_EQ(sub.scene_job, "102");
+  EXPECT_EQ(sub.assemble_job, "103");
+  EXPECT_EQ(sub.render_job, "104");
+  const std::string te = join(slurm.calls[0], " "), ge = join(slurm.calls[1], " "), sc = join(slurm.calls[2], " "),
+                    as = join(slurm.calls[3], " "), re = join(slurm.calls[4], " ");
+  EXPECT_NE(te.find("--array=0-2"), std::string::npos) << te;
+  EXPECT_NE(te.find("farm/terrain.sbatch"), std::string::npos) << te;
+  EXPECT_EQ(te.find("dependency"), std::string::npos) << te;
+  EXPECT_NE(ge.find("--dependency=afterok:100"), std::string::npos) << ge;
   EXPECT_NE(sc.find("--array=0-2"), std::string::npos) << sc;
-  EXPECT_NE(sc.find("--dependency=afterok:100"), std::string::npos) << sc;
+  EXPECT_NE(sc.find("--dependency=afterok:101"), std::string::npos) << sc;
   EXPECT_NE(sc.find("farm/scene.sbatch"), std::string::npos) << sc;
-  EXPECT_NE(as.find("--dependency=afterok:101"), std::string::npos) << as;
+  EXPECT_NE(as.find("--dependency=afterok:102"), std::string::npos) << as;
   EXPECT_NE(as.find("farm/assemble.sbatch"), std::string::npos) << as;
-  EXPECT_NE(re.find("--dependency=afterok:102"), std::string::npos) << re;
-  EXPECT_NE(read_file(d / "farm/generate.sbatch").find(" --skip quadtree"), std::string::npos);
+  EXPECT_NE(re.find("--dependency=afterok:103"), std::string::npos) << re;
+  EXPECT_NE(read_file(d / "farm/generate.sbatch").find(" --terrain-parts 3 --skip quadtree"), std::string::npos);
+  EXPECT_NE(read_file(d / "farm/terrain.sbatch").find("--only terrain --terrain-parts 3 --terrain-part \"$task\""),
+            std::string::npos);
   EXPECT_NE(read_file(d / "farm/scene.sbatch").find("--only quadtree --scene-parts 3 --scene-part \"$task\""),
             std::string::npos);
   EXPECT_NE(read_file(d / "farm/assemble.sbatch").find("--scene-parts 3 --skip render"), std::string::npos);
-  for (const char* f : {"generate.sbatch", "scene.sbatch", "assemble.sbatch"}) {
+  for (const char* f : {"terrain.sbatch", "generate.sbatch", "scene.sbatch", "assemble.sbatch"}) {
     EXPECT_EQ(read_file(d / "farm" / f).find(d.string()), std::string::npos) << f;
     EXPECT_EQ(std::system(("bash -n " + (d / "farm" / f).string()).c_str()), 0) << f;
   }
   // While any generation job is queued the frames are "missing", not failed.
-  slurm.squeue["101"] = "RUNNING\n";
+  slurm.squeue["102"] = "RUNNING\n";
   fs::remove(d / "quadtree/scene.sylvascene");
   auto st = farm::status(d, [](int) { return false; }, slurm.runner());
   EXPECT_EQ(st.missing.size(), 5u);
   EXPECT_TRUE(st.failed.empty());
-  // Part 0's task was cancelled (no record), part 1 and 2 finished; nothing is queued: resume
-  // generates again with part 0 only, then every chunk after the assembly.
+  // Terrain part 2 and scene part 0 have no record, nothing is queued: resume runs those
+  // parts only, with the rest of the chain, then every chunk after the assembly.
   slurm.squeue.clear();
+  for (int k : {0, 1})
+    write_file_atomic(d / ("farm/terrain-parts/part-" + std::to_string(k) + "-of-3/part.sylvatiles"), "record");
   for (int k : {1, 2})
     write_file_atomic(d / ("farm/scene-parts/part-" + std::to_string(k) + "-of-3/part.sylvapart"), "record");
   slurm.calls.clear();
@@ -213,13 +225,22 @@ TEST(farm, scene_parts_chain_generation_jobs_and_resume_redoes_missing_parts) {
   std::vector<std::string> sbatch;
   for (const auto& c : slurm.calls)
     if (c[0] == "sbatch") sbatch.push_back(join(c, " "));
-  ASSERT_EQ(sbatch.size(), 4u);
-  EXPECT_NE(sbatch[0].find("farm/generate.sbatch"), std::string::npos) << sbatch[0];
-  EXPECT_NE(sbatch[1].find("--array=0 "), std::string::npos) << sbatch[1];
-  EXPECT_NE(sbatch[1].find("--dependency=afterok:" + again.generate_job), std::string::npos) << sbatch[1];
-  EXPECT_NE(sbatch[2].find("--dependency=afterok:" + again.scene_job), std::string::npos) << sbatch[2];
-  EXPECT_NE(sbatch[3].find("--array=0-2"), std::string::npos) << sbatch[3];
-  EXPECT_NE(sbatch[3].find("--dependency=afterok:" + again.assemble_job), std::string::npos) << sbatch[3];
+  ASSERT_EQ(sbatch.size(), 5u);
+  EXPECT_NE(sbatch[0].find("farm/terrain.sbatch"), std::string::npos) << sbatch[0];
+  EXPECT_NE(sbatch[0].find("--array=2 "), std::string::npos) << sbatch[0];
+  EXPECT_NE(sbatch[1].find("farm/generate.sbatch"), std::string::npos) << sbatch[1];
+  EXPECT_NE(sbatch[1].find("--dependency=afterok:" + again.terrain_job), std::string::npos) << sbatch[1];
+  EXPECT_NE(sbatch[2].find("--array=0 "), std::string::npos) << sbatch[2];
+  EXPECT_NE(sbatch[2].find("--dependency=afterok:" + again.generate_job), std::string::npos) << sbatch[2];
+  EXPECT_NE(sbatch[3].find("--dependency=afterok:" + again.scene_job), std::string::npos) << sbatch[3];
+  EXPECT_NE(sbatch[4].find("--array=0-2"), std::string::npos) << sbatch[4];
+  EXPECT_NE(sbatch[4].find("--dependency=afterok:" + again.assemble_job), std::string::npos) << sbatch[4];
+  // Once the terrain is merged its parts are not needed again.
+  write_file_atomic(d / "terrain/terrain.json", "{}");
+  fs::remove_all(d / "farm/terrain-parts");
+  slurm.calls.clear();
+  farm::resume(d, [](int) { return false; }, slurm.runner(), false);
+  for (const auto& c : slurm.calls) EXPECT_EQ(join(c, " ").find("terrain.sbatch"), std::string::npos);
   // A finished generation is left alone: only frames.
   write_file_atomic(d / "quadtree/scene.sylvascene", "index");
   slurm.calls.clear();

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # farm.slurm_parts_e2e: farm-parallel generation against a real single-node Slurm
 # (scripts/slurm-local.sh). Submits recipes/ci.yaml with the cover regenerated on demand and
-# 4 page rows, in 4 scene parts (farm/scene.sbatch array, 1 CPU each): checks that at least
-# 2 part tasks ran at the same time, cancels one, resumes (`sylva farm resume` generates the
-# missing part again, then the assembly, the frames and the writers), and checks that the
-# scene (index and pages), the frames and the writers' files are byte-identical to a local
-# `sylva run` and that no temporary is left. Exit 77 (ctest SKIP) when Slurm cannot start.
+# 4 page rows in 4 parts (the arrays farm/terrain.sbatch and farm/scene.sbatch, 1 CPU per
+# task): checks that at least 2 scene part tasks ran at the same time, cancels one, resumes
+# (`sylva farm resume` generates the missing part again, then the assembly, the frames and
+# the writers), and checks that the terrain, the scene (index and pages), the frames and
+# the writers' files are byte-identical to a local `sylva run`, that the farm dataset is up
+# to date for a local run and that no temporary is left. Exit 77 (ctest SKIP) when Slurm
+# cannot start.
 #
 #   slurm_parts_e2e.sh SOURCE_DIR BIN_DIR
 set -euo pipefail
@@ -39,12 +41,14 @@ wait_job() {
 SETS=(--set render.frames=1-4 --set terrain.ground_cover.store_instances=false --set quadtree.page_width=5)
 ds=$W/ds
 out=$("$BIN/sylva" farm submit "$SRC/recipes/ci.yaml" --scheduler slurm --chunk 2 --cpus-per-task 1 \
-        --scene-parts 4 "${SETS[@]}" -o "$ds")
+        --parts 4 "${SETS[@]}" -o "$ds")
 echo "$out"
+terrain_job=$(sed -n 's/^terrain parts array job \([0-9]*\) (4 parts)$/\1/p' <<<"$out")
 scene_job=$(sed -n 's/^scene parts array job \([0-9]*\) (4 parts)$/\1/p' <<<"$out")
 assemble_job=$(sed -n 's/^assemble job \([0-9]*\)$/\1/p' <<<"$out")
 render_job=$(sed -n 's/^render array job \([0-9]*\)$/\1/p' <<<"$out")
-[ -n "$scene_job" ] && [ -n "$assemble_job" ] && [ -n "$render_job" ] || fail "no job ids in: $out"
+[ -n "$terrain_job" ] && [ -n "$scene_job" ] && [ -n "$assemble_job" ] && [ -n "$render_job" ] ||
+  fail "no job ids in: $out"
 
 # Watch the parts' array: the most tasks running at once, and cancel the first one seen
 # running once two run together (or, if they never overlap, fail).
@@ -79,8 +83,11 @@ wait_job "$writers" 300
 
 "$BIN/sylva" run "$SRC/recipes/ci.yaml" "${SETS[@]}" -o "$W/other" -q
 [ -f "$ds/quadtree/scene.sylvascene" ] || fail "no scene after resume (logs: $(tail -n 20 "$ds"/farm/logs/*.log))"
-(cd "$W/other" && find quadtree -type f ! -name _stage.json | sort) > "$W/local.list"
-(cd "$ds" && find quadtree -type f ! -name _stage.json | sort) > "$W/farm.list"
+(cd "$W/other" && find terrain quadtree -type f ! -name _stage.json | sort) > "$W/local.list"
+(cd "$ds" && find terrain quadtree -type f ! -name _stage.json | sort) > "$W/farm.list"
+for k in 0 1 2 3; do
+  [ -f "$ds/farm/terrain-parts/part-$k-of-4/part.sylvatiles" ] || fail "terrain part $k has no record"
+done
 cmp -s "$W/local.list" "$W/farm.list" || fail "scene files differ: $(diff "$W/local.list" "$W/farm.list")"
 while read -r f; do cmp -s "$ds/$f" "$W/other/$f" || fail "$f differs from the local run's"; done < "$W/local.list"
 for f in 1 2 3 4; do
@@ -97,4 +104,4 @@ left=$(find "$ds" -name '*.tmp-*')
 [ -z "$left" ] || fail "temporaries left: $left"
 for s in "$ds"/farm/*.sbatch; do bash -n "$s" || fail "bash -n $s"; done
 rm -rf "$W/ds" "$W/other"
-echo "PASS: 4 scene parts via Slurm ($most at once, $cancelled cancelled and regenerated), identical to a local run"
+echo "PASS: 4 terrain and 4 scene parts via Slurm ($most at once, $cancelled cancelled and regenerated), identical to a local run"

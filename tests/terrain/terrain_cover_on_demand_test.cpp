@@ -387,3 +387,54 @@ TEST(terrain_cover_demand, store_instances_false_with_trunk_exclusion_is_refused
   const RunResult ok = run_tool("--recipe '" + (d / "r.yaml").string() + "' -o '" + (d / "out").string() + "'", d);
   EXPECT_EQ(ok.code, 0) << ok.output;
 }
+
+// Farm parts of the tiles (stages/terrain/tile_parts.h): three part tasks (any order) and a
+// run that takes its tiles from them give the one-process terrain folder byte for byte; a
+// part task writes nothing into the terrain folder; a foreign or damaged part is refused.
+TEST(terrain_tile_parts, parts_and_merge_give_the_one_process_terrain) {
+  const fs::path d = scratch("tile_parts");
+  TerrainOptions o;
+  o.recipe = kRecipes / "ci.yaml";
+  o.sets = {"terrain.ground_cover.store_instances=false"};
+  o.out = d / "one";
+  run(o);
+  TerrainOptions part = o;
+  part.out = d / "merged";
+  part.parts_dir = d / "parts";
+  part.parts = 3;
+  for (int k : {2, 0, 1}) {
+    part.part = k;
+    run(part);
+  }
+  EXPECT_FALSE(fs::exists(d / "merged"));
+  TerrainOptions merge = part;
+  merge.part = -1;
+  merge.merge = true;
+  run(merge);
+  EXPECT_EQ(tree(d / "merged"), tree(d / "one"));
+  // More parts than tiles (21 at depth 2): refused.
+  TerrainOptions many = part;
+  many.parts = 22, many.part = 0;
+  EXPECT_THROW(run(many), InputError);
+  // A part made with another seed, then a damaged tile: refused, naming the part.
+  const auto before = tree(d / "merged");
+  TerrainOptions foreign = part;
+  foreign.part = 1;
+  foreign.seed = 99;
+  run(foreign);
+  try {
+    run(merge);
+    FAIL() << "took the tiles of a part made with another seed";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("other inputs"), std::string::npos) << e.what();
+  }
+  part.part = 1;
+  run(part);
+  fs::path some_tile;
+  for (const auto& e : fs::directory_iterator(d / "parts/part-1-of-3"))
+    if (e.path().extension() == ".glb") some_tile = e.path();
+  ASSERT_FALSE(some_tile.empty());
+  write_text(some_tile, "not a tile");
+  EXPECT_THROW(run(merge), IoError);
+  EXPECT_EQ(tree(d / "merged"), before);
+}
