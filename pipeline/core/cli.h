@@ -17,10 +17,12 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <iostream>
 #include <new>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -106,6 +108,45 @@ inline int run_body(CLI::App& app, int argc, char** argv, Common& common,
     log::error("internal error: ", e.what(), " (this is a bug: please report it)");
     return static_cast<int>(ExitCode::kInternal);
   }
+}
+
+// Farm parts of a stage's output (sylva-terrain, sylva-quadtree): `--part K/N` writes part
+// K of N into `--parts-dir`; `--merge N`, or the environment variable `env_name` = "DIR:N"
+// (which the driver sets so that the merging node's command line stays the one-process
+// one), builds the output from the N parts. InputError naming the option when malformed.
+struct Parts {
+  int part = -1, parts = 0;
+  bool merge = false;
+  std::filesystem::path dir;
+};
+inline void add_parts(CLI::App& app, std::string& part, int& merge, std::string& dir) {
+  app.add_option("--part", part, "write only part K/N into --parts-dir (a farm task)");
+  app.add_option("--merge", merge, "build the output from the N parts in --parts-dir");
+  app.add_option("--parts-dir", dir, "folder of the parts (part-K-of-N/)");
+}
+inline Parts parse_parts(const std::string& part, int merge, const std::string& dir, const char* env_name) {
+  Parts p;
+  p.dir = dir;
+  auto number = [](const std::string& s) -> std::optional<long long> {
+    if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 6) return std::nullopt;
+    return std::stoll(s);
+  };
+  if (!part.empty()) {
+    const auto slash = part.find('/');
+    const auto k = slash == std::string::npos ? std::nullopt : number(part.substr(0, slash));
+    const auto n = slash == std::string::npos ? std::nullopt : number(part.substr(slash + 1));
+    if (!k || !n) throw InputError(SourceLoc{"--part " + part}, "expected K/N, e.g. --part 0/4");
+    p.part = static_cast<int>(*k), p.parts = static_cast<int>(*n);
+  } else if (merge > 0) {
+    p.merge = true, p.parts = merge;
+  } else if (const char* env = std::getenv(env_name); env && *env) {
+    const std::string v = env;
+    const auto colon = v.rfind(':');
+    const auto n = colon == std::string::npos ? std::nullopt : number(v.substr(colon + 1));
+    if (!n) throw InputError(SourceLoc{std::string(env_name) + "=" + v}, "expected DIR:N");
+    p.merge = true, p.dir = v.substr(0, colon), p.parts = static_cast<int>(*n);
+  }
+  return p;
 }
 
 // Ends the process through exit_process(): an interrupt being handled wins over the code.

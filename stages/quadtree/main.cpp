@@ -9,12 +9,9 @@
 //                                       pages and the cover's bytes per instance
 //   sylva-quadtree --text SCENE         the scene's text twin on standard output
 #include <cstdio>
-#include <cstdlib>
-#include <optional>
 #include <iostream>
 
 #include "pipeline/core/cli.h"
-#include "pipeline/core/text.h"
 #include "pipeline/scene/paged.h"
 #include "stages/quadtree/quadtree_stage.h"
 
@@ -31,10 +28,9 @@ int main(int argc, char** argv) {
   app.add_option("--plants", o.plants, "ecosystem plants.csv (omit for a scene without trees)");
   app.add_option("--mesh", o.mesh, "sylva-mesh output folder (<species>/s<g>_v<v>_lod<k>.glb)");
   app.add_option("--format", format, "scene file form")->check(CLI::IsMember({"binary", "text"}));
-  std::string part;
-  app.add_option("--part", part, "write part K/N of the scene's pages into --parts-dir (cover regenerated on demand)");
-  app.add_option("--merge", o.parts, "write the scene from the N parts in --parts-dir");
-  app.add_option("--parts-dir", o.parts_dir, "folder of the scene parts (part-K-of-N/)");
+  std::string part, parts_dir;
+  int merge = 0;
+  sylva::cli::add_parts(app, part, merge, parts_dir);  // page rows; cover regenerated on demand
   app.add_option("--summary", summary, "print the summary of a scene file and exit");
   app.add_option("--text", text, "print a scene file's text twin and exit");
   return sylva::cli::run(app, argc, argv, common, [&] {
@@ -53,21 +49,8 @@ int main(int argc, char** argv) {
       return;
     }
     if (o.recipe.empty()) throw sylva::InputError(sylva::SourceLoc{"--recipe"}, "missing --recipe FILE");
-    if (!part.empty()) {
-      const auto slash = part.find('/');
-      const auto k = slash == std::string::npos ? std::nullopt : sylva::parse_int(part.substr(0, slash));
-      const auto n = slash == std::string::npos ? std::nullopt : sylva::parse_int(part.substr(slash + 1));
-      if (!k || !n) throw sylva::InputError(sylva::SourceLoc{"--part " + part}, "expected K/N, e.g. --part 0/4");
-      o.part = static_cast<int>(*k), o.parts = static_cast<int>(*n);
-    } else if (o.parts > 0) {
-      o.merge = true;
-    } else if (const char* env = std::getenv("SYLVA_SCENE_PARTS"); env && *env) {
-      const std::string v = env;
-      const auto colon = v.rfind(':');
-      const auto n = colon == std::string::npos ? std::nullopt : sylva::parse_int(v.substr(colon + 1));
-      if (!n) throw sylva::InputError(sylva::SourceLoc{"SYLVA_SCENE_PARTS=" + v}, "expected DIR:N");
-      o.merge = true, o.parts_dir = v.substr(0, colon), o.parts = static_cast<int>(*n);
-    }
+    const sylva::cli::Parts parts = sylva::cli::parse_parts(part, merge, parts_dir, "SYLVA_SCENE_PARTS");
+    o.part = parts.part, o.parts = parts.parts, o.merge = parts.merge, o.parts_dir = parts.dir;
     o.sets = common.sets;
     o.out = common.out;
     o.format = format == "text" ? sylva::scene::SceneFormat::kText : sylva::scene::SceneFormat::kBinary;

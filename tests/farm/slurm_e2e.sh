@@ -12,31 +12,8 @@
 set -euo pipefail
 SRC=$1
 BIN=$2
-W=$(mktemp -d "${TMPDIR:-/tmp}/sylva_slurm_e2e.XXXXXX")
-chmod 755 "$W"  # munged requires search permission for all on its socket's folders
-cleanup() { "$SRC/scripts/slurm-local.sh" stop "$W/slurm" >/dev/null 2>&1 || true; }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-
-set +e
-env_out=$("$SRC/scripts/slurm-local.sh" start "$W/slurm")
-rc=$?
-set -e
-if [ $rc -eq 3 ]; then
-  echo "SKIP: Slurm is not installable here (scripts/slurm-local.sh start exited 3)"
-  exit 77
-fi
-[ $rc -eq 0 ] || fail "scripts/slurm-local.sh start exited $rc"
-eval "$env_out"
-
-# Waits until job $1 has no task left in the queue (timeout $2 s).
-wait_job() {
-  local t=0
-  while [ -n "$(squeue -h -j "$1" -o %i 2>/dev/null)" ]; do
-    sleep 1; t=$((t + 1))
-    [ $t -lt "$2" ] || fail "job $1 still queued after $2 s: $(squeue -h -j "$1" -o '%i %T')"
-  done
-}
+# shellcheck source=slurm_common.sh
+source "$(dirname "$0")/slurm_common.sh"
 
 ds=$W/ds
 out=$("$BIN/sylva" farm submit "$SRC/recipes/ci.yaml" --scheduler slurm --chunk 2 \

@@ -18,6 +18,7 @@
 #include "pipeline/dataset/layout.h"
 #include "pipeline/terrain/ground_cover.h"
 #include "stages/quadtree/quadtree_stage.h"
+#include "tests/quadtree/quadtree_test_util.h"
 #include "stages/terrain/terrain_stage.h"
 
 namespace fs = std::filesystem;
@@ -25,16 +26,7 @@ using namespace sylva;
 
 namespace {
 
-Mesh box_mesh(glm::vec3 lo, glm::vec3 hi) {
-  Mesh m;
-  m.name = "box";
-  MeshPrimitive p;
-  p.material = "bark";
-  p.positions = {lo, {hi.x, lo.y, lo.z}, {lo.x, hi.y, lo.z}, hi};
-  p.indices = {0, 1, 2, 1, 3, 2};
-  m.primitives.push_back(p);
-  return m;
-}
+using quadtree_testing::box_mesh;
 
 struct Fixture {
   fs::path dir;

@@ -17,6 +17,7 @@
 #include "pipeline/scene/paged.h"
 #include "pipeline/terrain/quadtree_grid.h"
 #include "stages/quadtree/quadtree_stage.h"
+#include "tests/quadtree/quadtree_test_util.h"
 #include "stages/terrain/terrain_stage.h"
 
 namespace fs = std::filesystem;
@@ -32,16 +33,7 @@ std::map<std::string, std::string> files_under(const fs::path& dir) {
   return out;
 }
 
-Mesh box_mesh(glm::vec3 lo, glm::vec3 hi) {
-  Mesh m;
-  m.name = "box";
-  MeshPrimitive p;
-  p.material = "bark";
-  p.positions = {lo, {hi.x, lo.y, lo.z}, {lo.x, hi.y, lo.z}, hi};
-  p.indices = {0, 1, 2, 1, 3, 2};
-  m.primitives.push_back(p);
-  return m;
-}
+using quadtree_testing::box_mesh;
 
 struct TempDir {
   fs::path path;
