@@ -320,6 +320,7 @@ void check_recipe_limits(const LoadedRecipe& lr) {
 
 void check_export_limit(const LoadedRecipe& lr) {
   const Recipe& r = lr.recipe;
+  if (r.exporter.format == "3dtiles") return;  // a tileset has no global instance limit
   const std::vector<CoverEstimate> cover = cover_of(r);
   const int64_t n_cover = total_instances(cover);
   if (n_cover > r.exporter.max_instances)

@@ -347,6 +347,10 @@ TEST(recipe_validation, a_square_kilometre_default_recipe_is_refused_for_the_exp
   }
   // The shipped default itself is well inside.
   EXPECT_NO_THROW(check_export_limit(load_recipe(recipe)));
+  // A tileset has no global limit: the same square kilometre, and the 100 km² region, pass.
+  EXPECT_NO_THROW(check_export_limit(load_recipe(recipe, {"terrain.width=1000", "terrain.depth=6",
+                                                          "export.format=3dtiles"})));
+  EXPECT_NO_THROW(check_export_limit(load_recipe(fs::path(SYLVA_SOURCE_DIR) / "recipes/region.yaml")));
 }
 
 TEST(recipe_validation, iterations_beyond_the_lsystem_limit_are_refused_at_load) {
