@@ -1,4 +1,4 @@
-add_library(sylva_quadtree STATIC quadtree_stage.cpp streamed.cpp)
+add_library(sylva_quadtree STATIC quadtree_stage.cpp streamed.cpp part_record.cpp)
 add_library(sylva::quadtree ALIAS sylva_quadtree)
 target_link_libraries(sylva_quadtree
   PUBLIC sylva::scene sylva::formats sylva::recipe sylva::terrain_query sylva::ground_cover

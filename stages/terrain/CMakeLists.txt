@@ -7,6 +7,7 @@ add_library(sylva_terrain STATIC
   model_import.cpp
   terrain_stage.cpp
   tile_parts.cpp
+  tile_part_record.cpp
 )
 add_library(sylva::terrain ALIAS sylva_terrain)
 target_link_libraries(sylva_terrain

@@ -27,10 +27,7 @@ std::string part_name(int part, int parts) {
   return "part-" + std::to_string(part) + "-of-" + std::to_string(parts);
 }
 
-struct TileRef {
-  int64_t triangles = 0;
-  uint64_t bytes = 0, hash = 0;
-};
+using TileRef = TilePartRecord::Tile;
 
 }  // namespace
 
@@ -77,14 +74,12 @@ void write_tile_part(const TileBuilder& tiles, int part, int parts, const fs::pa
       refs[static_cast<size_t>(k - first)] = {static_cast<int64_t>(m.triangle_count()), bytes.size(), hash64(bytes)};
     }
   });
-  bin::Writer w;
-  bin::write_header(w, kTilePartMagic, kTilePartVersion1);
-  w.u32(static_cast<uint32_t>(part)), w.u32(static_cast<uint32_t>(parts));
-  w.u64(key);
-  w.u64(static_cast<uint64_t>(first)), w.u64(static_cast<uint64_t>(end));
-  for (const TileRef& t : refs) w.u64(static_cast<uint64_t>(t.triangles)), w.u64(t.bytes), w.u64(t.hash);
-  bin::append_checksum(w);
-  write_file_atomic(temp.path / kRecordName, w.take());
+  TilePartRecord rec;
+  rec.part = static_cast<uint32_t>(part), rec.parts = static_cast<uint32_t>(parts);
+  rec.key = key;
+  rec.first = static_cast<uint64_t>(first), rec.end = static_cast<uint64_t>(end);
+  rec.tiles = std::move(refs);
+  write_file_atomic(temp.path / kRecordName, encode_tile_part_record(rec));
   if (fs::exists(final_dir, ec)) {
     const fs::path aside = final_dir.string() + ".old.tmp-" + std::to_string(::getpid());
     fs::rename(final_dir, aside, ec);
@@ -114,28 +109,17 @@ void adopt_tile_parts(const QuadtreeGrid& grid, int parts, const fs::path& parts
                     file.string() + "'); run its task again (sylva farm resume)");
     int64_t first = 0, end = 0;
     tile_part_range(part, parts, nodes, first, end);
-    const std::string bytes = read_file(file);
-    std::vector<TileRef> refs;
+    TilePartRecord rec;
     try {
-      bin::Reader r(bin::verify_checksum(bytes, file.string()), file.string());
-      bin::read_header(r, kTilePartMagic, "terrain part record", kTilePartVersion1);
-      const uint32_t k = r.u32(), n = r.u32();
-      const uint64_t rkey = r.u64(), f = r.u64(), e = r.u64();
-      if (k != static_cast<uint32_t>(part) || n != static_cast<uint32_t>(parts) || rkey != key ||
-          f != static_cast<uint64_t>(first) || e != static_cast<uint64_t>(end))
-        throw IoError("terrain part '" + file.string() + "' was made from other inputs (terrain parameters, seed " +
-                      "or part count changed since); run its task again");
-      r.need((e - f) * 24);
-      for (uint64_t t = f; t < e; ++t) {
-        TileRef ref;
-        ref.triangles = static_cast<int64_t>(r.u64());
-        ref.bytes = r.u64(), ref.hash = r.u64();
-        refs.push_back(ref);
-      }
-      if (r.remaining() != 0) r.fail("unexpected trailing bytes");
+      rec = decode_tile_part_record(read_file(file), file.string());
     } catch (const InputError& e) {
       throw IoError(std::string("terrain part record unreadable: ") + e.what() + "; run its task again");
     }
+    if (rec.part != static_cast<uint32_t>(part) || rec.parts != static_cast<uint32_t>(parts) || rec.key != key ||
+        rec.first != static_cast<uint64_t>(first) || rec.end != static_cast<uint64_t>(end))
+      throw IoError("terrain part '" + file.string() + "' was made from other inputs (terrain parameters, seed " +
+                    "or part count changed since); run its task again");
+    const std::vector<TileRef>& refs = rec.tiles;
     tbb::parallel_for(tbb::blocked_range<int64_t>(first, end, 1), [&](const tbb::blocked_range<int64_t>& rg) {
       for (int64_t t = rg.begin(); t < rg.end(); ++t) {
         const TileRef& ref = refs[static_cast<size_t>(t - first)];

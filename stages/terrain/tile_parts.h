@@ -11,6 +11,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "pipeline/recipe/terrain_params.h"
@@ -21,6 +23,21 @@ namespace sylva::terrain {
 
 inline constexpr char kTilePartMagic[] = "SYLVATPT";
 inline constexpr uint32_t kTilePartVersion1 = 1;  // first release
+
+// A part's record: its tiles' triangle counts, sizes and XXH3-64, node order.
+struct TilePartRecord {
+  uint32_t part = 0, parts = 1;
+  uint64_t key = 0;
+  uint64_t first = 0, end = 0;  // nodes [first, end)
+  struct Tile {
+    int64_t triangles = 0;
+    uint64_t bytes = 0, hash = 0;
+  };
+  std::vector<Tile> tiles;      // end − first entries
+};
+std::string encode_tile_part_record(const TilePartRecord& r);
+// InputError naming `name` when malformed (the checksum covers every byte).
+TilePartRecord decode_tile_part_record(std::string_view bytes, const std::string& name);
 
 // Nodes [first, end) of part K of N over `nodes` nodes.
 void tile_part_range(int part, int parts, int64_t nodes, int64_t& first, int64_t& end);

@@ -83,6 +83,11 @@ sylva_add_fuzzer(fuzz_scene
           ${PROJECT_SOURCE_DIR}/pipeline/scene/paged.cpp
           ${PROJECT_SOURCE_DIR}/pipeline/terrain/quadtree_grid.cpp
   LIBS sylva::formats meshoptimizer::meshoptimizer)
+# The farm generation's part records (scene pages, terrain tiles).
+sylva_add_fuzzer(fuzz_parts
+  SOURCES fuzz_parts.cpp ${PROJECT_SOURCE_DIR}/stages/quadtree/part_record.cpp
+          ${PROJECT_SOURCE_DIR}/stages/terrain/tile_part_record.cpp
+  LIBS sylva::formats)
 sylva_add_fuzzer(fuzz_heightmap_exr
   SOURCES fuzz_heightmap_exr.cpp ${PROJECT_SOURCE_DIR}/pipeline/terrain/heightfield.cpp
   LIBS sylva::core OpenEXR::OpenEXR)

@@ -15,7 +15,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 # Every fuzz target (tests/fuzz/CMakeLists.txt; README.md says what each checks).
 TARGETS="fuzz_lsystem_grammar fuzz_lsystem_rule fuzz_module_string fuzz_instance_list
 fuzz_mesh_glb fuzz_sizes_table fuzz_plants_csv fuzz_scene fuzz_heightmap_exr fuzz_materials
-fuzz_recipe fuzz_camera_path"
+fuzz_recipe fuzz_camera_path fuzz_parts"
 if [ "${1:-}" = "--list" ]; then
   for t in $TARGETS; do echo "$t"; done
   exit 0
