@@ -10,9 +10,9 @@
 # fallen leaves (ferns, twigs and rocks unchanged): about 300 M instances, which keeps the
 # ground-cover ids (2^30 + n) and the scene pages (≈ 16 bytes per instance) within bounds.
 #
-# The single-file glb export cannot hold a region (2^24 instances); a 3D Tiles export of it
-# is `sylva-export --format 3dtiles` or `--set export.format=3dtiles` (hours on 2 cores,
-# tens of GB): `sylva run recipes/region.yaml --skip export` builds the rest.
+# The single-file glb export cannot hold a region (2^24 instances): the export is a 3D Tiles
+# tileset (about 10 min, 7.6 GB on 2 cores); `sylva run recipes/region.yaml --skip export`
+# builds the rest.
 sylva_recipe: 1
 include: default.yaml
 name: region
