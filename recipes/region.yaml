@@ -7,7 +7,7 @@
 # The ground cover is regenerated from the recipe wherever it is needed
 # (store_instances: false) and the scene builder writes it page row by page row, so no
 # stage holds the region's cover. Its densities are a fifth of the default's for grass and
-# fallen leaves (ferns, twigs and rocks unchanged): about 300 M instances, which keeps the
+# fallen leaves (ferns, twigs and rocks unchanged): 369 M instances, which keeps the
 # ground-cover ids (2^30 + n) and the scene pages (≈ 16 bytes per instance) within bounds.
 #
 # The single-file glb export cannot hold a region (2^24 instances): the export is a 3D Tiles
