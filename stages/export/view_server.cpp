@@ -67,6 +67,7 @@ fs::path resolve(const std::string& target, const ViewOptions& o, const Served& 
   if (path == "/viewer.js") return o.viewer_dir / "viewer.js";
   if (path == "/tiles.js") return o.viewer_dir / "tiles.js";
   if (path == "/paint_check.js") return o.viewer_dir / "paint_check.js";
+  if (path == "/stage.js") return o.viewer_dir / "stage.js";
   if (what.tiles && path.rfind("/tileset/", 0) == 0) return what.tileset_dir / path.substr(9);
   if (path.rfind("/3d-tiles-renderer/", 0) == 0)
     return o.viewer_dir / "node_modules" / "3d-tiles-renderer" / path.substr(19);

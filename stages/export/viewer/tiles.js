@@ -4,6 +4,7 @@
 // fixed viewpoint once every needed tile is loaded and publishes window.__sylva for tests.
 import * as THREE from 'three';
 import { paintedFraction } from './paint_check.js';
+import { makeStage } from './stage.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
@@ -17,19 +18,7 @@ const view = params.get('view') || 'far';
 // Every tile references the shared mesh library (meshes.bin): fetch it once.
 THREE.Cache.enabled = true;
 
-const renderer = new THREE.WebGLRenderer({ antialias: !testMode, preserveDrawingBuffer: testMode });
-renderer.setPixelRatio(testMode ? 1 : window.devicePixelRatio);
-renderer.setSize(window.innerWidth, window.innerHeight);
-renderer.outputColorSpace = THREE.SRGBColorSpace;
-document.body.appendChild(renderer.domElement);
-
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x9fc3e6);
-const camera = new THREE.PerspectiveCamera(60, window.innerWidth / window.innerHeight, 0.1, 20000);
-scene.add(new THREE.HemisphereLight(0xdfefff, 0x4a5a30, 1.4));
-const sun = new THREE.DirectionalLight(0xfff2dd, 2.2);
-sun.position.set(40, 80, 30);
-scene.add(sun);
+const { renderer, scene, camera } = makeStage(testMode, 20000);
 const hud = document.getElementById('hud');
 
 const tiles = new TilesRenderer('/tileset/tileset.json');

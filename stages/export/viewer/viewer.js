@@ -3,6 +3,7 @@
 // ?test=1 renders one frame from a fixed viewpoint and publishes window.__sylva for tests.
 import * as THREE from 'three';
 import { paintedFraction } from './paint_check.js';
+import { makeStage } from './stage.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
@@ -12,20 +13,8 @@ const params = new URLSearchParams(location.search);
 const testMode = params.has('test');
 const EYE_HEIGHT = 1.7, WALK_SPEED = 4.0, RUN_FACTOR = 3.0;
 
-const renderer = new THREE.WebGLRenderer({ antialias: !testMode, preserveDrawingBuffer: testMode });
-renderer.setPixelRatio(testMode ? 1 : window.devicePixelRatio);
-renderer.setSize(window.innerWidth, window.innerHeight);
-renderer.outputColorSpace = THREE.SRGBColorSpace;
-document.body.appendChild(renderer.domElement);
-
-const scene = new THREE.Scene();
-scene.background = new THREE.Color(0x9fc3e6);
+const { renderer, scene, camera } = makeStage(testMode, 1000);
 scene.fog = new THREE.Fog(0x9fc3e6, 60, 260);
-const camera = new THREE.PerspectiveCamera(60, window.innerWidth / window.innerHeight, 0.1, 1000);
-scene.add(new THREE.HemisphereLight(0xdfefff, 0x4a5a30, 1.4));
-const sun = new THREE.DirectionalLight(0xfff2dd, 2.2);
-sun.position.set(40, 80, 30);
-scene.add(sun);
 
 const hud = document.getElementById('hud');
 const start = document.getElementById('start');
