@@ -5,6 +5,7 @@ add_library(sylva_export STATIC
   codecs.cpp
   export.cpp
   export_scene.cpp
+  far_lod.cpp
   scene_adapter.cpp
   stage.cpp
   tileset.cpp
@@ -15,7 +16,7 @@ target_include_directories(sylva_export PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sylva_export
   PUBLIC sylva::core sylva::formats sylva::recipe
   PRIVATE sylva::scene sylva::materials sylva::dataset draco::draco meshoptimizer::meshoptimizer
-          sylva::warnings)
+          OpenImageIO::OpenImageIO sylva::warnings)
 
 add_executable(sylva-export main.cpp)
 target_link_libraries(sylva-export PRIVATE sylva::export CLI11::CLI11 sylva::warnings)

@@ -22,6 +22,7 @@
 #include "pipeline/scene/paged.h"
 #include "sylva/version.h"
 #include "stages/export/export.h"
+#include "stages/export/far_lod.h"
 
 namespace sylva::exporter {
 
@@ -46,6 +47,13 @@ int tile_lod(double size, double node_width, const std::vector<double>& coverage
   for (size_t i = 0; i < coverage.size(); ++i)
     if (cov >= coverage[i]) return static_cast<int>(i);
   return cov >= coverage.back() / 4 ? static_cast<int>(coverage.size() - 1) : -1;
+}
+
+int tree_tile_lod(double size, double node_width, const std::vector<double>& coverage) {
+  if (node_width <= 0 || coverage.empty()) return 0;
+  const double cov = size / (2.0 * kReferenceTanHalfFov * node_width);
+  if (cov >= coverage.back()) return tile_lod(size, node_width, coverage);
+  return cov >= kFarLodCullCoverage ? static_cast<int>(coverage.size()) : -1;
 }
 
 namespace {
@@ -111,9 +119,9 @@ std::string materials_text(const ExportScene& s) {
 // The depth-first walk over the quadtree, one node's pages at a time.
 class TilesetWriter {
  public:
-  TilesetWriter(const fs::path& scene_file, const ExportScene& models, const ExportParams& params,
+  TilesetWriter(const fs::path& scene_file, ExportScene models, const ExportParams& params,
                 const fs::path& out_dir)
-      : scene_file_(scene_file), scene_dir_(scene_file.parent_path()), models_(models),
+      : scene_file_(scene_file), scene_dir_(scene_file.parent_path()), models_(std::move(models)),
         params_(params), out_(out_dir), index_(scene::read_scene_index(scene_file)) {}
 
   TilesetStats run();
@@ -134,16 +142,19 @@ class TilesetWriter {
   json write_tile(int level, int i, int j, const Carried& inst, const std::vector<int>& tree_lod,
                   const std::vector<int>& cover_lod, const std::vector<int64_t>& terrain_nodes);
   double width(int level) const { return index_.scene.node_width(level); }
+  // LOD of tree `t` in a tile of width w (0: a leaf), -1: left out
+  int lod_of_tree(const scene::TreeInstance& t, double w) const;
 
   fs::path scene_file_, scene_dir_;
-  const ExportScene& models_;
+  ExportScene models_;  // the scene's, and each tree model's far LOD after its mesh LODs
   ExportParams params_;
   fs::path out_;
   scene::SceneIndex index_;
   std::optional<TileEncoder> encoder_;
   int leaf_ = 0;
   std::vector<double> model_size_;                // bounding-sphere diameter of LOD 0, m
-  std::vector<std::vector<double>> coverage_;     // per model
+  std::vector<std::vector<double>> coverage_;     // per model, of its mesh LODs
+  std::vector<int> far_lod_;                      // per model, -1: none
   std::string run_key_;
   std::optional<size_t> cached_page_;
   scene::Page page_;
@@ -197,19 +208,21 @@ json TilesetWriter::write_tile(int level, int i, int j, const Carried& inst,
     if (fresh) {
       it->second = content.groups.size();
       InstanceGroup g;
-      g.name = models_.models[model].name + (lod > 0 ? "#lod" + std::to_string(lod) : "");
+      g.name = models_.models[model].name +
+               (lod == far_lod_[model] ? "#far" : lod > 0 ? "#lod" + std::to_string(lod) : "");
       g.model = model;
       g.lod = lod;
       content.groups.push_back(std::move(g));
     }
     return content.groups[it->second];
   };
-  size_t instances = 0, plants = 0;
+  size_t instances = 0, plants = 0, far = 0;
   for (size_t k = 0; k < inst.trees.size(); ++k) {
     if (tree_lod[k] < 0) continue;
     const scene::TreeInstance& t = inst.trees[k];
     const scene::PooledModel& pm = index_.scene.models[t.model];
     InstanceGroup& g = group(t.model, tree_lod[k]);
+    far += tree_lod[k] == far_lod_[t.model];
     g.instances.push_back({glm::vec3(t.position), glm::quat(t.rotation),
                            glm::vec3(static_cast<float>(t.scale))});
     g.plants.push_back({t.plant_id, pm.species, t.age,
@@ -238,6 +251,7 @@ json TilesetWriter::write_tile(int level, int i, int j, const Carried& inst,
   if (static_cast<size_t>(level) < stats_.tiles_per_level.size()) {
     ++stats_.tiles_per_level[static_cast<size_t>(level)];
     stats_.instances_per_level[static_cast<size_t>(level)] += instances;
+    stats_.far_trees_per_level[static_cast<size_t>(level)] += far;
   }
   if (level == leaf_) stats_.instances += instances, stats_.plants += plants;
   written_.insert(name);
@@ -274,6 +288,12 @@ json TilesetWriter::write_tile(int level, int i, int j, const Carried& inst,
   return json{{"uri", name}};
 }
 
+int TilesetWriter::lod_of_tree(const scene::TreeInstance& t, double w) const {
+  const double size = model_size_[t.model] * t.scale;
+  return far_lod_[t.model] >= 0 ? tree_tile_lod(size, w, coverage_[t.model])
+                                 : tile_lod(size, w, coverage_[t.model]);
+}
+
 TilesetWriter::Result TilesetWriter::visit(int level, int i, int j) {
   const int64_t node = scene::Scene::index(level, i, j);
   const scene::QuadNode& q = index_.scene.nodes[static_cast<size_t>(node)];
@@ -308,9 +328,8 @@ TilesetWriter::Result TilesetWriter::visit(int level, int i, int j) {
   std::vector<int> tree_lod(here.trees.size()), cover_lod(here.cover.size());
   for (size_t k = 0; k < here.trees.size(); ++k) {
     const scene::TreeInstance& t = here.trees[k];
-    const double size = model_size_[t.model] * t.scale;
-    tree_lod[k] = tile_lod(size, w, coverage_[t.model]);
-    if (level > 0 && tile_lod(size, wp, coverage_[t.model]) >= 0) r.up.trees.push_back(t);
+    tree_lod[k] = lod_of_tree(t, w);
+    if (level > 0 && lod_of_tree(t, wp) >= 0) r.up.trees.push_back(t);
   }
   for (size_t k = 0; k < here.cover.size(); ++k) {
     const scene::CoverInstance& c = here.cover[k];
@@ -351,11 +370,16 @@ TilesetStats TilesetWriter::run() {
   stats_.leaf_level = leaf_;
   stats_.tiles_per_level.assign(static_cast<size_t>(leaf_ + 1), 0);
   stats_.instances_per_level.assign(static_cast<size_t>(leaf_ + 1), 0);
+  stats_.far_trees_per_level.assign(static_cast<size_t>(leaf_ + 1), 0);
   for (const PooledModel& m : models_.models) {
     model_size_.push_back(m.lods.empty() ? 0.0 : sphere_diameter(m.lods[0]));
     coverage_.push_back(
         lod_coverages(params_.lod_screen_coverage, params_.lods ? m.lods.size() : 1));
   }
+  // without LODs every tile draws LOD 0 (the library holds nothing else)
+  far_lod_ = params_.lods ? add_far_lods(models_) : std::vector<int>(models_.models.size(), -1);
+  for (size_t m = 0; m < far_lod_.size(); ++m)
+    if (far_lod_[m] >= 0) SYLVA_CHECK_EQ(static_cast<size_t>(far_lod_[m]), coverage_[m].size());
   if (const char* k = std::getenv("SYLVA_EXPORT_KILL_AFTER_TILES"))
     kill_after_ = static_cast<size_t>(std::strtoull(k, nullptr, 10));
 
@@ -402,7 +426,16 @@ TilesetStats TilesetWriter::run() {
       {"recipe_hash", models_.recipe_hash},
       {"run_key", run_key_},
       {"leaf_level", leaf_},
-      {"refine", "REPLACE: leaves hold every instance at LOD 0; inner tiles a coarser subset"},
+      {"refine",
+       "REPLACE: leaves hold every instance at LOD 0; inner tiles a coarser subset: trees at "
+       "their mesh LOD while their screen coverage reaches the last export.lod_screen_coverage, "
+       "below it at their far LOD (the tree model's last LOD in the mesh library, a crown "
+       "impostor) while they can cover one pixel of 1080; ground cover at its mesh LOD down to "
+       "a quarter of the last coverage"},
+      {"far_lod", "crown impostor: star-shaped hull of the leaf cloud (" +
+                      std::to_string(20 << (2 * kCrownSubdivisions)) +
+                      " triangles) on a tapered " + std::to_string(kTrunkSides) +
+                      "-sided trunk, opaque, the leaf and bark materials' mean colours"},
       {"geometric_error", "2*tan(30deg)*(16/1080)*node_width (leaves 0)"},
       {"mesh_library", dataset::kMeshLibraryName},
       {"compression", params_.compression},
@@ -427,12 +460,12 @@ TilesetStats TilesetWriter::run() {
 
 }  // namespace
 
-TilesetStats write_tileset(const fs::path& scene_file, const ExportScene& models,
+TilesetStats write_tileset(const fs::path& scene_file, ExportScene models,
                            const ExportParams& params, const fs::path& out_dir) {
   if (params.format != "3dtiles")
     throw InputError(SourceLoc{"export.format"}, "write_tileset needs export.format 3dtiles");
   params.validate();
-  TilesetWriter w(scene_file, models, params, out_dir);
+  TilesetWriter w(scene_file, std::move(models), params, out_dir);
   return w.run();
 }
 

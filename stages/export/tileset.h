@@ -16,8 +16,13 @@
 //   leaves (level L)    every instance below, at LOD 0, and the full-resolution terrain
 //                       (the scene's depth-D tiles below the node)
 //   inner tile (l < L)  the node's own (coarser) terrain tile, and every instance below it
-//                       whose screen coverage can reach c_cull while the tile is shown, at
-//                       the coarsest LOD that the single file's MSFT_lod rule would draw
+//                       whose screen coverage can reach its cull while the tile is shown:
+//                       a tree at the coarsest mesh LOD that the single file's MSFT_lod
+//                       rule would draw while its coverage reaches the last listed c, below
+//                       that at its far LOD (far_lod.h: a crown impostor of at most
+//                       kFarLodMaxTriangles, the model's last LOD in meshes.bin) down to one
+//                       pixel of the reference view; ground cover at its mesh LOD down to
+//                       c_cull
 // Geometric error (metres) of a tile of width w = W/2^l:
 //   e(l) = 2·tan(30°)·(16/1080)·w ≈ 0.0171·w  (l < L),  e(L) = 0,  tileset: 2·e(0)
 // so that a reference client (60° vertical field of view, 1080 px, maximum screen-space error
@@ -25,9 +30,12 @@
 // least w away, so an instance of size s (bounding-sphere diameter × scale) covers at most
 //   cov(l) = s / (2·tan(30°)·w)
 // of the screen height; its LOD there is the first i with cov(l) ≥ c_i
-// (export.lod_screen_coverage, halving past the end of the list), and it is left out of the
-// tile when cov(l) < c_cull = c_last / 4. Every instance is in exactly one leaf, and in at
-// most one tile per level.
+// (export.lod_screen_coverage, halving past the end of the list). Ground cover (and a tree
+// model without a far LOD: export.lods false) takes the last LOD down to c_cull = c_last / 4
+// and is left out below; a tree takes its far LOD for kFarLodCullCoverage ≤ cov(l) < c_last
+// and is left out below, so that a far tile shows every tree that can cover a pixel, each
+// for a few hundred triangles. Every instance is in exactly one leaf, and in at most one
+// tile per level.
 //
 // Content: EXT_mesh_gpu_instancing (one node per model and LOD), the recipe's compression,
 // per-tree EXT_instance_features + EXT_structural_metadata (plant_id, species, age,
@@ -65,12 +73,18 @@ std::vector<double> lod_coverages(const std::vector<double>& list, size_t lods);
 // LOD of an instance of size `size` (m) in a tile of width `node_width` (0 = a leaf: LOD 0);
 // -1 when the instance is left out of that tile.
 int tile_lod(double size, double node_width, const std::vector<double>& coverage);
+// A tree is kept in a tile while it can cover one pixel of the reference view's 1080.
+inline constexpr double kFarLodCullCoverage = 1.0 / 1080.0;
+// LOD of a tree whose model has a far LOD, at index coverage.size() (after its mesh LODs):
+// tile_lod's while cov ≥ c_last, else the far LOD while cov ≥ kFarLodCullCoverage, else -1.
+int tree_tile_lod(double size, double node_width, const std::vector<double>& coverage);
 
 struct TilesetStats {
   size_t tiles = 0;         // tiles with content (.glb files)
   size_t tiles_reused = 0;  // of those, kept from an earlier (killed) run
   int leaf_level = 0;
   std::vector<size_t> tiles_per_level, instances_per_level;
+  std::vector<size_t> far_trees_per_level;  // trees drawn at their far LOD
   size_t instances = 0;     // in the leaves (= the scene's)
   size_t plants = 0;        // trees in the leaves
   size_t bytes = 0;         // every file: tiles + meshes.bin + tileset.json
@@ -81,11 +95,13 @@ struct TilesetStats {
 
 // Writes the tileset of the scene `scene_file` (quadtree/scene.sylvascene) into `out_dir`.
 // `models`: the scene's models and materials (models_of_quadtree_scene), recipe_hash for
-// provenance. InputError on bad parameters (export.tiles deeper than the scene), IoError
-// when a file cannot be read or written.
+// provenance; taken by value because the export adds each tree model's far LOD and its
+// materials (with export.lods), so a caller done with them passes them with std::move.
+// InputError on bad parameters (export.tiles deeper than the scene), IoError when a file
+// cannot be read or written.
 // Test hook: with SYLVA_EXPORT_KILL_AFTER_TILES=N in the environment the process kills
 // itself (SIGKILL) after writing N tiles, as a crash would.
-TilesetStats write_tileset(const std::filesystem::path& scene_file, const ExportScene& models,
+TilesetStats write_tileset(const std::filesystem::path& scene_file, ExportScene models,
                            const ExportParams& params, const std::filesystem::path& out_dir);
 
 }  // namespace sylva::exporter

@@ -11,6 +11,14 @@ sylva_add_test(export_tiles_tests
   SOURCES tileset_test.cpp
   LIBS sylva::export sylva::scene sylva_test_demo)
 add_dependencies(export_tiles_tests sylva-export)
+# The far LOD of the tileset's inner tiles (stages/export/far_lod.h) on real trees: the
+# sylva-lsystem executable expands a species, the mesh stage's library meshes it.
+if(TARGET sylva_mesh AND TARGET sylva-lsystem)
+  sylva_add_test(export_far_lod_tests
+    SOURCES far_lod_test.cpp
+    LIBS sylva::export sylva::mesh sylva::materials sylva::recipe sylva_test_demo TBB::tbb)
+  add_dependencies(export_far_lod_tests sylva-lsystem)
+endif()
 
 # Real clients (gltf-validator, glTF-Transform, three.js in headless Chromium). Needs
 #   npm install --prefix tests/export && npm install --prefix stages/export/viewer

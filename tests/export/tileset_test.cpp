@@ -13,10 +13,13 @@
 #include <set>
 #include <string>
 
+#include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
 #include "pipeline/core/atomic_file.h"
+#include "pipeline/formats/mesh_glb.h"
 #include "pipeline/scene/scene.h"
+#include "stages/export/far_lod.h"
 #include "stages/export/tileset.h"
 #include "tests/support/demo_forest.h"
 
@@ -133,6 +136,15 @@ TEST(export_tiles_rules, GeometricErrorAndLodFollowTheCoverageRule) {
   EXPECT_EQ(tile_lod(0.015 * h, 100.0, c), 3);
   EXPECT_EQ(tile_lod(0.003 * h, 100.0, c), 3);    // kept down to c_last / 4 = 0.0025
   EXPECT_EQ(tile_lod(0.002 * h, 100.0, c), -1);   // then left out
+  // a tree with a far LOD (index 4 after the 4 mesh LODs): the mesh LODs down to c_last,
+  // then the far LOD down to one pixel of 1080, where ground cover is long left out
+  EXPECT_EQ(tree_tile_lod(0.01, 0.0, c), 0);
+  EXPECT_EQ(tree_tile_lod(0.10 * h, 100.0, c), 1);
+  EXPECT_EQ(tree_tile_lod(0.0101 * h, 100.0, c), 3);
+  EXPECT_EQ(tree_tile_lod(0.0099 * h, 100.0, c), 4);
+  EXPECT_EQ(tree_tile_lod(0.002 * h, 100.0, c), 4);
+  EXPECT_EQ(tree_tile_lod(1.01 / 1080 * h, 100.0, c), 4);
+  EXPECT_EQ(tree_tile_lod(0.99 / 1080 * h, 100.0, c), -1);
 }
 
 // ---- the tileset of a real dataset ----------------------------------------------------------
@@ -227,6 +239,84 @@ TEST(export_tiles_hierarchy, BoxesNestErrorsDecreaseEveryInstanceInOneLeaf) {
   }
   EXPECT_GT(ids[0].size(), 0u) << "the biggest trees reach the root";
   EXPECT_LT(instances[0], instances[3]) << "the grass stays in the finer levels";
+}
+
+// Glb mesh → its triangles (plain accessors: --compression none).
+size_t triangles(const Glb& g, int mesh) {
+  size_t n = 0;
+  for (const json& p : g.doc["meshes"][mesh]["primitives"])
+    n += g.doc["accessors"][p["indices"].get<int>()]["count"].get<size_t>() / 3;
+  return n;
+}
+
+TEST(export_tiles_far_lod, InnerTilesDrawSmallTreesAsCrownImpostorsLeavesNever) {
+  // the same forest on 2 km: from the root's distance every tree covers less than c_last
+  test::DemoSpec wide = spec();
+  wide.world_size = 2000.0f, wide.grass = 300;
+  const fs::path data = temp_dir("far_dataset");
+  const fs::path scene = test::write_demo_dataset(wide, data);
+  const fs::path root = temp_dir("far_out");
+  std::string log;
+  for (const char* t : {"1", "2"})
+    ASSERT_EQ(run("--scene " + scene.string() + " --format 3dtiles --tiles 3 --compression none "
+                  "--threads " + t + " -o " + (root / t).string(), &log), 0) << log;
+  EXPECT_TRUE(files_of(root / "1") == files_of(root / "2")) << "the tileset depends on --threads";
+  const fs::path dir = root / "1";
+  const json tileset = json::parse(read_file(dir / "tileset.json"));
+  EXPECT_NE(tileset["asset"]["extras"]["refine"].get<std::string>().find("far LOD"), std::string::npos);
+  std::map<int, size_t> far, trees;  // level → tree instances at the far LOD, at any LOD
+  for_each_tile(tileset["root"], 0, [&](const json& t, int level) {
+    if (!t.contains("content")) return;
+    const Glb g = read_glb(dir / t["content"]["uri"].get<std::string>());
+    for (const json& n : g.doc["nodes"]) {
+      if (!n.contains("extensions") || !n["extensions"].contains("EXT_mesh_gpu_instancing")) continue;
+      const std::string name = n["name"];
+      if (name.rfind("grass", 0) == 0) continue;
+      const size_t count =
+          g.doc["accessors"][n["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"].get<int>()]["count"];
+      trees[level] += count;
+      if (name.size() < 4 || name.compare(name.size() - 4, 4, "#far") != 0) continue;
+      far[level] += count;
+      // the impostor: a mesh of the shared library (LOD 3, after the 3 mesh LODs), a few
+      // hundred triangles, opaque and untextured
+      const int mesh = n["mesh"];
+      const std::string mesh_name = g.doc["meshes"][mesh]["name"];
+      EXPECT_EQ(mesh_name.substr(mesh_name.size() - 5), "#lod3") << mesh_name;
+      EXPECT_LE(triangles(g, mesh), kFarLodMaxTriangles) << mesh_name;
+      EXPECT_GT(triangles(g, mesh), 20u) << mesh_name;
+      for (const json& p : g.doc["meshes"][mesh]["primitives"]) {
+        EXPECT_EQ(g.doc["bufferViews"][g.doc["accessors"][p["indices"].get<int>()]["bufferView"].get<int>()]["buffer"], 1);
+        const json& m = g.doc["materials"][p["material"].get<int>()];
+        EXPECT_FALSE(m.contains("alphaMode") || m["pbrMetallicRoughness"].contains("baseColorTexture")) << m;
+      }
+    }
+  });
+  // the trees (7–22 m) cover a pixel of the reference view from any tile's distance, so
+  // every tile holds all of them; the last mesh LOD down to c_last / 4 (the rule before the
+  // far LOD) left the root with the bigger ones only
+  const scene::Scene sc = scene::read_scene_file(scene);
+  const size_t all = sc.trees.size();
+  std::vector<double> diameter;
+  for (const scene::PooledModel& m : sc.models) {
+    const Mesh lod0 = read_mesh_glb(scene.parent_path() / m.lods[0]);
+    glm::dvec3 lo(1e30), hi(-1e30);
+    for (const MeshPrimitive& p : lod0.primitives)
+      for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+    double r = 0;
+    for (const MeshPrimitive& p : lod0.primitives)
+      for (const glm::vec3& v : p.positions) r = std::max(r, glm::length(glm::dvec3(v) - (lo + hi) * 0.5));
+    diameter.push_back(2 * r);
+  }
+  size_t before = 0;
+  for (const scene::TreeInstance& t : sc.trees)
+    before += tile_lod(diameter[t.model] * t.scale, sc.node_width(0), {0.25, 0.08, 0.02}) >= 0;
+  EXPECT_EQ(far[3], 0u) << "a leaf draws every tree at LOD 0";
+  for (int l = 0; l <= 3; ++l) EXPECT_EQ(trees[l], all) << "level " << l;
+  EXPECT_EQ(far[0], all) << "from the root's distance every tree is an impostor";
+  EXPECT_GT(far[1], 0u);
+  EXPECT_LT(before, all) << "the root holds more trees than before";
+  fs::remove_all(root);
+  fs::remove_all(data);
 }
 
 TEST(export_tiles_hierarchy, MetadataRoundTripAndTightLeafBoxes) {
