@@ -32,4 +32,20 @@ bool is_inside(const fs::path& root, const fs::path& path) {
   return first == rel.end() || (first->string() != ".." && !rel.is_absolute());
 }
 
+InsideCheck::InsideCheck(fs::path root) : root_(std::move(root)) {}
+
+bool InsideCheck::operator()(const fs::path& path) {
+  const fs::path p = path.is_absolute() ? path : root_ / path;
+  const fs::path name = p.filename();
+  std::error_code ec;
+  // "." / ".." / a trailing separator, or a link: what it names depends on more than its folder
+  if (name.empty() || name == "." || name == ".." || fs::is_symlink(fs::symlink_status(p, ec)))
+    return is_inside(root_, path);
+  // The folder as given (links and ".." resolved by is_inside): a plain name in a folder inside
+  // the root (the root included) is inside it.
+  auto [it, fresh] = folder_inside_.emplace(p.parent_path().string(), false);
+  if (fresh) it->second = is_inside(root_, p.parent_path());
+  return it->second;
+}
+
 }  // namespace sylva

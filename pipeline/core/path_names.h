@@ -6,6 +6,7 @@
 // them for the dataset layout.
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <string_view>
 
@@ -21,5 +22,18 @@ inline bool valid_component(std::string_view name) { return component_problem(na
 // normalisation and after resolving the symbolic links that exist: no ".." out of it, no
 // absolute path elsewhere. `root` itself counts as inside.
 bool is_inside(const std::filesystem::path& root, const std::filesystem::path& path);
+
+// is_inside for many paths under one root (a scene index names ~10^5 tiles and pages): the
+// root and each distinct folder are resolved once, a path's last component only when it is a
+// symbolic link itself (one lstat). The same answers as is_inside.
+class InsideCheck {
+ public:
+  explicit InsideCheck(std::filesystem::path root);
+  bool operator()(const std::filesystem::path& path);
+
+ private:
+  std::filesystem::path root_;
+  std::map<std::string, bool> folder_inside_;  // by the folder's path as given
+};
 
 }  // namespace sylva

@@ -217,6 +217,7 @@ struct RenderParams {
   double memory_budget_mb = 1024;     // MiB of pages + meshes (CPU and GPU copies) kept resident
   double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
   double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high 75)
+  double impostor_distance = 0;       // metres; beyond it trees are drawn as their crown impostor; 0 = preset (low 120, high 200)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
   double cover_tint = 0.85;           // terrain beyond the drawn cover takes this much of its colour
   double exposure = 0.6;              // E in 1 - exp(-E c)
@@ -282,6 +283,11 @@ struct RenderParams {
     v.field("far_lod_distance", far_lod_distance,
             "distance beyond which trees use their far LOD 2 (m), whatever the quadtree selects; "
             "0 = preset (low: 40, high: 75)",
+            params::at_least(0));
+    v.field("impostor_distance", impostor_distance,
+            "distance beyond which trees of a paged scene are drawn as their far LOD, a crown "
+            "impostor of at most 100 triangles built from the coarsest mesh (m); 0 = preset "
+            "(low: 120, high: 200)",
             params::at_least(0));
     v.field("cover_distance", cover_distance,
             "distance beyond which ground cover is culled (m); 0 = preset", params::at_least(0));

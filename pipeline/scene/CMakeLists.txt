@@ -4,6 +4,7 @@ add_library(sylva_scene STATIC
   scene.cpp
   paged.cpp
   lod.cpp
+  far_lod.cpp
 )
 add_library(sylva::scene ALIAS sylva_scene)
 target_link_libraries(sylva_scene

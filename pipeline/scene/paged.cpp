@@ -671,8 +671,9 @@ void check_pages_inside(const SceneIndex& x, const fs::path& scene_dir, const st
   };
   if (!is_inside(scene_dir, dir) || dir.lexically_normal() == scene_dir.lexically_normal())
     refuse(dir);
+  InsideCheck inside(dir);
   for (const PageRef& p : x.pages)
-    if (!is_inside(dir, dir / p.file)) refuse(dir / p.file);
+    if (!inside(dir / p.file)) refuse(dir / p.file);
 }
 
 SceneIndex index_from_bytes(const fs::path& file, std::string_view bytes) {

@@ -489,10 +489,11 @@ void write_scene_file(const std::filesystem::path& path, const Scene& s, SceneFo
 
 void check_files_inside(const Scene& s, const std::filesystem::path& scene_dir, const std::string& name) {
   const std::filesystem::path root = scene_dir.parent_path();
+  InsideCheck inside(root);
   auto check = [&](const std::string& rel, const std::string& what) {
     const std::filesystem::path file = (scene_dir / rel).lexically_normal();
     if (rel.empty() || std::filesystem::path(rel).is_absolute() || file.filename().empty() ||
-        file == root.lexically_normal() || !is_inside(root, file))
+        file == root.lexically_normal() || !inside(scene_dir / rel))
       throw InputError(SourceLoc{name}, "invalid scene: " + what + " '" + rel + "' is not a file inside the dataset " +
                                             root.string() + " (scene files name their meshes relative to the "
                                             "scene's folder, e.g. '../mesh/oak/s2_v0_lod0.glb')");

@@ -118,13 +118,16 @@ ExportStats run(const RunOptions& o) {
       throw InputError(SourceLoc{"-o"}, "'" + o.out.string() +
                                             "' is a file; format 3dtiles writes a folder "
                                             "(tileset.json, meshes.bin, tiles/)");
-    const ExportScene models = load_models(o);
-    const TilesetStats t = write_tileset(o.scene, models, params, o.out);
+    // the models move into the writer, which adds each tree's far LOD (no second copy)
+    const TilesetStats t = write_tileset(o.scene, load_models(o), params, o.out);
     remove_outputs_of_other_format(o.out, "3dtiles");  // a forest.glb of a glb run before
     log::info("wrote ", (o.out / dataset::kTilesetName).string(), ": ", t.tiles, " tiles (",
               t.tiles_reused, " kept from an earlier run), leaves at level ", t.leaf_level, ", ",
               t.instances, " instances (", t.plants, " trees), ", t.bytes, " bytes (mesh library ",
               t.library_bytes, "), ", t.seconds, " s");
+    if (t.far_trees_over_budget > 0)
+      log::info(t.far_trees_over_budget, " small trees left out of inner tiles (at most ",
+                kMaxFarTreesPerTile, " crown impostors per tile; the leaves hold every tree)");
     ExportStats stats;
     stats.bytes = t.bytes;
     stats.instances = t.instances;

@@ -56,6 +56,16 @@ int tree_tile_lod(double size, double node_width, const std::vector<double>& cov
   return cov >= kFarLodCullCoverage ? static_cast<int>(coverage.size()) : -1;
 }
 
+std::vector<size_t> beyond_budget(const std::vector<double>& sizes, size_t budget) {
+  if (sizes.size() <= budget) return {};
+  std::vector<size_t> order(sizes.size());
+  for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return sizes[a] > sizes[b]; });
+  std::vector<size_t> out(order.begin() + static_cast<ptrdiff_t>(budget), order.end());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -331,6 +341,16 @@ TilesetWriter::Result TilesetWriter::visit(int level, int i, int j) {
     tree_lod[k] = lod_of_tree(t, w);
     if (level > 0 && lod_of_tree(t, wp) >= 0) r.up.trees.push_back(t);
   }
+  // At most kMaxFarTreesPerTile impostors per tile, the largest trees first (ties in scene
+  // order): a region's root would otherwise hold every tree that covers a pixel from 10 km.
+  std::vector<size_t> far;
+  std::vector<double> far_size;
+  for (size_t k = 0; k < here.trees.size(); ++k)
+    if (tree_lod[k] >= 0 && tree_lod[k] == far_lod_[here.trees[k].model]) {
+      far.push_back(k);
+      far_size.push_back(model_size_[here.trees[k].model] * here.trees[k].scale);
+    }
+  for (size_t n : beyond_budget(far_size, kMaxFarTreesPerTile)) tree_lod[far[n]] = -1, ++stats_.far_trees_over_budget;
   for (size_t k = 0; k < here.cover.size(); ++k) {
     const scene::CoverInstance& c = here.cover[k];
     const double size =
@@ -430,8 +450,9 @@ TilesetStats TilesetWriter::run() {
        "REPLACE: leaves hold every instance at LOD 0; inner tiles a coarser subset: trees at "
        "their mesh LOD while their screen coverage reaches the last export.lod_screen_coverage, "
        "below it at their far LOD (the tree model's last LOD in the mesh library, a crown "
-       "impostor) while they can cover one pixel of 1080; ground cover at its mesh LOD down to "
-       "a quarter of the last coverage"},
+       "impostor) while they can cover one pixel of 1080, at most " +
+           std::to_string(kMaxFarTreesPerTile) + " impostors per tile (the largest trees); ground "
+           "cover at its mesh LOD down to a quarter of the last coverage"},
       {"far_lod", "crown impostor: star-shaped hull of the leaf cloud (" +
                       std::to_string(20 << (2 * kCrownSubdivisions)) +
                       " triangles) on a tapered " + std::to_string(kTrunkSides) +

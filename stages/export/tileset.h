@@ -34,7 +34,7 @@
 // model without a far LOD: export.lods false) takes the last LOD down to c_cull = c_last / 4
 // and is left out below; a tree takes its far LOD for kFarLodCullCoverage ≤ cov(l) < c_last
 // and is left out below, so that a far tile shows every tree that can cover a pixel, each
-// for a few hundred triangles. Every instance is in exactly one leaf, and in at most one
+// for at most 100 triangles, up to kMaxFarTreesPerTile impostors per tile (the largest). Every instance is in exactly one leaf, and in at most one
 // tile per level.
 //
 // Content: EXT_mesh_gpu_instancing (one node per model and LOD), the recipe's compression,
@@ -75,6 +75,12 @@ std::vector<double> lod_coverages(const std::vector<double>& list, size_t lods);
 int tile_lod(double size, double node_width, const std::vector<double>& coverage);
 // A tree is kept in a tile while it can cover one pixel of the reference view's 1080.
 inline constexpr double kFarLodCullCoverage = 1.0 / 1080.0;
+// Impostors one tile draws at most (5 M triangles), the largest trees kept: from 10 km a
+// region's root would hold every tree of 11 m or more (~10^5-10^6).
+inline constexpr size_t kMaxFarTreesPerTile = 50000;
+// Of candidates of the given sizes (in scene order), the indices (ascending) beyond the
+// `budget` largest; equal sizes keep the earlier. Empty when they fit.
+std::vector<size_t> beyond_budget(const std::vector<double>& sizes, size_t budget);
 // LOD of a tree whose model has a far LOD, at index coverage.size() (after its mesh LODs):
 // tile_lod's while cov ≥ c_last, else the far LOD while cov ≥ kFarLodCullCoverage, else -1.
 int tree_tile_lod(double size, double node_width, const std::vector<double>& coverage);
@@ -85,6 +91,7 @@ struct TilesetStats {
   int leaf_level = 0;
   std::vector<size_t> tiles_per_level, instances_per_level;
   std::vector<size_t> far_trees_per_level;  // trees drawn at their far LOD
+  size_t far_trees_over_budget = 0;  // impostors left out of inner tiles by kMaxFarTreesPerTile
   size_t instances = 0;     // in the leaves (= the scene's)
   size_t plants = 0;        // trees in the leaves
   size_t bytes = 0;         // every file: tiles + meshes.bin + tileset.json

@@ -92,6 +92,7 @@ MaterialLayer load_layer(const materials::MaterialEntry& e, const fs::path& dir)
   h.add(l.alpha_mask ? "m" : "o");
   h.add(l.double_sided ? "2" : "1");
   l.hash = h.finish();
+  l.mean_albedo = mean_covered_albedo(l.albedo);
   return l;
 }
 

@@ -1,6 +1,7 @@
 #include "stages/render/materials.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 
@@ -166,6 +167,33 @@ TextureImage builtin_albedo(BuiltinTexture t, int size) {
   for (size_t i = 0; i < img.rgba.size(); ++i)
     if (i % 4 != 3) img.rgba[i] = to_u8(srgb(img.rgba[i] / 255.0));
   return img;
+}
+
+glm::vec3 mean_covered_albedo(const TextureImage& img) {
+  // sRGB decoding (IEC 61966-2-1) of an 8-bit channel
+  auto linear = [](uint8_t v) {
+    const double c = v / 255.0;
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+  };
+  glm::dvec3 covered(0), all(0);
+  size_t n_covered = 0, n_all = 0;
+  for (size_t i = 0; i + 3 < img.rgba.size(); i += 4) {
+    const glm::dvec3 c(linear(img.rgba[i]), linear(img.rgba[i + 1]), linear(img.rgba[i + 2]));
+    all += c, ++n_all;
+    if (img.rgba[i + 3] >= 128) covered += c, ++n_covered;
+  }
+  if (n_covered > 0) return glm::vec3(covered / static_cast<double>(n_covered));
+  return n_all > 0 ? glm::vec3(all / static_cast<double>(n_all)) : glm::vec3(1);
+}
+
+glm::vec3 builtin_mean_albedo(BuiltinTexture t) {
+  static const std::array<glm::vec3, kBuiltinTextureCount> means = [] {
+    std::array<glm::vec3, kBuiltinTextureCount> m{};
+    for (int k = 0; k < kBuiltinTextureCount; ++k)
+      m[static_cast<size_t>(k)] = mean_covered_albedo(builtin_albedo(static_cast<BuiltinTexture>(k), 64));
+    return m;
+  }();
+  return means.at(static_cast<size_t>(t));
 }
 
 TextureImage builtin_normal(BuiltinTexture t, int size) {

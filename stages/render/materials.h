@@ -26,6 +26,14 @@ TextureImage builtin_normal(BuiltinTexture t, int size);
 TextureImage next_mip(const TextureImage& img, bool preserve_coverage, double coverage);
 double alpha_coverage(const TextureImage& img, double scale = 1.0);
 
+// Mean linear rgb of the texels an alpha test at 0.5 keeps (all texels when none passes) of
+// an sRGB-encoded albedo map: the one colour a crown impostor (pipeline/scene/far_lod.h) is
+// drawn with for the leaf material it stands for.
+glm::vec3 mean_covered_albedo(const TextureImage& img);
+
+// mean_covered_albedo of a built-in texture (64², computed once per texture).
+glm::vec3 builtin_mean_albedo(BuiltinTexture t);
+
 // A size² texture of one RGBA value (flat normals, the constant HL2 basis value, ...).
 TextureImage constant_texture(int size, uint8_t r, uint8_t g, uint8_t b, uint8_t a = 255);
 

@@ -304,11 +304,23 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
       return false;
     }
     auto t0 = std::chrono::steady_clock::now();
-    renderer.render(meta.view, image, nullptr);
+    // --log-level debug: each pass timed (a finish after each, so a little slower) and counted
+    PassTimes times;
+    const bool timed = log::level() >= log::Level::kDebug;
+    renderer.render(meta.view, image, timed ? &times : nullptr);
     write_frame_exr(exr, image, meta);
     if (preview) write_preview_png(png, image);
     double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     log::info("frame ", meta.frame, ": ", static_cast<long>(ms), " ms");
+    if (timed)
+      log::debug("frame ", meta.frame, " passes (ms): shadow ", static_cast<long>(times.shadow_ms),
+                 " (", times.shadow_cascades_drawn, " cascades, ", times.shadow_triangles,
+                 " triangles), cull ", static_cast<long>(times.cull_ms), ", geometry ",
+                 static_cast<long>(times.geometry_ms), " (", times.triangles, " triangles, ",
+                 times.draws, " draws, ", times.instances, " instances), ssao ",
+                 static_cast<long>(times.ssao_ms), ", lighting ", static_cast<long>(times.lighting_ms),
+                 ", scattering ", static_cast<long>(times.scatter_ms), ", post ",
+                 static_cast<long>(times.post_ms + times.readback_ms));
 #ifdef SYLVA_HAVE_SCENE
     if (visibility) {
       const StreamStats ss = stream_stats(visibility.get());

@@ -9,6 +9,7 @@
 
 #include "pipeline/core/error.h"
 #include "pipeline/core/text.h"
+#include "pipeline/scene/far_lod.h"
 #include "stages/render/materials.h"
 
 namespace sylva::render {
@@ -98,7 +99,7 @@ void RenderScene::resolve_mesh(RenderMesh& rm, Hasher* hp) const {
   if (layer_of_slot && rm.layers.empty()) {
     rm.layers.assign(rm.mesh.primitives.size(), -1);
     for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi)
-      rm.layers[pi] = layer_of_slot(rm.mesh.primitives[pi].material, rm.species);
+      rm.layers[pi] = layer_of_slot(scene::far_lod_source_slot(rm.mesh.primitives[pi].material), rm.species);
   }
   Hasher scratch;
   Hasher& h = hp ? *hp : scratch;
@@ -106,7 +107,11 @@ void RenderScene::resolve_mesh(RenderMesh& rm, Hasher* hp) const {
   h.add(rm.mesh.name);
   for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
     const MeshPrimitive& p = rm.mesh.primitives[pi];
-    Material m = material_for_slot(p, rm.mesh.name);
+    // a crown impostor's slot ("leaf#far") is drawn as its source slot's class in one colour
+    const bool far = scene::is_far_lod_slot(p.material);
+    MeshPrimitive source_slot;
+    source_slot.material = scene::far_lod_source_slot(p.material);
+    Material m = material_for_slot(far ? source_slot : p, rm.mesh.name);
     m.normal_map = has_normal_map(m.texture);
     m.translucent = m.cls == SemanticClass::kLeaves;
     const int32_t layer = pi < rm.layers.size() ? rm.layers[pi] : -1;
@@ -125,6 +130,19 @@ void RenderScene::resolve_mesh(RenderMesh& rm, Hasher* hp) const {
       m.translucent = m.translucent || l.has_translucency;
       h.add(l.name);
       h.add(l.hash);
+    }
+    if (far) {
+      // Opaque and untextured, one-sided: the envelope is closed and wound outwards. Its
+      // colour is the mean of what the source's texture draws (the cards' covered texels),
+      // so that the far forest keeps the near one's hue.
+      const glm::vec3 mean = m.layer >= 0 ? layers[static_cast<size_t>(m.layer)].mean_albedo
+                                          : builtin_mean_albedo(m.texture);
+      // ... darkened by the shade inside a crown, which the cards' gaps show and an
+      // opaque envelope cannot (0.6: far LOD 2 crowns beside their impostors, 1 km² frames)
+      m.albedo *= mean * (m.cls == SemanticClass::kLeaves ? 0.6f : 1.0f);
+      m.layer = -1;
+      m.texture = BuiltinTexture::kNone;
+      m.alpha_mask = m.double_sided = m.normal_map = false;
     }
     rm.materials.push_back(m);
     if (!p.normals.empty() && p.normals.size() != p.positions.size())

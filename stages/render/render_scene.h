@@ -94,6 +94,7 @@ struct MaterialLayer {
   bool alpha_mask = false, double_sided = false;
   bool has_normal = false, has_translucency = false;
   Hash128 hash;               // of every map and factor (RenderScene::content_hash)
+  glm::vec3 mean_albedo{1};   // mean linear albedo of the covered texels (crown impostors)
 };
 
 // The material for a slot name, matched by prefix ("bark*", "leaf*" / "needle*", "terrain*" /

@@ -57,6 +57,13 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
   // so without a distance of its own a larger forest drew the same trees at the same
   // distance finer: a 1 km² frame drew 17 M triangles where a 1 ha one drew 3.3 M.
   s.far_lod_distance = p.far_lod_distance > 0 ? p.far_lod_distance : (high ? 75 : 40);
+  // Beyond the LOD 2 ring a leaf card is a pixel or two but a tree still costs up to 50 k
+  // triangles: in a forest larger than the view (1 km², 100 km²) the trees from 75 m to the
+  // far plane were most of a frame's 14-21 M triangles. Their crown impostor (an envelope of
+  // the leaf cloud, pipeline/scene/far_lod.h) draws them in ≤ 104. At 130 m the envelopes
+  // showed as smooth green walls between the far trunks; at 200 m (high) side by side with
+  // LOD 2 they are hard to tell apart, and the 1 km² frames drew 5.7-9.1 M triangles.
+  s.impostor_distance = p.impostor_distance > 0 ? p.impostor_distance : (high ? 200 : 120);
   s.cover_tint = p.cover_tint;
   s.terrain_haze = p.terrain_haze;
   s.exposure = p.exposure, s.gamma = p.gamma, s.ambient = p.ambient;

@@ -60,6 +60,7 @@ struct RenderSettings {
   double shadow_split_lambda = 0.9;   // split depths: 0 uniform ... 1 logarithmic
   double lod_distance = 60, cover_distance = 60;
   double far_lod_distance = 75;  // trees at LOD 2 beyond (low 40, high 75)
+  double impostor_distance = 200;  // trees as crown impostors beyond (low 120, high 200)
   double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour
   double terrain_haze = 150;  // metres past the terrain's edge over which ground fades to sky
   double exposure = 0.6, gamma = 2.2, ambient = 0.4, specular_power = 16;

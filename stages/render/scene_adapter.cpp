@@ -1,6 +1,7 @@
 #include "stages/render/scene_adapter.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 
@@ -16,6 +17,7 @@
 #include "pipeline/core/hash.h"
 #include "pipeline/core/log.h"
 #include "pipeline/formats/mesh_glb.h"
+#include "pipeline/scene/far_lod.h"
 #include "pipeline/scene/lod.h"
 #include "pipeline/scene/paged.h"
 #include "pipeline/scene/scene.h"
@@ -68,6 +70,8 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   scene::LodSettings lod;
   StreamLimits limits;
   std::vector<std::vector<uint32_t>> model_lods;  // mesh slot per model LOD
+  std::vector<int64_t> model_far;                 // per model: its crown impostor's slot, or -1
+  std::vector<bool> far_slot;                     // per slot: a crown impostor (built, not read)
   std::vector<MeshBounds> model_box;              // trees: coarsest LOD's local box; rocks: LOD 0's
   std::vector<bool> rock_model;                   // per model: ground cover of class rock
   std::vector<int64_t> tile_mesh;                 // per node: mesh slot or -1
@@ -186,17 +190,40 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         unread.push_back(s);
     if (unread.size() < 2) return;  // mesh() reads a single one
     std::vector<Mesh> read(unread.size());
-    tbb::parallel_for(size_t{0}, unread.size(), [&](size_t k) {
-      read[k] = read_mesh_glb(dir / scene.meshes[unread[k]].mesh.name);
-    });
+    tbb::parallel_for(size_t{0}, unread.size(), [&](size_t k) { read[k] = read_slot(scene, unread[k]); });
     for (size_t k = 0; k < unread.size(); ++k) adopt(scene, unread[k], std::move(read[k]));
   }
 
   const RenderMesh& mesh(const RenderScene& scene, uint32_t slot) override {
     if (pinned.at(slot)) return scene.meshes.at(slot);
-    if (store.at(slot).mesh.primitives.empty())
-      adopt(scene, slot, read_mesh_glb(dir / scene.meshes[slot].mesh.name));
+    if (store.at(slot).mesh.primitives.empty()) adopt(scene, slot, read_slot(scene, slot));
     return store[slot];
+  }
+
+  // The mesh of a slot: its file, or for a crown impostor the one built from the file of the
+  // model's coarsest LOD (its slot's name without the suffix); foliage is what the renderer
+  // alpha-tests. Deterministic: a function of the file alone.
+  Mesh read_slot(const RenderScene& scene, uint32_t slot) const {
+    const std::string& name = scene.meshes[slot].mesh.name;
+    if (!far_slot.at(slot)) return read_mesh_glb(dir / name);
+    const std::string file = name.substr(0, name.size() - scene::kFarLodSuffix.size());
+    Mesh far = scene::tree_far_lod(read_mesh_glb(dir / file), [&](const MeshPrimitive& p) {
+      return material_for_slot(p, file).alpha_mask;
+    });
+    // A smooth envelope shades like a ball. Crowns are clumps: each crown vertex's normal is
+    // tilted by up to ~35° in a direction fixed by its index, so that the light breaks up
+    // across the crown as it does across clumps of leaves.
+    for (MeshPrimitive& p : far.primitives) {
+      if (!scene::is_far_lod_slot(p.material) || !material_for_slot(p, file).alpha_mask) continue;
+      for (size_t k = 0; k < p.normals.size(); ++k) {
+        const uint64_t h = hash64("render.far_lod.clump." + std::to_string(k));
+        const glm::vec3 tilt(static_cast<float>(h & 0xffff), static_cast<float>((h >> 16) & 0xffff),
+                             static_cast<float>((h >> 32) & 0xffff));
+        p.normals[k] = glm::normalize(p.normals[k] + 0.7f * (tilt / 65535.0f - 0.5f));
+      }
+    }
+    log::debug("crown impostor of ", file, ": ", far.triangle_count(), " triangles");
+    return far;
   }
 
   // A mesh file read for `slot`: named, its materials resolved, handed out until the frame ends.
@@ -300,6 +327,10 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         const double dist = glm::length(c - eye);
         if (dist > s.lod_distance) l = std::max<size_t>(l, 1);
         if (dist > s.far_lod_distance) l = std::max<size_t>(l, 2);
+        if (dist > s.impostor_distance && model_far[p.model] >= 0) {
+          add(static_cast<uint32_t>(model_far[p.model]), p.world_from_object, p.id);
+          return;
+        }
         add(lods[std::min(l, lods.size() - 1)], p.world_from_object, p.id);
       });
       // Cover fades out by render.cover_distance from the camera; a node whose square is
@@ -490,7 +521,12 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
                             const StreamLimits& limits) {
   auto vis = std::make_unique<PagedVisibility>();
   PagedVisibility& v = *vis;
+  const auto t_start = std::chrono::steady_clock::now();
+  auto elapsed_ms = [&] {
+    return static_cast<long>(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_start).count());
+  };
   v.index = scene::read_scene_index(file);
+  log::debug("scene index read: ", elapsed_ms(), " ms");
   v.index_file = file;
   v.dir = file.parent_path();
   v.lod.threshold = quadtree.threshold;
@@ -520,7 +556,17 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
   v.tile_mesh.assign(sc.nodes.size(), -1);
   for (size_t n = 0; n < sc.nodes.size(); ++n)
     if (!sc.nodes[n].tile.empty()) v.tile_mesh[n] = slot(sc.nodes[n].tile, "");
+  // Crown impostors: one slot per tree model after the index's meshes and tiles
+  v.model_far.assign(sc.models.size(), -1);
+  for (size_t m = 0; m < sc.models.size(); ++m) {
+    const scene::PooledModel& pm = sc.models[m];
+    if (pm.kind == scene::ModelKind::kTree && !pm.lods.empty())
+      v.model_far[m] = slot(pm.lods.back() + std::string(scene::kFarLodSuffix), pm.species);
+  }
   v.pinned.assign(rs.meshes.size(), false);
+  v.far_slot.assign(rs.meshes.size(), false);
+  for (int64_t f : v.model_far)
+    if (f >= 0) v.far_slot[static_cast<size_t>(f)] = true;
 
   // Ground-cover models are few and small, and the ground tint needs their textures: held.
   // Trees: the coarsest LOD's box, for culling shadow casters, then released. Rocks (a cover
@@ -549,6 +595,7 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
       v.model_box[m] = box_of(read_mesh_glb(v.dir / pm.lods.back()));
     }
   }
+  log::debug("ground cover and tree model boxes read: ", elapsed_ms(), " ms");
   v.pages.resize(v.index.pages.size());
   // The weights of the cover's mean colour (the ground tint): the instances of the page at
   // the terrain's centre, a sample that the densities make representative (the whole scene
@@ -576,6 +623,7 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
     rm.mesh.name = "terrain-apron";
     rs.meshes.push_back(std::move(rm));
     v.pinned.push_back(true);
+    v.far_slot.push_back(false);
     v.apron_mesh = static_cast<int64_t>(rs.meshes.size() - 1);
   }
   v.store.resize(rs.meshes.size());

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "pipeline/dataset/layout.h"
 
@@ -89,6 +90,24 @@ TEST(dataset_layout, paths_that_leave_the_dataset_are_detected) {
   // a symbolic link inside that points outside does not count as inside
   fs::create_directory_symlink(outside, root / "link");
   EXPECT_FALSE(dataset::is_inside(root, "link/file"));
+  // a file that is a link out, and ".." after a link (resolved after the link, as the OS does)
+  { std::ofstream(outside / "secret") << "x"; }
+  fs::create_symlink(outside / "secret", root / "materials" / "secret.png");
+  EXPECT_FALSE(dataset::is_inside(root, "materials/secret.png"));
+  EXPECT_FALSE(dataset::is_inside(root, "link/../x"));
+  // InsideCheck (one resolution per folder) gives is_inside's answers, in any order and twice
+  sylva::InsideCheck inside(root);
+  for (int pass = 0; pass < 2; ++pass)
+    for (const char* p : {"materials/bark.png", "materials/../materials/x.png", ".", "..",
+                          "../../../etc/passwd", "materials/../../x", "/etc/passwd", "link/file",
+                          "link/../x", "materials/secret.png", "materials/other.png", "materials",
+                          "materials/", "link", "a/b/c"})
+      EXPECT_EQ(inside(p), dataset::is_inside(root, p)) << p << " (pass " << pass << ")";
+  EXPECT_TRUE(inside(root / "a/b"));
+  sylva::InsideCheck in_materials(root / "materials");
+  EXPECT_FALSE(in_materials("../recipe.lock.yaml"));
+  EXPECT_FALSE(in_materials("secret.png"));
+  EXPECT_TRUE(in_materials("bark.png"));
   fs::remove_all(root);
   fs::remove_all(outside);
 }

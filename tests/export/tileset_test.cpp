@@ -147,6 +147,16 @@ TEST(export_tiles_rules, GeometricErrorAndLodFollowTheCoverageRule) {
   EXPECT_EQ(tree_tile_lod(0.99 / 1080 * h, 100.0, c), -1);
 }
 
+// A tile's impostors beyond the budget: the smallest trees, equal sizes keeping the earlier.
+TEST(export_tiles_rules, TheImpostorBudgetKeepsTheLargestTrees) {
+  EXPECT_TRUE(beyond_budget({1, 5, 3}, 3).empty());
+  EXPECT_TRUE(beyond_budget({}, 0).empty());
+  EXPECT_EQ(beyond_budget({1, 5, 3, 5, 2}, 2), (std::vector<size_t>{0, 2, 4}));
+  EXPECT_EQ(beyond_budget({4, 4, 4, 4}, 1), (std::vector<size_t>{1, 2, 3}));
+  EXPECT_EQ(beyond_budget({2, 9, 2}, 0), (std::vector<size_t>{0, 1, 2}));
+  EXPECT_EQ(kMaxFarTreesPerTile * kFarLodMaxTriangles, size_t{5000000});
+}
+
 // ---- the tileset of a real dataset ----------------------------------------------------------
 
 struct Export {

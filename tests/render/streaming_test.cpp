@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <fstream>
 #include <regex>
+#include <set>
 
 #include "pipeline/scene/paged.h"
 #include "render_helpers.h"
@@ -219,4 +220,65 @@ TEST(render_streaming, a_camera_outside_the_terrain_sees_the_apron_and_the_fores
   EXPECT_GT(apron, 192u * 4);
   EXPECT_GT(trees, 200u);
   EXPECT_EQ(sky_below, 0u);
+}
+
+// Trees beyond render.impostor_distance are drawn as their crown impostor (pipeline/scene/
+// far_lod.h), built from the coarsest LOD's file when a frame first needs it: the same trees
+// stay visible with the same ids, their crowns keep the class and the green of their leaves,
+// the frame draws far fewer triangles, and the impostors stream like every other mesh (the
+// same bytes under the tightest residency limits).
+TEST(render_streaming, trees_beyond_the_impostor_distance_draw_their_crown_impostor) {
+  const fs::path dir = fresh_dir("stream_impostor");
+  // coarse terrain tiles, so that the frame's triangles are the trees'
+  sylva::test::ForestSpec spec;
+  spec.tile_vertices = 9;
+  const fs::path scene = sylva::test::write_scene_dataset(sylva::test::forest_scene(spec, 5), dir, 12.5);
+  const std::string fixed =
+      " --set render.width=192 --set render.height=108 --set render.quality=low --set render.camera.mode=fixed"
+      " --set 'render.camera.start_position=[0, 2, -45]' --set render.terrain_apron=0 --log-level debug"
+      " --set render.cover_distance=0.01";  // no ground cover: the triangles are the trees'
+  auto shot = [&](const std::string& name, const std::string& sets) {
+    EXPECT_EQ(run_render("--scene " + scene.string() + fixed + sets + " -o " + (dir / name).string(), "",
+                         dir / (name + ".log")), 0)
+        << read_bytes(dir / (name + ".log"));
+    return read_exr(dir / name / "frame.0001.exr");
+  };
+  // geometry triangles of frame 1, from the debug log
+  auto triangles = [&](const std::string& name) {
+    std::smatch m;
+    const std::string log = read_bytes(dir / (name + ".log"));
+    if (!std::regex_search(log, m, std::regex("geometry [0-9]+ \\(([0-9]+) triangles"))) return -1L;
+    return std::stol(m[1]);
+  };
+  const ExrFrame full = shot("full", " --set render.impostor_distance=10000");
+  const ExrFrame far = shot("far", " --set render.impostor_distance=8");
+  const ExrFrame tight = shot("tight", " --set render.impostor_distance=8 --set render.max_resident_pages=1"
+                                       " --set render.memory_budget_mb=64");
+  ASSERT_GT(triangles("full"), 0);
+  EXPECT_LT(triangles("far"), triangles("full") / 4) << triangles("far") << " vs " << triangles("full");
+
+  std::set<uint32_t> ids_full, ids_far;
+  size_t tree_px_full = 0, tree_px_far = 0;
+  glm::dvec3 crown(0);
+  size_t crown_px = 0;
+  for (size_t i = 0; i < full.instance.size(); ++i) {
+    if (full.instance[i] < kTreeIdEnd) ids_full.insert(full.instance[i]), ++tree_px_full;
+    if (far.instance[i] < kTreeIdEnd) ids_far.insert(far.instance[i]), ++tree_px_far;
+    if (far.cls[i] == static_cast<uint32_t>(SemanticClass::kLeaves))
+      crown += glm::dvec3(far.rgba[4 * i], far.rgba[4 * i + 1], far.rgba[4 * i + 2]), ++crown_px;
+  }
+  ASSERT_GT(ids_full.size(), 10u);
+  size_t kept = 0;
+  for (uint32_t id : ids_full) kept += ids_far.count(id);
+  EXPECT_GE(kept * 10, ids_full.size() * 8) << kept << " of " << ids_full.size() << " trees still seen";
+  // an opaque envelope covers more than the cards it stands for, but not the whole frame
+  EXPECT_GT(tree_px_far, tree_px_full / 2);
+  EXPECT_LT(tree_px_far, tree_px_full * 3);
+  ASSERT_GT(crown_px, 100u);
+  crown /= static_cast<double>(crown_px);
+  EXPECT_GT(crown.g, crown.r) << crown.r << " " << crown.g << " " << crown.b;
+  EXPECT_GT(crown.g, crown.b) << crown.r << " " << crown.g << " " << crown.b;
+  EXPECT_EQ(far.rgba, tight.rgba);
+  EXPECT_EQ(far.instance, tight.instance);
+  EXPECT_EQ(far.z, tight.z);
 }
