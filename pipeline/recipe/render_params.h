@@ -215,7 +215,7 @@ struct RenderParams {
   // beyond these limits (never one the current frame uses).
   int max_resident_pages = 4096;      // scene pages held in memory at once
   double memory_budget_mb = 1024;     // MiB of pages + meshes (CPU and GPU copies) kept resident
-  double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 60)
+  double lod_distance = 0;            // metres; beyond it trees use LOD ≥ 1; 0 = preset (low 0: every tree at LOD ≥ 1, as the paper's low quality; high 30)
   double far_lod_distance = 0;        // metres; beyond it trees use their far LOD (2); 0 = preset (low 40, high 75)
   double impostor_distance = 0;       // metres; beyond it trees are drawn as their crown impostor; 0 = preset (low 120, high 200)
   double cover_distance = 0;          // metres; ground cover beyond it is not drawn; 0 = preset
@@ -278,7 +278,7 @@ struct RenderParams {
             "MiB of scene pages and meshes (CPU and GPU copies) kept resident while streaming; "
             "beyond it the least recently used are released (a frame's own needs may exceed it)",
             params::between(64, 1 << 20));
-    v.field("lod_distance", lod_distance, "distance beyond which trees use LOD 1 or coarser (m); 0 = preset (low: all trees, high: 60)",
+    v.field("lod_distance", lod_distance, "distance beyond which trees and ground cover use LOD 1 or coarser (m); 0 = preset (low: all of them, high: 30)",
             params::at_least(0));
     v.field("far_lod_distance", far_lod_distance,
             "distance beyond which trees use their far LOD 2 (m), whatever the quadtree selects; "

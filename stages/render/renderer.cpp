@@ -46,8 +46,12 @@ RenderSettings RenderSettings::from(const RenderParams& p) {
     throw InputError(SourceLoc{"render.shadow_distance", 0, 0},
                      "'render.shadow_distance' (" + std::to_string(s.shadow_distance) +
                          ") must be beyond 'render.near' (" + std::to_string(p.near) + ")");
-  // low = the paper's low quality: every tree drawn with its low LOD
-  s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 60 : 0);
+  // low = the paper's low quality: every tree drawn with its low LOD. high: 30 m, where the
+  // quadtree's node LOD of the 1 ha default scene already switched its trees to LOD 1 (τ 1.5 ×
+  // its 12.5 m level-3 nodes, 19-38 m); the node LOD scales with the leaf width, which grows
+  // with the forest, so at 60 m a 1 km² frame drew 34 trees at LOD 0 where a 1 ha one drew
+  // 13, and 19-37 % more triangles (the 1 ha frames: 8-14 % fewer, side by side the same).
+  s.lod_distance = p.lod_distance > 0 ? p.lod_distance : (high ? 30 : 0);
   s.cover_distance = p.cover_distance > 0 ? p.cover_distance : (high ? 60 : 25);
   // low: most of a frame's triangles are trees at LOD 1 beyond 40 m, which the far LOD
   // (merged leaf cards, ≤ 10 % of LOD 0) draws at a fraction of the vertex work, which

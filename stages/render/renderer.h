@@ -58,7 +58,7 @@ struct RenderSettings {
   int shadow_cascades = 3;      // 1..kMaxShadowCascades (low 2, high 3)
   double shadow_distance = 200;  // view depth (m) the cascades cover (low 120, high 200)
   double shadow_split_lambda = 0.9;   // split depths: 0 uniform ... 1 logarithmic
-  double lod_distance = 60, cover_distance = 60;
+  double lod_distance = 30, cover_distance = 60;
   double far_lod_distance = 75;  // trees at LOD 2 beyond (low 40, high 75)
   double impostor_distance = 200;  // trees as crown impostors beyond (low 120, high 200)
   double cover_tint = 0.85;  // terrain beyond the drawn cover: share of the cover's colour

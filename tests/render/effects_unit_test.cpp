@@ -104,7 +104,7 @@ TEST(render_effects_unit, low_preset_texture_costs_and_far_lod_are_overridable) 
   EXPECT_TRUE(h.normal_maps);
   EXPECT_TRUE(h.trilinear);
   EXPECT_DOUBLE_EQ(h.far_lod_distance, 75);
-  EXPECT_DOUBLE_EQ(h.lod_distance, 60);
+  EXPECT_DOUBLE_EQ(h.lod_distance, 30);
   p.quality = "low";
   RenderSettings l = RenderSettings::from(p);
   EXPECT_FALSE(l.normal_maps);
@@ -195,9 +195,9 @@ std::map<uint32_t, uint32_t> drawn_lods(const RenderScene& s, const RenderSettin
 TEST(render_effects_unit, trees_beyond_the_far_lod_distance_use_lod_2) {
   const RenderScene s = three_lod_trees();
   RenderParams p;
-  p.quality = "high";  // LOD 0 within 60 m, no far LOD by distance
+  p.quality = "high";  // LOD 0 within 30 m, LOD 1 beyond, no far LOD by distance (75 m)
   auto high = drawn_lods(s, RenderSettings::from(p));
-  EXPECT_EQ(high, (std::map<uint32_t, uint32_t>{{10, 0}, {30, 0}, {50, 0}}));
+  EXPECT_EQ(high, (std::map<uint32_t, uint32_t>{{10, 0}, {30, 0}, {50, 1}}));
   p.quality = "low";  // LOD 1 everywhere, LOD 2 beyond 40 m
   auto low = drawn_lods(s, RenderSettings::from(p));
   EXPECT_EQ(low, (std::map<uint32_t, uint32_t>{{10, 1}, {30, 1}, {50, 2}}));
