@@ -6,7 +6,9 @@
 //      the tileset loads without errors, refines as the camera approaches (more visible
 //      tiles and more triangles near than far), and the near screenshot shows the forest
 //      (non-sky pixel fraction).
-//   node tileset_check.js SYLVA_EXPORT TILESET_DIR WORK_DIR [--no-validate]
+//   node tileset_check.js SYLVA_EXPORT TILESET_DIR WORK_DIR [--no-validate | --sample N]
+// --sample N validates the tiles of levels 0-3 and N more spread evenly over the rest (a
+// region's 21,845 tiles would take half an hour).
 // Exits 77 (ctest: skipped) when the npm packages or Chromium are missing.
 'use strict';
 const fs = require('fs');
@@ -32,6 +34,8 @@ if (!fs.existsSync(chromiumPath)) {
 }
 const [exe, dir, work] = process.argv.slice(2);
 const validate = !process.argv.includes('--no-validate');
+const sampleAt = process.argv.indexOf('--sample');
+const sample = sampleAt > 0 ? Number(process.argv[sampleAt + 1]) : 0;
 fs.mkdirSync(work, { recursive: true });
 let failures = 0, passes = 0;
 function check(cond, what) {
@@ -53,7 +57,14 @@ function tilesOf(tile, out) {
   if (validate) {
     const validator = require('gltf-validator');
     let bad = 0, worst = '';
-    for (const uri of uris) {
+    let chosen = uris;
+    if (sample > 0) {
+      const level = (u) => Number(u.split('/')[1]);  // tiles/<l>/<i>/<j>.glb
+      const top = uris.filter((u) => level(u) <= 3), rest = uris.filter((u) => level(u) > 3);
+      const step = Math.max(1, Math.ceil(rest.length / sample));
+      chosen = top.concat(rest.filter((_, k) => k % step === 0));
+    }
+    for (const uri of chosen) {
       const f = path.join(dir, uri);
       const r = await validator.validateBytes(new Uint8Array(fs.readFileSync(f)), {
         maxIssues: 100,
@@ -66,7 +77,8 @@ function tilesOf(tile, out) {
         worst = `${uri}: ${r.issues.messages.filter((m) => m.severity === 0).slice(0, 3).map((m) => `${m.code} ${m.pointer}`).join('; ')}`;
       }
     }
-    check(bad === 0, `gltf-validator: ${uris.length - bad}/${uris.length} tiles with 0 errors ${worst}`);
+    check(bad === 0, `gltf-validator: ${chosen.length - bad}/${chosen.length} tiles with 0 errors` +
+          `${chosen.length < uris.length ? ` (a sample of the ${uris.length})` : ''} ${worst}`);
   }
 
   // ---- 2. 3d-tiles-renderer in headless Chromium: far, then near

@@ -50,13 +50,39 @@ function rootFrame(json) {
   return { centre: new THREE.Vector3(b[0], b[2], -b[1]), half: new THREE.Vector3(b[3], b[11], b[7]) };
 }
 
+// The near view stands at the south-west quarter, a few metres above the ground there, looking
+// north-east across the forest. The ground's height is not in the tileset: the camera first
+// looks straight down from 150 m above the box at that spot (phase 'probe'), and once those
+// tiles are in, a ray down through their terrain (the lowest surface it meets; trees are
+// instanced meshes and skipped) gives it.
+let phase = view === 'near' ? 'probe' : 'shot';
+let ground = null;  // found by the probe (null: none, the box's floor is used)
+function nearSpot(frame) {
+  const { centre, half } = frame;
+  return { x: centre.x - 0.5 * half.x, z: centre.z + 0.5 * half.z,
+           tx: centre.x + 0.2 * half.x, tz: centre.z - 0.2 * half.z };
+}
+function groundBelow(x, z, top) {
+  scene.updateMatrixWorld(true);  // tests have not rendered yet: the tiles' matrices are stale
+  const meshes = [];
+  tiles.group.traverse((o) => { if (o.isMesh && !o.isInstancedMesh) meshes.push(o); });
+  const ray = new THREE.Raycaster(new THREE.Vector3(x, top, z), new THREE.Vector3(0, -1, 0));
+  const hits = ray.intersectObjects(meshes, false);
+  return hits.length ? hits[hits.length - 1].point.y : null;
+}
+function placeNear(frame, ground) {
+  const s = nearSpot(frame);
+  camera.position.set(s.x, ground + 6, s.z);
+  camera.lookAt(s.tx, ground + 3, s.tz);
+}
+
 function place(frame) {
   const { centre, half } = frame;
   const w = Math.max(half.x, half.z);
   if (view === 'near') {
-    // at the south-west quarter, a few metres up, looking north-east across the forest
-    camera.position.set(centre.x - 0.5 * half.x, centre.y - half.y + 6, centre.z + 0.5 * half.z);
-    camera.lookAt(centre.x + 0.2 * half.x, centre.y - half.y + 3, centre.z - 0.2 * half.z);
+    const s = nearSpot(frame);
+    camera.position.set(s.x, centre.y + half.y + 150, s.z);
+    camera.lookAt(s.x, centre.y - half.y, s.z - 1e-3);
   } else {
     // above the south edge, about 1.4 widths from the root box (the root is not refined)
     camera.position.set(centre.x, centre.y + half.y + 2 * w, centre.z + half.z + 2 * w);
@@ -96,12 +122,21 @@ renderer.setAnimationLoop(() => {
   const s = tiles.stats;
   const busy = s.queued + s.downloading + s.parsing;
   hud.textContent = `tiles: ${tiles.visibleTiles.size} visible, ${busy} loading`;
-  if (!testMode || !frame || window.__sylva) return;
+  if (!frame || window.__sylva) return;
   frames++;
   settled = busy === 0 && tiles.visibleTiles.size > 0 ? settled + 1 : 0;
+  if (phase === 'probe' && (settled >= 60 || frames > 3000)) {
+    const g = groundBelow(camera.position.x, camera.position.z, camera.position.y);
+    ground = g;
+    placeNear(frame, g === null ? frame.centre.y - frame.half.y : g);
+    controls.target.copy(camera.position).add(camera.getWorldDirection(new THREE.Vector3()).multiplyScalar(10));
+    phase = 'shot', settled = 0, frames = 0;
+    return;
+  }
+  if (!testMode) return;
   if (settled >= 60 || frames > 3000) {
     renderer.render(scene, camera);
-    window.__sylva = { ready: true, view, settled: settled >= 60, failedTiles, frames,
+    window.__sylva = { ready: true, view, settled: settled >= 60, failedTiles, frames, ground,
                        ...counts(), loadedTiles: s.loaded, ...paintedFraction(renderer) };
     renderer.setAnimationLoop(null);
   }
