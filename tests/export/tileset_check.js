@@ -7,8 +7,8 @@
 //      tiles and more triangles near than far), and the near screenshot shows the forest
 //      (non-sky pixel fraction).
 //   node tileset_check.js SYLVA_EXPORT TILESET_DIR WORK_DIR [--no-validate | --sample N]
-// --sample N validates the tiles of levels 0-3 and N more spread evenly over the rest (a
-// region's 21,845 tiles would take half an hour).
+// --sample N validates the tiles of levels 0-3 and N more spread evenly over the rest (for a
+// quick look at a region's tileset; all 21,845 of the 100 km² one take about 3 minutes).
 // Exits 77 (ctest: skipped) when the npm packages or Chromium are missing.
 'use strict';
 const fs = require('fs');
