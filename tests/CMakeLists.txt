@@ -3,13 +3,15 @@
 function(sylva_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main sylva::warnings)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} sylva_test_scratch GTest::gtest GTest::gtest_main
+                                        sylva::warnings)
   target_compile_definitions(${name} PRIVATE
     SYLVA_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SYLVA_BINARY_DIR="${PROJECT_BINARY_DIR}")
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
                        PROPERTIES ENVIRONMENT "SYLVA_BIN_DIR=${PROJECT_BINARY_DIR}/bin")
 endfunction()
 
+add_subdirectory(support)
 foreach(area core formats dataset lsystem mesh terrain ecosystem quadtree render export farm e2e materials writers)
   set(_on TRUE)
   if(NOT area MATCHES "^(core|formats|dataset)$")

@@ -4,15 +4,13 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
 
 static fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_atomic_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("atomic_" + name);
 }
 
 static size_t count_files(const fs::path& d) {

@@ -10,6 +10,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/dataset/resolve.h"
 #include "pipeline/dataset/validate.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -17,8 +18,7 @@ using namespace sylva;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_dv_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
+  fs::path d = sylva::test::scratch_dir("dv_" + name);
   fs::create_directories(d / "species");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
   return d;

@@ -18,6 +18,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "pipeline/core/exr_header.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 namespace fs = std::filesystem;
@@ -64,8 +65,7 @@ TEST(exr_header, the_soaks_reproducers_are_refused) {
 // The image-size bound is sound for what real files do: a constant image, which ZIP
 // compresses the most, passes; the same header on a file cut to its header does not.
 TEST(exr_header, a_constant_zip_image_passes_and_its_header_alone_does_not) {
-  const fs::path dir = fs::temp_directory_path() / ("sylva_exr_const_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = sylva::test::scratch_dir("exr_const");
   const int w = 2048, h = 1024;
   {
     std::vector<float> zeros(size_t(w) * h * 4, 0.f);
@@ -84,7 +84,6 @@ TEST(exr_header, a_constant_zip_image_passes_and_its_header_alone_does_not) {
   const std::string bytes = read_file(dir / "zero.exr");
   write_file_atomic(dir / "cut.exr", bytes.substr(0, 400));
   EXPECT_NE(problem(dir / "cut.exr"), "");
-  fs::remove_all(dir);
 }
 
 TEST(exr_header, every_prefix_of_the_header_is_refused_and_other_files_are_left_alone) {
@@ -97,12 +96,11 @@ TEST(exr_header, every_prefix_of_the_header_is_refused_and_other_files_are_left_
     std::memcpy(&size, bytes.data() + header_end, 4);
     header_end += 4 + static_cast<size_t>(size);
   }
-  const fs::path f = fs::temp_directory_path() / ("sylva_exr_header_" + std::to_string(getpid()) + ".exr");
+  const fs::path f = sylva::test::scratch_dir("exr_header") / "prefix.exr";
   for (size_t n = 8; n <= header_end; ++n) {
     write_file_atomic(f, bytes.substr(0, n));
     EXPECT_NE(problem(f), "") << "prefix of " << n << " bytes";
   }
   write_file_atomic(f, "not an exr at all");
   EXPECT_EQ(problem(f), "");  // the library reports what it is not
-  fs::remove(f);
 }

@@ -5,13 +5,14 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/recipe/recipe.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
 
 static fs::path write_recipe(const std::string& name, const std::string& text) {
-  fs::path d = fs::temp_directory_path() / ("sylva_recipe_" + std::to_string(getpid()));
-  fs::create_directories(d);
+  // One folder for the process: a test may write several recipes that name each other.
+  static const fs::path d = sylva::test::scratch_dir("recipe");
   write_file_atomic(d / name, text);
   return d / name;
 }
@@ -53,7 +54,7 @@ TEST(recipe, lock_file_is_a_loadable_recipe) {
 }
 
 TEST(recipe, species_list_with_overrides_and_lock) {
-  fs::path d = fs::temp_directory_path() / ("sylva_species_" + std::to_string(getpid()));
+  fs::path d = sylva::test::scratch_dir("species");
   fs::create_directories(d / "species");
   write_file_atomic(d / "species/oak.yaml",
                     "grammar:\n  axiom: A\n  rules: []\ndensity: 0.5\nmin_iterations: 8\nmax_iterations: 13\n");
@@ -79,7 +80,7 @@ TEST(recipe, species_list_with_overrides_and_lock) {
 }
 
 TEST(recipe, species_errors_point_at_the_recipe) {
-  fs::path d = fs::temp_directory_path() / ("sylva_species_bad_" + std::to_string(getpid()));
+  fs::path d = sylva::test::scratch_dir("species_bad");
   fs::create_directories(d / "species");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
   write_file_atomic(d / "r.yaml",
@@ -102,8 +103,7 @@ TEST(recipe, species_errors_point_at_the_recipe) {
 // ---- includes -----------------------------------------------------------------------
 
 static fs::path include_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_include_" + std::to_string(getpid()) + "_" + name);
-  fs::remove_all(d);
+  fs::path d = sylva::test::scratch_dir("include_" + name);
   fs::create_directories(d / "species");
   fs::create_directories(d / "base");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");

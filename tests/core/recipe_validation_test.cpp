@@ -13,6 +13,7 @@
 #include "pipeline/recipe/estimates.h"
 #include "pipeline/recipe/recipe.h"
 #include "pipeline/recipe/validate.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -20,8 +21,7 @@ using namespace sylva;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_rv_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
+  fs::path d = sylva::test::scratch_dir("rv_" + name);
   fs::create_directories(d / "species");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
   return d;

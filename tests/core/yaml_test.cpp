@@ -10,6 +10,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/params.h"
 #include "pipeline/core/yaml.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -17,10 +18,7 @@ using namespace sylva;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_yaml_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("yaml_" + name);
 }
 
 // The diagnostics of parsing `text` as "r.yaml", one per line; "" when it parses.

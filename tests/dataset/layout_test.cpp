@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "pipeline/dataset/layout.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 namespace fs = std::filesystem;
@@ -74,10 +75,9 @@ TEST(dataset_layout, names_that_become_path_components_are_checked) {
 }
 
 TEST(dataset_layout, paths_that_leave_the_dataset_are_detected) {
-  fs::path root = fs::temp_directory_path() / ("sylva-inside-" + std::to_string(::getpid()));
+  fs::path root = sylva::test::scratch_dir("inside");
   fs::create_directories(root / "materials");
-  fs::path outside = fs::temp_directory_path() / ("sylva-outside-" + std::to_string(::getpid()));
-  fs::create_directories(outside);
+  fs::path outside = sylva::test::scratch_dir("outside");
   EXPECT_TRUE(dataset::is_inside(root, "materials/bark.png"));
   EXPECT_TRUE(dataset::is_inside(root, "materials/../materials/x.png"));
   EXPECT_TRUE(dataset::is_inside(root, root / "a/b"));
@@ -108,6 +108,4 @@ TEST(dataset_layout, paths_that_leave_the_dataset_are_detected) {
   EXPECT_FALSE(in_materials("../recipe.lock.yaml"));
   EXPECT_FALSE(in_materials("secret.png"));
   EXPECT_TRUE(in_materials("bark.png"));
-  fs::remove_all(root);
-  fs::remove_all(outside);
 }

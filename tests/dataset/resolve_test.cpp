@@ -8,6 +8,7 @@
 
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/dataset/resolve.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 namespace fs = std::filesystem;
@@ -18,12 +19,7 @@ const fs::path kRecipes = fs::path(SYLVA_SOURCE_DIR) / "recipes";
 
 struct TempDir {
   fs::path path;
-  explicit TempDir(const std::string& tag)
-      : path(fs::temp_directory_path() / ("sylva-resolve-" + tag + "-" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
+  explicit TempDir(const std::string& tag) : path(sylva::test::scratch_dir("resolve-" + tag)) {}
 };
 
 // A copy of recipes/ci.yaml with its species files (and a sky map of its own) under `dir`.

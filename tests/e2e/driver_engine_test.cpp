@@ -11,6 +11,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/driver/board.h"
 #include "pipeline/driver/engine.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -19,10 +20,7 @@ using namespace sylva::driver;
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_engine_" + std::to_string(getpid()) + "_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("engine_" + name);
 }
 
 // A node running `sh -c script` in the dataset folder.

@@ -19,6 +19,7 @@
 #include "pipeline/driver/engine.h"
 #include "pipeline/dataset/layout.h"
 #include "pipeline/driver/pipeline.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -41,12 +42,7 @@ const fs::path kCi = fs::path(SYLVA_SOURCE_DIR) / "recipes/ci.yaml";
   } while (0)
 
 fs::path root() {
-  static fs::path r = [] {
-    fs::path d = fs::temp_directory_path() / ("sylva_pipeline_" + std::to_string(getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path r = sylva::test::scratch_dir("pipeline");
   return r;
 }
 

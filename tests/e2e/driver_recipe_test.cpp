@@ -12,6 +12,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/recipe/recipe.h"
 #include "tests/support/run_command.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -29,8 +30,7 @@ int shell(const std::string& cmd, std::string* out = nullptr) {
 }
 
 fs::path work(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_recipes_" + std::to_string(getpid()) + "_" + name);
-  fs::remove_all(d);
+  fs::path d = sylva::test::scratch_dir("recipes_" + name);
   fs::create_directories(d / "species");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\ndensity: 0.5\n");
   return d;

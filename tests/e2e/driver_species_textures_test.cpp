@@ -12,6 +12,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/driver/engine.h"
 #include "pipeline/driver/pipeline.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -19,12 +20,7 @@ using namespace sylva;
 namespace {
 
 fs::path root() {
-  static fs::path r = [] {
-    fs::path d = fs::temp_directory_path() / ("sylva_species_textures_" + std::to_string(getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-  }();
+  static const fs::path r = sylva::test::scratch_dir("species_textures");
   return r;
 }
 

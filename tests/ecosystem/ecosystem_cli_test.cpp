@@ -17,6 +17,7 @@
 #include "pipeline/formats/sizes_table.h"
 #include "pipeline/terrain/heightfield.h"
 #include "tests/ecosystem/synthetic_species.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -25,12 +26,7 @@ using namespace sylva::ecosystem::testing;
 namespace {
 
 fs::path work_dir() {
-  static fs::path d = [] {
-    fs::path p = fs::temp_directory_path() / ("sylva_ecosystem_cli_" + std::to_string(getpid()));
-    fs::remove_all(p);
-    fs::create_directories(p);
-    return p;
-  }();
+  static const fs::path d = sylva::test::scratch_dir("ecosystem_cli");
   return d;
 }
 

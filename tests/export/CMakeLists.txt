@@ -1,7 +1,3 @@
-# Test scenes in the real formats (tests/support: the demo forest as a dataset).
-if(NOT TARGET sylva_test_scenes)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_BINARY_DIR}/tests/support)
-endif()
 sylva_add_test(export_tests
   SOURCES export_test.cpp scene_adapter_test.cpp
   LIBS sylva::export sylva::scene sylva_test_demo draco::draco meshoptimizer::meshoptimizer TBB::tbb)

@@ -22,6 +22,7 @@
 #include "stages/export/stage.h"
 #include "sylva/version.h"
 #include "tests/support/demo_forest.h"
+#include "tests/support/scratch_dir.h"
 
 namespace sylva::exporter {
 namespace {
@@ -120,11 +121,7 @@ std::vector<float> decoded_accessor(const Glb& g, int index) {
 }
 
 std::filesystem::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("sylva_export_test_" + name + "_" +
-                                                  std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("export_test_" + name);
 }
 
 const ExportScene& tiny_scene() {
@@ -806,7 +803,6 @@ TEST(export_scene_file, TheDemoThroughTheRealSceneFileIsTheSameForest) {
   const Glb g = parse_glb(export_glb(back, params_with("draco")));
   EXPECT_EQ(g.doc["asset"]["extras"]["plants"], a.plant_count());
   EXPECT_EQ(g.doc["images"].size(), 4u);
-  fs::remove_all(dir);
 }
 
 TEST(export_scene_file, DamagedSceneOrMissingMeshNamesTheFile) {
@@ -835,7 +831,6 @@ TEST(export_scene_file, DamagedSceneOrMissingMeshNamesTheFile) {
   write_file_atomic(dir / "scene.yaml", "sylva_export_scene: 1\n");
   o.scene = dir / "scene.yaml";
   EXPECT_THROW(load_scene(o), InputError);
-  fs::remove_all(dir);
 }
 
 TEST(export_errors, InvalidSceneAndParametersAndLimits) {
@@ -875,7 +870,6 @@ TEST(export_errors, MissingTextureIsAnIoErrorAndNothingIsWritten) {
   const fs::path dir = temp_dir("notex");
   EXPECT_THROW(write_export(s, ExportParams{}, dir / "forest.glb"), IoError);
   EXPECT_FALSE(fs::exists(dir / "forest.glb"));
-  fs::remove_all(dir);
 }
 
 // ---- the executable ----------------------------------------------------------------------
@@ -911,7 +905,6 @@ TEST(export_cli, ExportsASceneFileAndMapsErrorsToExitCodes) {
   EXPECT_EQ(run_exe("--scene " + scene + " -o " + (dir / "t/forest.glb").string() + " --tiles 1"), 0);
   EXPECT_TRUE(fs::exists(dir / "t/tileset.json"));
   EXPECT_TRUE(fs::exists(dir / "t/tiles/1"));
-  fs::remove_all(dir);
 }
 
 // A materials.json naming a map outside its folder (../../../etc/passwd, an absolute path)
@@ -938,7 +931,6 @@ TEST(export_cli, MaterialMapsOutsideTheDatasetAreRefused) {
     EXPECT_NE(log.find("'bark'"), std::string::npos) << "the entry is named: " << log;
     EXPECT_FALSE(fs::exists(dir / "out/forest.glb")) << evil;
   }
-  fs::remove_all(dir);
 }
 
 // The same recipe and scene in two datasets at different depths (the recipe naming its sky
@@ -966,7 +958,6 @@ TEST(export_cli, TheSameInputsAnywhereGiveTheSameBytes) {
   EXPECT_EQ(doc["asset"]["extras"]["recipe_hash"].get<std::string>().size(), 32u);
   for (const std::string& abs : {root.string(), std::string(SYLVA_SOURCE_DIR), fs::temp_directory_path().string() + "/"})
     EXPECT_EQ(glbs[0].find(abs), std::string::npos) << "forest.glb holds " << abs;
-  fs::remove_all(root);
 }
 
 }  // namespace

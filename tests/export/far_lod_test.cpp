@@ -20,6 +20,7 @@
 #include "stages/export/far_lod.h"
 #include "stages/mesh/mesh_stage.h"
 #include "tests/support/demo_forest.h"
+#include "tests/support/scratch_dir.h"
 
 namespace sylva::exporter {
 namespace {
@@ -27,11 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() /
-                     ("sylva_far_lod_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("far_lod_test_" + name);
 }
 
 // LOD 0 of a real tree: the species file expanded by sylva-lsystem, meshed by the mesh stage.
@@ -173,7 +170,6 @@ TEST(export_tiles_far_lod, ColourIsTheFactorTimesTheMeanDrawnTexel) {
   m["leaf_oak"].alpha_mask = false;
   EXPECT_GT(far_lod_colour("leaf_oak", m).r, c.r);
   EXPECT_EQ(far_lod_colour("bark_oak", m), glm::vec4(0.6f, 0.6f, 0.6f, 1.0f));
-  fs::remove_all(dir);
 }
 
 TEST(export_tiles_far_lod, AddedToEveryTreeModelAfterItsLodsTheSameForAnyThreadCount) {
@@ -215,7 +211,6 @@ TEST(export_tiles_far_lod, AddedToEveryTreeModelAfterItsLodsTheSameForAnyThreadC
     }
   }
   EXPECT_EQ(trees, static_cast<size_t>(spec.species));
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "stages/export/scene_adapter.h"
 #include "stages/export/stage.h"
 #include "tests/support/demo_forest.h"
+#include "tests/support/scratch_dir.h"
 
 namespace sylva::exporter {
 namespace {
@@ -90,7 +91,7 @@ fs::path write_quadtree_dataset(const fs::path& dir) {
 }
 
 TEST(export_adapter, quadtree_scene_to_export_scene) {
-  const fs::path dir = fs::temp_directory_path() / ("sylva_export_adapter_" + std::to_string(::getpid()));
+  const fs::path dir = sylva::test::scratch_dir("export_adapter");
   const fs::path file = write_quadtree_dataset(dir);
   ASSERT_TRUE(is_quadtree_scene(file));
   RunOptions o;
@@ -122,7 +123,6 @@ TEST(export_adapter, quadtree_scene_to_export_scene) {
   o.out = dir / "export/forest.glb";
   EXPECT_EQ(run(o).plants, 6u);
   EXPECT_TRUE(fs::exists(o.out));
-  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -22,6 +22,7 @@
 #include "stages/export/far_lod.h"
 #include "stages/export/tileset.h"
 #include "tests/support/demo_forest.h"
+#include "tests/support/scratch_dir.h"
 
 namespace sylva::exporter {
 namespace {
@@ -30,11 +31,7 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() /
-                     ("sylva_tiles_test_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("tiles_test_" + name);
 }
 
 std::string exe() {
@@ -325,8 +322,6 @@ TEST(export_tiles_far_lod, InnerTilesDrawSmallTreesAsCrownImpostorsLeavesNever) 
   EXPECT_EQ(far[0], all) << "from the root's distance every tree is an impostor";
   EXPECT_GT(far[1], 0u);
   EXPECT_LT(before, all) << "the root holds more trees than before";
-  fs::remove_all(root);
-  fs::remove_all(data);
 }
 
 TEST(export_tiles_hierarchy, MetadataRoundTripAndTightLeafBoxes) {
@@ -397,7 +392,6 @@ TEST(export_tiles_determinism, SameBytesForOneAndTwoThreadsAndDraco) {
           }
     }
   EXPECT_GT(a.at("meshes.bin").size(), 0u);
-  fs::remove_all(root);
 }
 
 TEST(export_tiles_resume, AKilledExportResumesToTheSameBytes) {
@@ -430,7 +424,6 @@ TEST(export_tiles_resume, AKilledExportResumesToTheSameBytes) {
                     (root / "killed").string(), &log), 0) << log;
   EXPECT_NE(log.find("(0 kept from an earlier run)"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(some)) << "a tile of the earlier tileset is left";
-  fs::remove_all(root);
 }
 
 TEST(export_tiles_errors, BadInputExitsTwoAndWritesNoTileset) {
@@ -461,7 +454,6 @@ TEST(export_tiles_errors, BadInputExitsTwoAndWritesNoTileset) {
                 " --format 3dtiles -o " + (root / "d").string(), &log), 3) << log;
   EXPECT_NE(log.find(".sylvapage"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(root / "d/tileset.json"));
-  fs::remove_all(root);
 }
 
 
@@ -513,7 +505,6 @@ TEST(export_tiles_format_switch, ARerunRemovesTheOtherFormatsOutputs) {
   write_file_atomic(third / "forest.glb", "not a glb");
   ASSERT_EQ(run(scene + "--format 3dtiles -o " + third.string()), 0);
   EXPECT_EQ(read_file(third / "forest.glb"), "not a glb");
-  fs::remove_all(root);
 }
 
 }  // namespace

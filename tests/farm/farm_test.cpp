@@ -11,6 +11,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/text.h"
 #include "pipeline/farm/farm.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -37,8 +38,7 @@ struct FakeSlurm {
 };
 
 fs::path dataset(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_farm_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
+  fs::path d = sylva::test::scratch_dir("farm_" + name);
   fs::create_directories(d / "bin");
   write_file_atomic(d / "recipe.lock.yaml", "sylva_recipe: 1\nname: t\n");
   write_file_atomic(d / "bin/sylva", "#!/bin/sh\n");

@@ -15,6 +15,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/hash.h"
 #include "tests/formats/golden_values.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 namespace fs = std::filesystem;
@@ -41,8 +42,7 @@ std::string with_binary_version(std::string bytes, uint32_t version) {
 }
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva-golden-" + std::to_string(::getpid()));
-  fs::create_directories(d);
+  static const fs::path d = sylva::test::scratch_dir("golden");
   return d / name;
 }
 

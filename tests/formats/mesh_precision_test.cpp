@@ -21,6 +21,7 @@
 #include "stages/terrain/terrain_stage.h"
 #include "stages/terrain/tiles.h"
 #include "tests/formats/mesh_metrics.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::test;
@@ -34,10 +35,7 @@ fs::path bin_dir() {
   return e ? fs::path(e) : fs::path(SYLVA_BINARY_DIR) / "bin";
 }
 fs::path scratch(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("sylva_formats_mesh_" + std::to_string(::getpid())) / name;
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
+  return sylva::test::scratch_dir("formats_mesh/" + name);
 }
 
 // The module string of a species at `iterations` from the sylva-lsystem executable (seed 1,

@@ -16,6 +16,7 @@
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/formats/sizes_table.h"
 #include "tests/formats/golden_values.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 
@@ -61,8 +62,7 @@ TEST(formats_limits, mesh_glb_external_buffer_uri_is_refused) {
   std::memcpy(&json_len, glb.data() + 12, 4);
   std::memcpy(&bin_len, glb.data() + 20 + json_len, 4);
   const std::string bin = glb.substr(28 + json_len, bin_len);
-  const auto dir = std::filesystem::temp_directory_path() / ("sylva-limits-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const auto dir = sylva::test::scratch_dir("limits");
   const auto external = dir / "outside.bin";
   std::ofstream(external, std::ios::binary).write(bin.data(), static_cast<std::streamsize>(bin.size()));
   // The same mesh with its buffer moved out of the file, into `external`.
@@ -78,7 +78,6 @@ TEST(formats_limits, mesh_glb_external_buffer_uri_is_refused) {
   out += js;
   put32(static_cast<uint32_t>(out.size()), 8);
   EXPECT_THROW(decode_mesh_glb(out, "external.glb"), InputError);
-  std::filesystem::remove_all(dir);
 }
 
 // A mesh without geometry (every primitive empty) and without extras is written as a glTF

@@ -20,6 +20,7 @@
 #include "pipeline/core/atomic_file.h"
 #include "pipeline/core/error.h"
 #include "tests/formats/golden_values.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 namespace fs = std::filesystem;
@@ -34,8 +35,7 @@ void put(const fs::path& p, std::string_view bytes) {
 }
 
 fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva-truncation-" + std::to_string(::getpid()));
-  fs::create_directories(d);
+  static const fs::path d = sylva::test::scratch_dir("truncation");
   return d / name;
 }
 

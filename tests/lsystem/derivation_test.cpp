@@ -10,6 +10,7 @@
 
 #include "lsystem_test_util.h"
 #include "pipeline/core/text.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::lsystem;
@@ -294,7 +295,7 @@ TEST(lsystem, first_matching_rule_in_file_order_wins) {
 }
 
 TEST(lsystem, overrides_replace_constants) {
-  std::string path = ::testing::TempDir() + "/override.yaml";
+  std::string path = (sylva::test::scratch_dir("lsystem_override") / "override.yaml").string();
   {
     FILE* f = std::fopen(path.c_str(), "w");
     std::fputs("axiom: A\nconstants:\n  n: 2\nrules:\n  - \"A -> @repeat(i, n) F @end\"\n", f);

@@ -14,14 +14,17 @@
 #include "pipeline/core/params.h"
 #include "pipeline/materials/material_set.h"
 #include "pipeline/materials/textures.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva::materials;
 
 namespace {
 
+// A path that does not exist yet: the tests check which calls create their folder.
 fs::path temp_dir(const std::string& name) {
-  fs::path p = fs::temp_directory_path() / ("sylva_materials_" + name + "_" + std::to_string(::getpid()));
+  static const fs::path parent = sylva::test::scratch_dir("materials");
+  fs::path p = parent / name;
   fs::remove_all(p);
   return p;
 }
@@ -86,7 +89,6 @@ TEST(materials_set, generates_every_material_and_reads_back) {
   // No temporaries left behind.
   for (const auto& e : fs::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos);
-  fs::remove_all(dir);
 }
 
 TEST(materials_set, byte_identical_for_one_and_two_threads) {
@@ -105,7 +107,6 @@ TEST(materials_set, byte_identical_for_one_and_two_threads) {
   const fs::path c = temp_dir("t3");
   generate_material_set(small_params(), 4, c);
   EXPECT_NE(file_hashes(c).at("bark_oak_albedo.png"), ha.at("bark_oak_albedo.png"));
-  fs::remove_all(a), fs::remove_all(b), fs::remove_all(c);
 }
 
 TEST(materials_set, user_files_replace_generated_maps) {
@@ -137,7 +138,6 @@ TEST(materials_set, user_files_replace_generated_maps) {
   const fs::path missing = temp_dir("missing");
   EXPECT_THROW(generate_material_set(p, 1, missing, user), sylva::IoError);
   EXPECT_FALSE(fs::exists(missing));  // checked before anything is written
-  fs::remove_all(user), fs::remove_all(dir);
 }
 
 TEST(materials_set, params_read_from_yaml_with_checks) {
@@ -189,7 +189,6 @@ TEST(materials_set, rejects_malformed_json_and_unknown_versions) {
     sylva::write_file_atomic(dir / "w.json", text);
     EXPECT_THROW(read_material_set(dir / "w.json"), sylva::InputError) << v;
   }
-  fs::remove_all(dir);
 }
 
 // Files a dataset names stay inside it (issue 15, defect 6): a map path that is absolute,
@@ -227,5 +226,4 @@ TEST(materials_set, map_paths_outside_the_set_folder_are_refused) {
   }
   with_albedo("sub/bark.png");
   EXPECT_EQ(read_material_set(set_dir / kMaterialSetFile).find("bark_oak")->maps.at("albedo"), "sub/bark.png");
-  fs::remove_all(dir);
 }

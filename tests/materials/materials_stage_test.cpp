@@ -20,6 +20,7 @@
 #include "pipeline/materials/material_set.h"
 #include "pipeline/recipe/recipe.h"
 #include "tests/support/run_command.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -33,9 +34,7 @@ std::string exe() {
 
 // A fresh folder holding species/oak.yaml and species/elm.yaml (grammars are not read).
 fs::path work(const std::string& name) {
-  fs::path d = fs::temp_directory_path() /
-               ("sylva_materials_stage_" + std::to_string(getpid()) + "_" + name);
-  fs::remove_all(d);
+  fs::path d = sylva::test::scratch_dir("materials_stage_" + name);
   fs::create_directories(d / "species");
   write_file_atomic(d / "species/oak.yaml", "grammar: {axiom: A}\n");
   write_file_atomic(d / "species/elm.yaml", "grammar: {axiom: A}\n");

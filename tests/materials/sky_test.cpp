@@ -10,6 +10,7 @@
 #include <tbb/global_control.h>
 
 #include "pipeline/materials/sky.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva::materials;
 
@@ -192,11 +193,9 @@ TEST(materials_sky, environment_map_round_trips_through_exr) {
   o.width = 64, o.height = 32;
   o.sun_direction = dir_from(45.0, 30.0);
   const Image env = make_preetham_sky(o).environment;
-  const std::filesystem::path file =
-      std::filesystem::temp_directory_path() / ("sylva_sky_" + std::to_string(::getpid()) + ".exr");
+  const std::filesystem::path file = sylva::test::scratch_dir("sky") / "sky.exr";
   write_exr(env, file);
   const Image back = read_image(file);
-  std::filesystem::remove(file);
   EXPECT_TRUE(back == env);  // 32-bit float, lossless
   EXPECT_LT(angle_deg(estimate_sun(back).direction, o.sun_direction), 1.5);  // 5.6° pixels
 }

@@ -15,6 +15,7 @@
 #include "pipeline/formats/mesh_glb.h"
 #include "pipeline/formats/module_string.h"
 #include "pipeline/recipe/species.h"
+#include "tests/support/scratch_dir.h"
 
 namespace sylva::mesh::test {
 
@@ -26,13 +27,8 @@ inline std::filesystem::path bin_dir() {
 inline std::filesystem::path species_file(const std::string& name) {
   return source_dir() / "recipes" / "species" / (name + ".yaml");
 }
-// A fresh scratch folder per test process.
 inline std::filesystem::path scratch(const std::string& name) {
-  auto p = std::filesystem::temp_directory_path() /
-           ("sylva_mesh_test_" + std::to_string(::getpid())) / name;
-  std::filesystem::remove_all(p);
-  std::filesystem::create_directories(p);
-  return p;
+  return sylva::test::scratch_dir("mesh_test/" + name);
 }
 
 inline int run_command(const std::string& cmd) {

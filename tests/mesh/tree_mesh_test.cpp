@@ -34,7 +34,7 @@ TEST(mesh_lod, three_lods_are_valid_and_reduce) {
   SpeciesGeometry g;
   std::array<LodCounts, kLodCount> c;
   auto lods = build_lods(s, g, 1.0, &c);
-  for (int l = 0; l < kLodCount; ++l) test::expect_valid_mesh(lods[static_cast<size_t>(l)], "lod" + std::to_string(l));
+  for (int l = 0; l < kLodCount; ++l) mesh::test::expect_valid_mesh(lods[static_cast<size_t>(l)], "lod" + std::to_string(l));
   // LOD 0 counts follow the skeleton: (N+1) per ring, N per tip ring; 2N triangles per
   // segment, N per closing fan; 4 vertices / 2 triangles per quad leaf.
   size_t rings = s.rings.size(), tips = s.closed_count(), segs = s.segment_count();

@@ -19,6 +19,7 @@
 #include "pipeline/scene/paged.h"
 #include "pipeline/scene/scene.h"
 #include "pipeline/terrain/heightfield.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::scene;
@@ -98,11 +99,9 @@ Scene forest(int depth, int trees, int cover, double width = 64, uint64_t seed =
 struct Dataset {
   fs::path root;
   explicit Dataset(const std::string& name) {
-    root = fs::temp_directory_path() / ("sylva_paged_" + name + "_" + std::to_string(::getpid()));
-    fs::remove_all(root);
+    root = sylva::test::scratch_dir("paged_" + name);
     fs::create_directories(root / "quadtree");
   }
-  ~Dataset() { fs::remove_all(root); }
   fs::path index() const { return root / "quadtree/scene.sylvascene"; }
   std::vector<std::string> pages_folders() const {
     std::vector<std::string> out;

@@ -20,6 +20,7 @@
 #include "stages/quadtree/quadtree_stage.h"
 #include "tests/quadtree/quadtree_test_util.h"
 #include "stages/terrain/terrain_stage.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -31,9 +32,7 @@ using quadtree_testing::box_mesh;
 struct Fixture {
   fs::path dir;
   Fixture(int depth, const std::string& plants) {
-    dir = fs::temp_directory_path() / ("sylva_qt_" + std::to_string(getpid()) + "_" +
-                                       std::to_string(depth) + "_" + std::to_string(plants.size()));
-    fs::remove_all(dir);
+    dir = sylva::test::scratch_dir("qt_" + std::to_string(depth) + "_" + std::to_string(plants.size()));
     fs::create_directories(dir / "species");
     write_file_atomic(dir / "species/oak.yaml", "grammar: {axiom: A}\nmin_iterations: 2\nmax_iterations: 4\nvariants: 2\n");
     write_file_atomic(dir / "recipe.yaml",
@@ -195,9 +194,7 @@ quadtree::Options scene_options(const fs::path& dir, const std::string& name) {
 }  // namespace
 
 TEST(quadtree_stage, cover_regenerated_on_demand_equals_the_stored_lists) {
-  const fs::path d = fs::temp_directory_path() / ("sylva_qt_demand_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
+  const fs::path d = sylva::test::scratch_dir("qt_demand");
   write_file_atomic(d / "recipe.yaml",
                     "sylva_recipe: 1\nname: qt\nseed: 7\nterrain:\n  width: 16\n  depth: 2\n"
                     "  tiles: {leaf_vertices: 9}\n  noise: {vertical_scale: 3}\n"
@@ -239,5 +236,4 @@ TEST(quadtree_stage, cover_regenerated_on_demand_equals_the_stored_lists) {
   }
   o.sets = {"seed=8"};
   EXPECT_THROW(quadtree::build(o), InputError);
-  fs::remove_all(d);
 }

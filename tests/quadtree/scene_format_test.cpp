@@ -10,6 +10,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/core/rng.h"
 #include "pipeline/scene/scene.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::scene;
@@ -170,7 +171,7 @@ TEST(quadtree_format, summary_counts_levels_meshes_and_instances) {
 // file is read, so neither sylva-render nor sylva-export opens it.
 TEST(quadtree_format, meshes_and_tiles_outside_the_dataset_are_refused) {
   namespace fs = std::filesystem;
-  const fs::path ds = fs::temp_directory_path() / ("sylva_scene_inside_" + std::to_string(::getpid()));
+  const fs::path ds = sylva::test::scratch_dir("scene_inside");
   fs::create_directories(ds / "quadtree");
   const fs::path file = ds / "quadtree" / "scene.sylvascene";
   const Scene good = make_scene(1, 4, 4);
@@ -202,5 +203,4 @@ TEST(quadtree_format, meshes_and_tiles_outside_the_dataset_are_refused) {
   Scene s = good;
   s.models[0].lods[0] = "../mesh/out/passwd";
   refused(s);
-  fs::remove_all(ds);
 }

@@ -19,6 +19,7 @@
 #include "stages/quadtree/quadtree_stage.h"
 #include "tests/quadtree/quadtree_test_util.h"
 #include "stages/terrain/terrain_stage.h"
+#include "tests/support/scratch_dir.h"
 
 namespace fs = std::filesystem;
 using namespace sylva;
@@ -37,18 +38,13 @@ using quadtree_testing::box_mesh;
 
 struct TempDir {
   fs::path path;
-  explicit TempDir(const std::string& name)
-      : path(fs::temp_directory_path() / (name + "_" + std::to_string(getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
+  explicit TempDir(const std::string& name) : path(sylva::test::scratch_dir(name)) {}
 };
 
 }  // namespace
 
 TEST(quadtree_streamed, real_cover_and_trees_give_the_whole_build_byte_for_byte) {
-  TempDir d("sylva_qt_streamed");
+  TempDir d("qt_streamed");
   fs::create_directories(d.path / "species");
   write_file_atomic(d.path / "species/oak.yaml",
                     "grammar: {axiom: A}\nmin_iterations: 2\nmax_iterations: 4\nvariants: 2\n");
@@ -212,7 +208,7 @@ std::vector<scene::CoverInstance> synthetic_cover(int i, int j) {
 }  // namespace
 
 TEST(quadtree_streamed, cover_on_leaf_and_page_edges_is_binned_as_the_whole_build_bins_it) {
-  TempDir d("sylva_qt_streamed_edges");
+  TempDir d("qt_streamed_edges");
   scene::PagedSceneOptions o;
   o.page_width = 8;  // level 1
   const std::vector<scene::Aabb> local = {
@@ -275,7 +271,7 @@ TEST(quadtree_streamed, cover_on_leaf_and_page_edges_is_binned_as_the_whole_buil
 }
 
 TEST(quadtree_streamed, a_failing_write_leaves_the_previous_scene_and_no_temporary_folder) {
-  TempDir d("sylva_qt_streamed_fail");
+  TempDir d("qt_streamed_fail");
   scene::PagedSceneOptions o;
   o.page_width = 8;
   const std::vector<scene::Aabb> local(2, [] { scene::Aabb b; b.extend(glm::dvec3(-1, 0, -1)); b.extend(glm::dvec3(1, 1, 1)); return b; }());

@@ -18,9 +18,6 @@ sylva_add_test(render_shadow_tests
 if(NOT TARGET sylva::scene)
   return()
 endif()
-if(NOT TARGET sylva_test_scenes)
-  add_subdirectory(${PROJECT_SOURCE_DIR}/tests/support ${PROJECT_BINARY_DIR}/tests/support)
-endif()
 sylva_add_test(render_camera_tests
   SOURCES camera_test.cpp
   LIBS sylva::render sylva_test_scenes)

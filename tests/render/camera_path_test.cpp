@@ -32,6 +32,7 @@
 #include "stages/render/camera.h"
 #include "stages/render/scene_adapter.h"
 #include "tests/support/render_scenes.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::render;
@@ -142,11 +143,7 @@ void write(const fs::path& file, const std::string& text) {
 }
 
 fs::path temp(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("sylva_camera_path_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("camera_path/" + name);
 }
 
 std::string what_of(const std::function<void()>& f) {

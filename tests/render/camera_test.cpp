@@ -14,6 +14,7 @@
 #include "stages/render/camera.h"
 #include "stages/render/scene_adapter.h"
 #include "tests/support/render_scenes.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::render;
@@ -32,13 +33,10 @@ struct TestScene {
     loaded.scene.trunk_query->trunks_near(0, 0, 1e6, out);
     return out;
   }
-  ~TestScene() { std::filesystem::remove_all(dir); }
 };
 std::unique_ptr<TestScene> load_test_scene(const std::string& name, uint64_t seed) {
   auto t = std::make_unique<TestScene>();
-  t->dir = std::filesystem::temp_directory_path() /
-           ("sylva_render_camera_scene_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(t->dir);
+  t->dir = sylva::test::scratch_dir("render_camera_scene_" + name);
   t->loaded = load_scene_file(sylva::test::write_scene_dataset(sylva::test::named_scene(name, seed), t->dir),
                               QuadtreeParams{}, 0);
   return t;
@@ -70,8 +68,7 @@ TEST(render_camera, view_axes_and_reversed_depth) {
 }
 
 TEST(render_camera, keyframe_file_interpolates_and_reports_errors) {
-  auto dir = std::filesystem::temp_directory_path() / "sylva_render_camera_test";
-  std::filesystem::create_directories(dir);
+  auto dir = sylva::test::scratch_dir("render_camera_test");
   {
     std::ofstream f(dir / "cams.yaml");
     f << "fps: 10\nkeyframes:\n  - time: 0\n    position: [0, 2, 0]\n    yaw: 350\n"
@@ -101,8 +98,7 @@ TEST(render_camera, keyframe_file_interpolates_and_reports_errors) {
 // Soak finding: a yaw of 1e300 or .inf hung the reader (unwrapping by ±360 in a loop). Such
 // angles are refused at their location; large finite ones unwrap in one step.
 TEST(render_camera, huge_or_infinite_angles_are_refused_and_large_yaws_unwrap) {
-  auto dir = std::filesystem::temp_directory_path() / "sylva_render_camera_angles";
-  std::filesystem::create_directories(dir);
+  auto dir = sylva::test::scratch_dir("render_camera_angles");
   for (const char* yaw : {"1e300", ".inf", "-.inf", "1e7"}) {
     {
       std::ofstream f(dir / "cams.yaml");
@@ -123,7 +119,6 @@ TEST(render_camera, huge_or_infinite_angles_are_refused_and_large_yaws_unwrap) {
   }
   CameraPath path = read_camera_path(dir / "cams.yaml", 30, 45);
   EXPECT_DOUBLE_EQ(path.poses[1].yaw, -10);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(render_camera, random_cameras_are_seeded_and_clear_of_trunks) {

@@ -13,6 +13,7 @@
 #include "pipeline/core/error.h"
 #include "pipeline/formats/mesh_glb.h"
 #include "stages/render/gallery_scene.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva;
 using namespace sylva::render;
@@ -22,15 +23,7 @@ namespace {
 
 struct TempDir {
   fs::path path;
-  explicit TempDir(const std::string& name)
-      : path(fs::temp_directory_path() / ("sylva_gallery_" + name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
+  explicit TempDir(const std::string& name) : path(sylva::test::scratch_dir("gallery_" + name)) {}
   void write(const std::string& name, const std::string& text) const {
     std::ofstream(path / name) << text;
   }

@@ -12,6 +12,7 @@
 #include "stages/render/renderer.h"
 #include "stages/render/scene_adapter.h"
 #include "tests/support/render_scenes.h"
+#include "tests/support/scratch_dir.h"
 
 using namespace sylva::render;
 
@@ -36,16 +37,11 @@ TEST(render_gl, no_errors_no_memory_growth_over_200_frames_and_repeatable) {
   GlContext gl(Backend::kOsmesa);
   EXPECT_NE(gl.version().find("4.5"), std::string::npos) << gl.version();
   // the small test forest through the real scene file, adapter and quadtree visibility
-  const auto dir = std::filesystem::temp_directory_path() / ("sylva_render_gl_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
+  // the dataset stays until the process ends (scratch_dir): a streamed scene reads pages and
+  // meshes when a frame first needs them
+  const auto dir = sylva::test::scratch_dir("render_gl");
   LoadedScene loaded = load_scene_file(
       sylva::test::write_scene_dataset(sylva::test::named_scene("forest-small", 3), dir), sylva::QuadtreeParams{}, 0);
-  // the dataset stays until the frames are rendered: a streamed scene reads pages and meshes
-  // when a frame first needs them
-  struct Cleanup {
-    std::filesystem::path dir;
-    ~Cleanup() { std::filesystem::remove_all(dir); }
-  } cleanup{dir};
   const RenderScene& scene = loaded.scene;
   sylva::RenderParams params;
   params.width = 64, params.height = 36, params.quality = "low", params.shadow_map_size = 512;

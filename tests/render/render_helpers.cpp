@@ -15,6 +15,7 @@
 
 #include "tests/support/render_scenes.h"
 #include "tests/support/run_command.h"
+#include "tests/support/scratch_dir.h"
 
 namespace render_test {
 
@@ -26,10 +27,7 @@ fs::path bin_dir() {
 }
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_render_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("render_test/" + name);
 }
 
 std::string scene_file(const std::string& name, uint64_t seed) {

@@ -1,7 +1,17 @@
-# tests/support: test scenes in the real formats (scene_writer.h), shared by the render and
-# export tests, the benchmarks and the gallery scripts; and the sylva_test_scene tool that
-# writes them for scripts. Added by the first test area that needs it (tests/render,
-# tests/export).
+# tests/support: the scratch folders of every test (scratch_dir.h); test scenes in the real
+# formats (scene_writer.h), shared by the render and export tests, the benchmarks and the
+# gallery scripts; and the sylva_test_scene tool that writes them for scripts. Added by
+# tests/CMakeLists.txt before any test area.
+
+# Linked into every sylva_add_test executable.
+add_library(sylva_test_scratch STATIC scratch_dir.cpp)
+target_include_directories(sylva_test_scratch PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(sylva_test_scratch PUBLIC GTest::gtest PRIVATE sylva::warnings)
+
+# The scenes need the scene format, which a SYLVA_ONLY build may leave out.
+if(NOT TARGET sylva::scene)
+  return()
+endif()
 add_library(sylva_test_scenes STATIC scene_writer.cpp render_scenes.cpp)
 target_include_directories(sylva_test_scenes PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sylva_test_scenes

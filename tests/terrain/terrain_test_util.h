@@ -13,17 +13,13 @@
 #include <string>
 
 #include "pipeline/formats/mesh_glb.h"
+#include "tests/support/scratch_dir.h"
 
 namespace sylva::terrain::testing {
 
 namespace fs = std::filesystem;
 
-inline fs::path scratch(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("sylva_terrain_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+inline fs::path scratch(const std::string& name) { return sylva::test::scratch_dir("terrain_" + name); }
 
 inline void write_text(const fs::path& p, const std::string& s) {
   std::ofstream f(p, std::ios::binary);

@@ -21,9 +21,12 @@ using namespace writers_test;
 
 bool have_colmap() { return std::system("command -v colmap >/dev/null 2>&1") == 0; }
 
-// Runs a shell command with its output in `log`; returns the exit code.
+// Runs a shell command with its output in `log`; returns the exit code. colmap logs through
+// glog, which writes its files to /tmp unless told a folder: they go beside `log`, into the
+// scratch folder, so they are kept with it when the test fails.
 int shell(const std::string& cmd, const fs::path& log) {
-  const int status = std::system(("(" + cmd + ") >" + log.string() + " 2>&1").c_str());
+  const std::string glog = "export GLOG_log_dir='" + log.parent_path().string() + "'; ";
+  const int status = std::system(("(" + glog + cmd + ") >" + log.string() + " 2>&1").c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 

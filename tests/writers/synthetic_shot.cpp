@@ -18,6 +18,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/support/scratch_dir.h"
+
 namespace writers_test {
 
 namespace fs = std::filesystem;
@@ -196,11 +198,7 @@ fs::path bin_dir() {
 }
 
 fs::path fresh_dir(const std::string& name) {
-  fs::path d =
-      fs::temp_directory_path() / ("sylva_writers_test_" + std::to_string(::getpid())) / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
+  return sylva::test::scratch_dir("writers_test/" + name);
 }
 
 int run_dataset(const std::string& args, const fs::path& log) {
