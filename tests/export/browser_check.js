@@ -50,8 +50,12 @@ const { chromium } = require('playwright-core');
       await page.close();
     }
   } finally {
-    if (context) await context.close();
-    for (const s of servers) s.kill('SIGTERM');
-    fs.rmSync(profile, { recursive: true, force: true });
+    // The profile goes even when the browser fails to close: nothing in it helps a failure.
+    try {
+      if (context) await context.close();
+    } finally {
+      for (const s of servers) s.kill('SIGTERM');
+      fs.rmSync(profile, { recursive: true, force: true });
+    }
   }
 })().catch((e) => { console.error(e); process.exit(1); });

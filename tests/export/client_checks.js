@@ -40,6 +40,15 @@ if (!fs.existsSync(process.env.SYLVA_CHROMIUM || '/usr/bin/chromium')) {
 
 const exe = process.argv[2];
 const work = process.argv[3] || fs.mkdtempSync(path.join(os.tmpdir(), 'sylva-export-clients-'));
+// A folder made here goes when every check passed; after a failure its exports and
+// screenshots stay (SYLVA_KEEP_TEST_DIRS=1 keeps them always). A WORK_DIR given is the caller's.
+if (!process.argv[3])
+  process.on('exit', (code) => {
+    if (code === 0 && ['', '0'].includes(process.env.SYLVA_KEEP_TEST_DIRS || ''))
+      fs.rmSync(work, { recursive: true, force: true });
+    else
+      console.error(`client checks: files kept in ${work}`);
+  });
 const sceneTool = process.argv[4] || path.join(path.dirname(exe), 'sylva_test_scene');
 let failures = 0, passes = 0;
 function check(cond, what) {

@@ -6,6 +6,7 @@ set -e
 bin="${1:?build dir}/bin/sylva-render"
 here=$(cd "$(dirname "$0")" && pwd)
 tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
 # the small synthetic forest of the tests (tests/support/render_scenes.h) as a real scene
 "$1/bin/sylva_test_scene" forest-small "$tmp/scene" 1 >/dev/null
 view="--scene $tmp/scene/quadtree/scene.sylvascene --set render.width=480 --set render.height=270 \
@@ -22,4 +23,3 @@ shot ssao_on "--set render.ssao.enabled=true"
 shot translucency_on "--set render.translucency.enabled=true"
 shot scattering_on "--set render.scattering.enabled=true"
 shot all_on "--set render.ssao.enabled=true --set render.translucency.enabled=true --set render.scattering.enabled=true"
-rm -rf "$tmp"
