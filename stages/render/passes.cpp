@@ -266,10 +266,15 @@ uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int di
   for (const DrawRange& r : list.draws) {
     if (r.count == 0) continue;
     const GpuMesh& m = resident(r.mesh);
+    const bool has_foliage = r.parts != DrawParts::kAll &&
+                             std::any_of(m.primitives.begin(), m.primitives.end(), [](const Primitive& p) {
+                               return p.index_count > 0 && p.material.cls == SemanticClass::kLeaves;
+                             });
     glBindVertexArray(m.vao.get());
     for (const Primitive& p : m.primitives) {
       if (p.index_count == 0) continue;
       const Material& mat = p.material;
+      if (!draws_part(r.parts, mat.cls, has_foliage)) continue;
       const int flags = material_flags(mat) & ~disabled & programs.relevant();
       MaterialPrograms::Variant& v = programs.get(flags);
       const GLuint program = v.program.get();

@@ -113,6 +113,17 @@ StdinStep apply_stdin_line(const std::string& raw, CameraPose& pose, double move
 
 namespace {
 
+// " c0 ms/triangles, c1 ..." of the cascades a timed frame re-rendered (-: kept from before)
+std::string cascade_text(const PassTimes& t) {
+  std::string text;
+  for (int c = 0; c < kMaxShadowCascades; ++c) {
+    if (t.shadow_cascade_ms[c] <= 0 && t.shadow_cascade_triangles[c] == 0) continue;
+    text += " c" + std::to_string(c) + " " + std::to_string(static_cast<long>(t.shadow_cascade_ms[c])) +
+            "/" + std::to_string(t.shadow_cascade_triangles[c]);
+  }
+  return text.empty() ? " -" : text;
+}
+
 // Canonical text of the render parameters that change pixels (not frames/shot/camera
 // source: the pose itself is hashed per frame; not the sky map's path, which depends on
 // where the recipe and the dataset are: its content is hashed instead).
@@ -315,7 +326,7 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     if (timed)
       log::debug("frame ", meta.frame, " passes (ms): shadow ", static_cast<long>(times.shadow_ms),
                  " (", times.shadow_cascades_drawn, " cascades, ", times.shadow_triangles,
-                 " triangles), cull ", static_cast<long>(times.cull_ms), ", geometry ",
+                 " triangles; per cascade", cascade_text(times), "), cull ", static_cast<long>(times.cull_ms), ", geometry ",
                  static_cast<long>(times.geometry_ms), " (", times.triangles, " triangles, ",
                  times.draws, " draws, ", times.instances, " instances), ssao ",
                  static_cast<long>(times.ssao_ms), ", lighting ", static_cast<long>(times.lighting_ms),

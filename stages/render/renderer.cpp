@@ -232,6 +232,15 @@ void select_shadow_casters(const RenderScene& scene, int lod, DrawList& out,
   }
 }
 
+bool draws_part(DrawParts parts, SemanticClass cls, bool has_foliage) {
+  switch (parts) {
+    case DrawParts::kAll: return true;
+    case DrawParts::kFoliage: return !has_foliage || cls == SemanticClass::kLeaves;
+    case DrawParts::kImpostorTrunk: return has_foliage && cls != SemanticClass::kLeaves;
+  }
+  return true;
+}
+
 void Visibility::select_casters(const RenderScene& scene, const ShadowCascade& cascade, int lod,
                                 DrawList& out) {
   select_shadow_casters(scene, lod, out, &cascade);

@@ -73,6 +73,7 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   std::vector<int64_t> model_far;                 // per model: its crown impostor's slot, or -1
   std::vector<bool> far_slot;                     // per slot: a crown impostor (built, not read)
   std::vector<MeshBounds> model_box;              // trees: coarsest LOD's local box; rocks: LOD 0's
+  std::vector<MeshBounds> cull_box;               // a box holding every LOD (frustum culling)
   std::vector<bool> rock_model;                   // per model: ground cover of class rock
   std::vector<int64_t> tile_mesh;                 // per node: mesh slot or -1
   int64_t apron_mesh = -1;                        // ground beyond the edge (terrain_apron.h)
@@ -82,7 +83,8 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   std::vector<ResidentPage> pages;
   uint64_t frame = 1, page_bytes = 0, pages_resident = 0;
   StreamStats stats;
-  std::map<uint32_t, std::vector<InstanceRecord>> buckets;
+  // Instances per (parts << 32 | mesh slot): a mesh drawn whole and in parts is two buckets.
+  std::map<uint64_t, std::vector<InstanceRecord>> buckets;
 
   // ---- pages
 
@@ -260,7 +262,14 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
 
   uint64_t resident_bytes() const override { return page_bytes; }
 
-  void add(uint32_t mesh, const glm::mat4& m, uint32_t id) { buckets[mesh].push_back({m, id, {0, 0, 0}}); }
+  void add(uint32_t mesh, const glm::mat4& m, uint32_t id, DrawParts parts = DrawParts::kAll) {
+    buckets[uint64_t{static_cast<uint32_t>(parts)} << 32 | mesh].push_back({m, id, {0, 0, 0}});
+  }
+  static void append(uint64_t key, const std::vector<InstanceRecord>& list, DrawList& out) {
+    out.draws.push_back({static_cast<uint32_t>(key), static_cast<uint32_t>(out.instances.size()),
+                         static_cast<uint32_t>(list.size()), static_cast<DrawParts>(key >> 32)});
+    out.instances.insert(out.instances.end(), list.begin(), list.end());
+  }
 
   void add_leaf_tiles(int level, int i, int j) {
     const int depth = index.scene.depth;
@@ -283,30 +292,38 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
       glm::vec3 d = glm::vec3(r.world_from_object[3]) - eye;
       return glm::dot(d, d);
     };
-    std::vector<std::pair<float, uint32_t>> order;
-    for (auto& [mesh, list] : buckets) {
+    std::vector<std::pair<float, uint64_t>> order;
+    for (auto& [key, list] : buckets) {
       if (list.empty()) continue;
       std::stable_sort(list.begin(), list.end(),
                        [&](const InstanceRecord& a, const InstanceRecord& b) { return dist2(a) < dist2(b); });
-      order.emplace_back(dist2(list.front()), mesh);
+      order.emplace_back(dist2(list.front()), key);
     }
     std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [d, mesh] : order) {
-      const std::vector<InstanceRecord>& list = buckets[mesh];
-      out.draws.push_back({mesh, static_cast<uint32_t>(out.instances.size()), static_cast<uint32_t>(list.size())});
-      out.instances.insert(out.instances.end(), list.begin(), list.end());
-    }
+    for (const auto& [d, key] : order) append(key, buckets[key], out);
   }
 
   void select(const RenderScene&, const CameraView& view, const RenderSettings& s, DrawList& out) override {
     out.clear();
-    for (auto& [mesh, list] : buckets) list.clear();
+    for (auto& [key, list] : buckets) list.clear();
     // the scene library's frustum uses OpenGL clip conventions: give it a standard projection
     glm::dmat4 proj = glm::perspective(glm::radians(view.pose.fov), double(view.width) / view.height,
                                        view.near, view.far);
     scene::Frustum frustum = scene::Frustum::from_matrix(proj * view.camera_from_world);
     const glm::dvec3 eye = view.pose.position;
     const scene::Scene& sc = index.scene;
+    // Instances, too, by their own spheres: a node at the frustum's side holds many outside
+    // it, and llvmpipe transforms every vertex it is given (1 km² views: 14-25 % fewer
+    // triangles). A tree's sphere is its coarsest LOD's, which holds its finer LODs (a mesh
+    // stage contract that the quadtree's node bounds rely on too: mesh_test checks it); a
+    // cover model's holds all of its LODs.
+    auto culled = [&](uint32_t model, const glm::mat4& m) {
+      if (!lod.frustum_culling) return false;
+      const MeshBounds& b = cull_box[model];
+      const double scale = std::max({glm::length(glm::vec3(m[0])), glm::length(glm::vec3(m[1])),
+                                     glm::length(glm::vec3(m[2]))});
+      return frustum.outside(scene::Sphere{glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale});
+    };
     for (const scene::SelectedNode& sn : scene::select_nodes(sc, eye, lod, &frustum)) {
       // Terrain LOD: the node's own tile, which the terrain stage meshes at the same vertex
       // count at every level (skirts hide the cracks between levels); leaf tiles only where
@@ -320,6 +337,7 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
       }
       for_each(sn.node, false, [&](const Placed& p) {
         const auto& lods = model_lods[p.model];
+        if (culled(p.model, p.world_from_object)) return;
         // the node's LOD, at least LOD 1 beyond render.lod_distance and LOD 2 beyond
         // render.far_lod_distance (the quality preset)
         glm::dvec3 c(p.world_from_object[3]);
@@ -346,6 +364,7 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         const auto& lods = model_lods[p.model];
         const glm::mat4 placed = fade < 1 ? p.world_from_object * glm::scale(glm::mat4(1), glm::vec3(fade))
                                           : p.world_from_object;
+        if (culled(p.model, placed)) return;
         add(lods[std::min<size_t>(dist > s.lod_distance ? 1 : 0, lods.size() - 1)], placed, p.id);
       });
     }
@@ -360,16 +379,19 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   // Shadow casters: trees of the leaves whose bounds meet the light volume and may shade the
   // cascade's receivers (ShadowCascade::may_shade), each tested by its own sphere (its
   // model's coarsest-LOD box), and the terrain tiles one level above the leaves (a quarter of
-  // the leaves' triangles, finer than the cascades' texels over most terrains). Order: by mesh
-  // slot, then scene order (deterministic).
+  // the leaves' triangles, finer than the cascades' texels over most terrains). Order: by parts
+  // and mesh slot, then scene order (deterministic).
   void select_casters(const RenderScene&, const ShadowCascade& cascade, int lod_index,
                       DrawList& out) override {
     out.clear();
-    for (auto& [mesh, list] : buckets) list.clear();
+    for (auto& [key, list] : buckets) list.clear();
     const scene::Frustum volume = scene::Frustum::from_matrix(cascade.cull_from_world);
     auto culled = [&](const scene::Sphere& s) {
       return volume.outside(s) || !cascade.may_shade(s.centre, s.radius);
     };
+    // Trees at their coarsest LOD cast with their foliage and impostor trunk (DrawParts), in
+    // every cascade redrawn as the camera moves; a scene-sized map is drawn once, whole.
+    const bool thin_bark = !cascade.fits_scene;
     const scene::Scene& sc = index.scene;
     const int tile_level = std::max(0, sc.depth - 1);
     auto visit = [&](auto&& self, uint32_t node, int level) -> void {
@@ -385,7 +407,13 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
           scene::Sphere sphere{glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale};
           if (culled(sphere)) return;
           const auto& lods = model_lods[p.model];
-          add(lods[std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1)], m, p.id);
+          const size_t l = std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1);
+          if (thin_bark && l + 1 == lods.size() && model_far[p.model] >= 0) {
+            add(lods[l], m, p.id, DrawParts::kFoliage);
+            add(static_cast<uint32_t>(model_far[p.model]), m, p.id, DrawParts::kImpostorTrunk);
+          } else {
+            add(lods[l], m, p.id);
+          }
         });
         return;
       }
@@ -395,11 +423,8 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         self(self, static_cast<uint32_t>(scene::Scene::index(level + 1, 2 * i + (c & 1), 2 * j + (c >> 1))), level + 1);
     };
     visit(visit, 0, 0);
-    for (auto& [mesh, list] : buckets) {
-      if (list.empty()) continue;
-      out.draws.push_back({mesh, static_cast<uint32_t>(out.instances.size()), static_cast<uint32_t>(list.size())});
-      out.instances.insert(out.instances.end(), list.begin(), list.end());
-    }
+    for (auto& [key, list] : buckets)
+      if (!list.empty()) append(key, list, out);
   }
 
   // ---- TrunkQuery
@@ -547,6 +572,7 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
     return static_cast<uint32_t>(rs.meshes.size() - 1);
   };
   v.model_box.resize(sc.models.size());
+  v.cull_box.resize(sc.models.size());
   for (size_t m = 0; m < sc.models.size(); ++m) {
     const scene::PooledModel& pm = sc.models[m];
     std::vector<uint32_t> lods;
@@ -586,13 +612,20 @@ LoadedScene load_scene_file(const fs::path& file, const QuadtreeParams& quadtree
         const RenderMesh& lod0 = rs.meshes[v.model_lods[m][0]];
         for (const MeshPrimitive& p : lod0.mesh.primitives)
           if (material_for_slot(p, lod0.mesh.name).cls == SemanticClass::kRock) v.rock_model[m] = true;
+        // frustum culling: the box of all its LODs
+        MeshBounds all = box_of(lod0.mesh);
+        for (size_t l = 1; l < pm.lods.size(); ++l) {
+          const MeshBounds b = box_of(rs.meshes[v.model_lods[m][l]].mesh);
+          all.min = glm::min(all.min, b.min), all.max = glm::max(all.max, b.max);
+        }
+        v.cull_box[m] = all;
         if (v.rock_model[m]) v.model_box[m] = box_of(lod0.mesh);
       }
       cover_batches[m].kind = BatchKind::kCover;
       cover_batches[m].lods = v.model_lods[m];
       cover_batches[m].casts_shadow = false;
     } else {
-      v.model_box[m] = box_of(read_mesh_glb(v.dir / pm.lods.back()));
+      v.model_box[m] = v.cull_box[m] = box_of(read_mesh_glb(v.dir / pm.lods.back()));
     }
   }
   log::debug("ground cover and tree model boxes read: ", elapsed_ms(), " ms");

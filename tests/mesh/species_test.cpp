@@ -151,6 +151,21 @@ TEST_P(mesh_species, every_growth_stage_valid_and_growing) {
       else EXPECT_GE(r.radius, 0.999 * g.min_radius / sp.params.growth.scale) << what;
     }
     expect_outward(n, sp);
+    // Every LOD lies inside the sphere around the coarsest LOD's box: the quadtree's node
+    // bounds and the renderer's culling of trees by their own spheres use that box alone.
+    {
+      const sylva::Mesh& coarse = n.tree.lods[kLodCount - 1];
+      glm::dvec3 lo(1e300), hi(-1e300);
+      for (const auto& p : coarse.primitives)
+        for (const glm::vec3& v : p.positions) lo = glm::min(lo, glm::dvec3(v)), hi = glm::max(hi, glm::dvec3(v));
+      const glm::dvec3 centre = (lo + hi) * 0.5;
+      const double radius = 0.5 * glm::length(hi - lo);
+      double reach = 0;
+      for (int l = 0; l < kLodCount; ++l)
+        for (const auto& p : n.tree.lods[static_cast<size_t>(l)].primitives)
+          for (const glm::vec3& v : p.positions) reach = std::max(reach, glm::length(glm::dvec3(v) - centre));
+      EXPECT_LE(reach, radius * (1 + 1e-6)) << what;
+    }
     // LOD budgets: LOD 2 at most 10 % of LOD 0.
     EXPECT_LE(total(c[2]) * 10, total(c[0])) << what;
     EXPECT_LT(total(c[1]), total(c[0])) << what;

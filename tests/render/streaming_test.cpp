@@ -3,13 +3,20 @@
 // missing or corrupt page is an I/O error naming it before any frame is written.
 #include <gtest/gtest.h>
 
+#include <glm/gtc/matrix_transform.hpp>
+
 #include <algorithm>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <set>
 
+#include "pipeline/recipe/quadtree_params.h"
+#include "pipeline/scene/far_lod.h"
+#include "pipeline/scene/lod.h"
 #include "pipeline/scene/paged.h"
 #include "render_helpers.h"
+#include "stages/render/camera.h"
 #include "stages/render/environment.h"
 #include "stages/render/gl_context.h"
 #include "stages/render/renderer.h"
@@ -281,4 +288,140 @@ TEST(render_streaming, trees_beyond_the_impostor_distance_draw_their_crown_impos
   EXPECT_EQ(far.rgba, tight.rgba);
   EXPECT_EQ(far.instance, tight.instance);
   EXPECT_EQ(far.z, tight.z);
+}
+
+// Trees and ground cover outside the view are culled by their own spheres, not only by their
+// node's: the frame is the frame without any culling, bit for bit, for fewer triangles.
+TEST(render_streaming, instances_outside_the_view_are_culled_without_changing_the_frame) {
+  const fs::path dir = fresh_dir("stream_cull");
+  const fs::path scene = paged_forest(dir);
+  auto shot = [&](const std::string& name, const std::string& sets) {
+    EXPECT_EQ(run_render("--scene " + scene.string() + kShot + " --log-level debug" + sets + " -o " +
+                             (dir / name).string(), "", dir / (name + ".log")), 0)
+        << read_bytes(dir / (name + ".log"));
+  };
+  shot("culled", "");
+  shot("every", " --set quadtree.frustum_culling=false");
+  // geometry triangles of every frame, from the debug log
+  auto triangles = [&](const std::string& name) {
+    const std::string log = read_bytes(dir / (name + ".log"));
+    long sum = 0;
+    const std::regex re("geometry [0-9]+ \\(([0-9]+) triangles");
+    for (auto it = std::sregex_iterator(log.begin(), log.end(), re); it != std::sregex_iterator(); ++it)
+      sum += std::stol((*it)[1]);
+    return sum;
+  };
+  for (int f = 1; f <= 4; ++f) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame.%04d.exr", f);
+    const ExrFrame a = read_exr(dir / "culled" / name), b = read_exr(dir / "every" / name);
+    ASSERT_FALSE(a.rgba.empty()) << name;
+    EXPECT_EQ(a.rgba, b.rgba) << name;
+    EXPECT_EQ(a.z, b.z) << name;
+    EXPECT_EQ(a.cls, b.cls) << name;
+    EXPECT_EQ(a.instance, b.instance) << name;
+  }
+  const long culled = triangles("culled"), every = triangles("every");
+  ASSERT_GT(culled, 0);
+  std::printf("geometry triangles of 4 frames: %ld culled, %ld without culling\n", culled, every);
+  EXPECT_LT(culled, every * 3 / 4);
+
+  // Every tree and cover instance a view draws has a bounding sphere (its mesh's box, as
+  // placed) that meets the frustum; the nodes at the frustum's sides also hold instances
+  // that do not.
+  LoadedScene ls = load_scene_file(scene, sylva::QuadtreeParams{}, 0, StreamLimits{});
+  sylva::RenderParams p;
+  p.quality = "low";
+  const RenderSettings s = RenderSettings::from(p);
+  CameraPose pose;
+  pose.position = {-20, 2, -30};
+  pose.yaw = 30;
+  const CameraView view = make_view(pose, s.width, s.height, s.near, s.far);
+  const sylva::scene::Frustum frustum = sylva::scene::Frustum::from_matrix(
+      glm::perspective(glm::radians(pose.fov), double(view.width) / view.height, view.near, view.far) *
+      view.camera_from_world);
+  DrawList list;
+  ls.visibility->select(ls.scene, view, s, list);
+  size_t drawn = 0;
+  for (const DrawRange& r : list.draws) {
+    const RenderMesh& m = ls.visibility->mesh(ls.scene, r.mesh);
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    for (const sylva::MeshPrimitive& pr : m.mesh.primitives)
+      for (const glm::vec3& v : pr.positions) lo = glm::min(lo, v), hi = glm::max(hi, v);
+    for (uint32_t k = r.first; k < r.first + r.count; ++k) {
+      const InstanceRecord& rec = list.instances[k];
+      if (rec.id >= kTerrainIdBase && rec.id < kCoverIdBase) continue;  // terrain tiles
+      const glm::mat4& w = rec.world_from_object;
+      const float scale = std::max({glm::length(glm::vec3(w[0])), glm::length(glm::vec3(w[1])),
+                                    glm::length(glm::vec3(w[2]))});
+      const sylva::scene::Sphere sphere{glm::dvec3(w * glm::vec4((lo + hi) * 0.5f, 1)),
+                                        0.5 * glm::length(hi - lo) * scale};
+      EXPECT_FALSE(frustum.outside(sphere)) << m.mesh.name << " instance " << rec.id;
+      ++drawn;
+    }
+    ls.visibility->uploaded(r.mesh);
+  }
+  EXPECT_GT(drawn, 100u);
+}
+
+// A cascade redrawn as the camera moves casts a tree at its coarsest LOD as that LOD's
+// foliage and its crown impostor's trunk (renderer.h, DrawParts): the same instances in both
+// draws and no bark of that LOD. A scene-sized cascade, drawn once, keeps the whole mesh,
+// and so do finer LODs.
+TEST(render_streaming, far_cascades_cast_the_coarsest_foliage_and_the_impostor_trunk) {
+  EXPECT_TRUE(draws_part(DrawParts::kAll, SemanticClass::kBark, true));
+  EXPECT_TRUE(draws_part(DrawParts::kFoliage, SemanticClass::kLeaves, true));
+  EXPECT_FALSE(draws_part(DrawParts::kFoliage, SemanticClass::kBark, true));
+  EXPECT_TRUE(draws_part(DrawParts::kFoliage, SemanticClass::kBark, false));  // a bare tree: whole
+  EXPECT_TRUE(draws_part(DrawParts::kImpostorTrunk, SemanticClass::kBark, true));
+  EXPECT_FALSE(draws_part(DrawParts::kImpostorTrunk, SemanticClass::kLeaves, true));
+  EXPECT_FALSE(draws_part(DrawParts::kImpostorTrunk, SemanticClass::kBark, false));  // drawn above
+
+  const fs::path dir = fresh_dir("stream_far_casters");
+  LoadedScene ls = load_scene_file(paged_forest(dir), sylva::QuadtreeParams{}, 0, StreamLimits{});
+  sylva::RenderParams p;
+  p.quality = "low";
+  const RenderSettings s = RenderSettings::from(p);
+  CameraPose pose;
+  pose.position = {0, 2, -30};
+  const CameraView view = make_view(pose, s.width, s.height, s.near, s.far);
+  std::vector<ShadowCascade> cascades =
+      fit_cascades(view, s, glm::dvec3(ls.scene.bounds_min), glm::dvec3(ls.scene.bounds_max));
+  ASSERT_FALSE(cascades.empty());
+  ShadowCascade c = cascades.back();
+  // per (mesh slot, parts): instance ids
+  auto casters = [&](bool fits_scene, int lod) {
+    c.fits_scene = fits_scene;
+    DrawList list;
+    ls.visibility->select_casters(ls.scene, c, lod, list);
+    std::map<std::pair<uint32_t, DrawParts>, std::vector<uint32_t>> out;
+    for (const DrawRange& r : list.draws)
+      for (uint32_t k = r.first; k < r.first + r.count; ++k) out[{r.mesh, r.parts}].push_back(list.instances[k].id);
+    return out;
+  };
+  auto is_far = [&](uint32_t slot) { return sylva::scene::is_far_lod_slot(ls.scene.meshes[slot].mesh.name); };
+  size_t trees = 0, trunks = 0;
+  // the synthetic trees have two LODs: LOD 1 is the coarsest
+  for (const auto& [key, ids] : casters(false, 1)) {
+    const auto [slot, parts] = key;
+    const bool tree = !ids.empty() && ids.front() < kTreeIdEnd;
+    if (!tree) {
+      EXPECT_EQ(parts, DrawParts::kAll);
+      continue;
+    }
+    if (is_far(slot)) {
+      EXPECT_EQ(parts, DrawParts::kImpostorTrunk) << ls.scene.meshes[slot].mesh.name;
+      trunks += ids.size();
+    } else {
+      EXPECT_EQ(parts, DrawParts::kFoliage) << ls.scene.meshes[slot].mesh.name;
+      trees += ids.size();
+    }
+  }
+  EXPECT_GT(trees, 10u);
+  EXPECT_EQ(trunks, trees);
+  for (bool fits_scene : {true, false})
+    for (const auto& [key, ids] : casters(fits_scene, fits_scene ? 1 : 0)) {
+      EXPECT_EQ(key.second, DrawParts::kAll);
+      EXPECT_FALSE(is_far(key.first));
+    }
 }
