@@ -105,6 +105,9 @@ void write_preview_png(const std::filesystem::path& file, const FrameImage& img)
   if (!png) throw IoError("cannot create " + file.string() + ": " + OIIO::geterror());
   OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::UINT8);
   spec.attribute("Software", kGenerator);
+  // zlib's fastest level: a preview is looked at, not archived, and level 6 (libpng's default)
+  // spent ~150 ms more per 1400×780 frame for a file 4 % smaller
+  spec.attribute("png:compressionLevel", 1);
   if (!png->open(out.temp().string(), spec) ||
       !png->write_image(OIIO::TypeDesc::UINT8, img.preview.data()) || !png->close())
     throw IoError("cannot write " + file.string() + ": " + png->geterror());
