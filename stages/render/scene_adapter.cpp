@@ -46,6 +46,9 @@ double square_distance(const scene::Scene& s, uint32_t node, const glm::dvec3& p
   return std::sqrt(dx * dx + dz * dz);
 }
 
+// Free heap memory the renderer keeps for later frames' reads before giving it back.
+constexpr size_t kHeapSlackBytes = size_t{256} << 20;
+
 class PagedVisibility final : public Visibility, public TrunkQuery {
  public:
   struct Placed {
@@ -246,16 +249,17 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
 
   void end_frame(uint64_t budget_bytes) override {
     for (uint32_t slot : handed) store[slot] = RenderMesh{};
-    const bool released = !handed.empty() || pages_resident > static_cast<uint64_t>(limits.max_resident_pages) ||
-                          page_bytes > budget_bytes;
     handed.clear();
     stats.pages_used_last_frame = static_cast<uint64_t>(
         std::count_if(pages.begin(), pages.end(), [&](const ResidentPage& p) { return p.last_used == frame; }));
     evict(budget_bytes);
 #ifdef __GLIBC__
-    // Decoded meshes and pages are freed on the threads that read them; give what the heap
-    // holds free back to the system, or the process keeps the peak of every frame.
-    if (released) malloc_trim(0);
+    // Decoded meshes and pages are freed on the threads that read them, into per-thread heaps
+    // that the next frames' reads reuse. Giving those pages back after every frame made each
+    // frame fault them in again (29 % of the page faults and 0.7 s of system time in 8 frames
+    // of the 1 km² random shot); they are given back once the heaps hold more than
+    // kHeapSlackBytes free, so the process never keeps more than that above what it uses.
+    if (mallinfo2().fordblks > kHeapSlackBytes) malloc_trim(0);
 #endif
     ++frame;
   }
