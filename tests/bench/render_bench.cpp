@@ -34,6 +34,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "pipeline/core/params.h"
 #include "pipeline/core/yaml.h"
 #include "stages/render/frame_output.h"
@@ -139,6 +141,9 @@ int child(const std::string& quality, int frames, int width, int height, const I
   std::vector<double> cascade_ms[kMaxShadowCascades], cascade_cpu[kMaxShadowCascades];
   uint64_t cascade_tris[kMaxShadowCascades] = {};
   uint64_t tris = 0, tris_max = 0, shadow_tris = 0;
+  // the EXR write is timed into a file of this process, removed after the frames
+  const std::filesystem::path exr =
+      std::filesystem::temp_directory_path() / ("sylva_render_bench_" + std::to_string(::getpid()) + ".exr");
   for (int rep = 0; rep < 2; ++rep)
     for (const CameraView& v : views) {
       PassTimes t;
@@ -157,9 +162,10 @@ int child(const std::string& quality, int frames, int width, int height, const I
       auto w0 = std::chrono::steady_clock::now();
       FrameMeta meta;
       meta.view = v;
-      write_frame_exr(std::filesystem::temp_directory_path() / "sylva_render_bench.exr", img, meta);
+      write_frame_exr(exr, img, meta);
       write.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
     }
+  std::filesystem::remove(exr);
   const char* lp = std::getenv("LP_NUM_THREADS");
   // per cascade: median ms, median CPU ms and mean triangles per frame (0 where kept)
   std::string per_cascade;
