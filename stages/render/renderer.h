@@ -158,12 +158,12 @@ struct InstanceRecord {
   uint32_t id = 0;
   uint32_t pad[3] = {0, 0, 0};
 };
-// `count` instances of mesh `mesh` starting at `first` in DrawList::instances.
-// The primitives of its mesh a draw takes. A far shadow cascade draws a tree as its coarsest
-// LOD's foliage and its crown impostor's trunk prism (scene/far_lod.h), 20 triangles in place
-// of the bark, about half of that LOD's triangles: branches thinner than the cascade's texels
-// cast little, the trunk and the leaves keep their shadows. A tree without foliage (no crown:
-// the impostor is a trunk alone) draws its coarsest LOD whole and no impostor.
+// The primitives of its mesh a draw takes. A shadow cascade redrawn as the camera moves
+// draws a tree at its coarsest LOD as that LOD's foliage and its crown impostor's trunk prism
+// (scene/far_lod.h): 20 triangles in place of the limb ribbons, about half of that LOD's
+// triangles. The leaves and the trunk keep their shadows; against casters at LOD 0 about 1 %
+// of a 1 km² frame's pixels change (BENCHMARKS.md). A tree without foliage (no crown: the
+// impostor is a trunk alone) draws its coarsest LOD whole and no impostor.
 enum class DrawParts : uint32_t {
   kAll = 0,
   kFoliage = 1,        // the leaf-class primitives, or all when there are none
@@ -172,6 +172,7 @@ enum class DrawParts : uint32_t {
 // Whether primitive `cls` of a mesh (`has_foliage`: any of its primitives is leaf-class) is drawn.
 bool draws_part(DrawParts parts, SemanticClass cls, bool has_foliage);
 
+// `count` instances of mesh `mesh` starting at `first` in DrawList::instances.
 struct DrawRange {
   uint32_t mesh = 0;
   uint32_t first = 0;

@@ -317,8 +317,8 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     const glm::dvec3 eye = view.pose.position;
     const scene::Scene& sc = index.scene;
     // Instances, too, by their own spheres: a node at the frustum's side holds many outside
-    // it, and llvmpipe transforms every vertex it is given (1 km² views: 14-25 % fewer
-    // triangles). A tree's sphere is its coarsest LOD's, which holds its finer LODs (a mesh
+    // it, and llvmpipe transforms every vertex it is given (1 km² views: a third fewer
+    // triangles, though the geometry pass is bound by its fragments). A tree's sphere is its coarsest LOD's, which holds its finer LODs (a mesh
     // stage contract that the quadtree's node bounds rely on too: mesh_test checks it); a
     // cover model's holds all of its LODs.
     auto culled = [&](uint32_t model, const glm::mat4& m) {
