@@ -46,6 +46,14 @@ double square_distance(const scene::Scene& s, uint32_t node, const glm::dvec3& p
   return std::sqrt(dx * dx + dz * dz);
 }
 
+// The sphere around a local box placed by `m` (the largest axis scale: cover may be scaled
+// unevenly).
+scene::Sphere placed_sphere(const MeshBounds& b, const glm::mat4& m) {
+  const double scale = std::max({glm::length(glm::vec3(m[0])), glm::length(glm::vec3(m[1])),
+                                 glm::length(glm::vec3(m[2]))});
+  return {glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale};
+}
+
 // Free heap memory the renderer keeps for later frames' reads before giving it back.
 constexpr size_t kHeapSlackBytes = size_t{256} << 20;
 
@@ -318,15 +326,11 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     const scene::Scene& sc = index.scene;
     // Instances, too, by their own spheres: a node at the frustum's side holds many outside
     // it, and llvmpipe transforms every vertex it is given (1 km² views: a third fewer
-    // triangles, though the geometry pass is bound by its fragments). A tree's sphere is its coarsest LOD's, which holds its finer LODs (a mesh
-    // stage contract that the quadtree's node bounds rely on too: mesh_test checks it); a
-    // cover model's holds all of its LODs.
+    // triangles, though the geometry pass is bound by its fragments). A tree's sphere is its
+    // coarsest LOD's, which holds its finer LODs (a mesh stage contract that the quadtree's
+    // node bounds rely on too: mesh_test checks it); a cover model's holds all of its LODs.
     auto culled = [&](uint32_t model, const glm::mat4& m) {
-      if (!lod.frustum_culling) return false;
-      const MeshBounds& b = cull_box[model];
-      const double scale = std::max({glm::length(glm::vec3(m[0])), glm::length(glm::vec3(m[1])),
-                                     glm::length(glm::vec3(m[2]))});
-      return frustum.outside(scene::Sphere{glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale});
+      return lod.frustum_culling && frustum.outside(placed_sphere(cull_box[model], m));
     };
     for (const scene::SelectedNode& sn : scene::select_nodes(sc, eye, lod, &frustum)) {
       // Terrain LOD: the node's own tile, which the terrain stage meshes at the same vertex
@@ -405,11 +409,8 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         add(static_cast<uint32_t>(tile_mesh[node]), glm::mat4(1), kTerrainIdBase + node);
       if (level == sc.depth) {
         for_each(node, false, [&](const Placed& p) {
-          const MeshBounds& b = model_box[p.model];
           const glm::mat4& m = p.world_from_object;
-          const double scale = glm::length(glm::vec3(m[0]));
-          scene::Sphere sphere{glm::dvec3(m * glm::vec4(b.centre(), 1)), b.radius() * scale};
-          if (culled(sphere)) return;
+          if (culled(placed_sphere(model_box[p.model], m))) return;
           const auto& lods = model_lods[p.model];
           const size_t l = std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1);
           if (thin_bark && l + 1 == lods.size() && model_far[p.model] >= 0) {
