@@ -1,6 +1,7 @@
 #include "stages/render/passes.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <utility>
@@ -246,6 +247,7 @@ uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int di
     // meshes per reading thread keep the threads busy; a larger batch only holds more
     // decoded meshes at once (16 on 2 cores: a few hundred MiB of the 1 km² peak RSS).
     const size_t kBatch = std::max<size_t>(4, 2 * static_cast<size_t>(tbb::this_task_arena::max_concurrency()));
+    const auto t0 = std::chrono::steady_clock::now();
     std::vector<uint32_t> missing;
     for (const DrawRange& r : list.draws)
       if (r.count > 0 && !meshes_.at(r.mesh).resident &&
@@ -257,6 +259,8 @@ uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int di
       source_->prefetch(scene_, batch);
       for (uint32_t m : batch) resident(m);
     }
+    if (!missing.empty())
+      load_ms_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   std::array<bool, kFlagCount> begun{};
   GLuint current = 0;

@@ -89,6 +89,9 @@ class GpuScene {
   uint64_t resident_bytes() const { return resident_bytes_; }
   uint64_t uploads() const { return uploads_; }
   uint64_t evictions() const { return evictions_; }
+  // Wall ms spent reading, decoding and uploading meshes first needed by a draw, since the
+  // process started (a streamed scene; the debug log's per-frame "mesh reads").
+  double load_ms() const { return load_ms_; }
 
  private:
   struct Primitive {
@@ -111,6 +114,7 @@ class GpuScene {
   std::vector<GpuMesh> meshes_;
   std::vector<uint64_t> last_used_;  // frame number of the last draw of each mesh
   uint64_t frame_ = 1, resident_bytes_ = 0, uploads_ = 0, evictions_ = 0;
+  double load_ms_ = 0;
   Buffer instances_;
   size_t instance_capacity_ = 0;
   Texture albedo_maps_, normal_maps_, translucency_maps_, hl2_maps_;

@@ -328,7 +328,8 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
                  " (", times.shadow_cascades_drawn, " cascades, ", times.shadow_triangles,
                  " triangles; per cascade", cascade_text(times), "), cull ", static_cast<long>(times.cull_ms), ", geometry ",
                  static_cast<long>(times.geometry_ms), " (", times.triangles, " triangles, ",
-                 times.draws, " draws, ", times.instances, " instances), ssao ",
+                 times.draws, " draws, ", times.instances, " instances; of both, mesh reads ",
+                 static_cast<long>(times.mesh_load_ms), "), ssao ",
                  static_cast<long>(times.ssao_ms), ", lighting ", static_cast<long>(times.lighting_ms),
                  ", scattering ", static_cast<long>(times.scatter_ms), ", post ",
                  static_cast<long>(times.post_ms + times.readback_ms));

@@ -285,10 +285,13 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
   }
   const double scene_towards_sun = scene_hi.z;
   const double slant = glm::length(d - glm::dvec3(0, 1, 0) / dy);
-  // two texels of margin on each side: the snapped centre moves by up to half a texel, the
-  // PCF kernel reads one beyond its centre and the normal offset shifts it by 1.5
+  // two texels of margin on each side: the PCF kernel reads one beyond its centre and the
+  // normal offset shifts it by 1.5 (the scene's box, which is not snapped); a snapped box
+  // also holds the sphere half a cell off its centre
   const double size = static_cast<double>(s.shadow_map_size);
   const double margin = size / std::max(size - 4, 1.0);
+  const double cell = std::max(1.0, std::floor(size / kCascadeCellShare));  // texels
+  const double snapped_margin = size / std::max(size - 4 - cell, 1.0);
   const double scene_half = 0.5 * std::max(scene_hi.x - scene_lo.x, scene_hi.y - scene_lo.y) * margin;
   // rows: x = (p·ax - cx)/r, y = (p·ay - cy)/r, depth = (z_near - p·d)/(z_near - z_far)
   auto set_box = [&](ShadowCascade& sc, double cx, double cy, double z_near, double z_far) {
@@ -315,8 +318,10 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
   auto cull_receivers = [&](ShadowCascade& sc, double lo, double hi, double cx, double cy) {
     // plus half a percent of the depth for the receivers' positions, which the lighting pass
     // reconstructs from the depth buffer in single precision
-    const double reach = 4 * sc.texel + 0.005 * hi;
-    glm::dvec3 corner[8];
+    sc.reach = 4 * sc.texel + 0.005 * hi;
+    // what the map is drawn for: one cell more (ShadowCascade::serves)
+    const double reach = sc.reach + cell * sc.texel;
+    std::array<glm::dvec3, 8>& corner = sc.corners;
     glm::dvec3 mid(0);
     for (int k = 0; k < 8; ++k) {
       const double z = (k & 4) ? hi : lo;
@@ -373,12 +378,13 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
     // the texels a receiver can read: the hull's rectangle, dilated by the reach
     auto texel_of = [&](double v, double c) { return ((v - c) / sc.radius * 0.5 + 0.5) * size; };
     auto clamp_texel = [&](double t) { return static_cast<int>(std::clamp(t, 0.0, size)); };
-    const double pad = reach / sc.texel;
-    if (!hull.empty())
-      sc.texel_rect = glm::ivec4(clamp_texel(std::floor(texel_of(lo2.x, cx) - pad)),
-                                 clamp_texel(std::floor(texel_of(lo2.y, cy) - pad)),
-                                 clamp_texel(std::ceil(texel_of(hi2.x, cx) + pad)),
-                                 clamp_texel(std::ceil(texel_of(hi2.y, cy) + pad)));
+    auto rect = [&](double pad) {
+      return glm::ivec4(clamp_texel(std::floor(texel_of(lo2.x, cx) - pad)),
+                        clamp_texel(std::floor(texel_of(lo2.y, cy) - pad)),
+                        clamp_texel(std::ceil(texel_of(hi2.x, cx) + pad)),
+                        clamp_texel(std::ceil(texel_of(hi2.y, cy) + pad)));
+    };
+    if (!hull.empty()) sc.texel_rect = rect(reach / sc.texel), sc.read_rect = rect(sc.reach / sc.texel);
   };
   for (int c = 0; c < n; ++c) {
     ShadowCascade sc;
@@ -391,7 +397,7 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
     const double zc = std::min(hi, 0.5 * (hi + lo) * (1 + k2));
     const double fit = std::max(std::sqrt((zc - lo) * (zc - lo) + lo * lo * k2),
                                 std::sqrt((hi - zc) * (hi - zc) + hi * hi * k2));
-    sc.radius = fit * margin;
+    sc.radius = fit * snapped_margin;
     if (scene_half > 0 && scene_half <= sc.radius) {
       // The whole scene fits into the sphere's box: the scene's own box instead, with finer
       // texels and independent of the camera, so its map is rendered once (the far cascade of
@@ -403,10 +409,11 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
       continue;
     }
     sc.texel = 2 * sc.radius / size;
-    // snap the centre to the texel grid in light space
+    // snap the centre to the cell grid (whole texels) in light space
     const glm::dvec3 centre = eye + forward * zc;
-    const double cx = std::round(glm::dot(centre, ax) / sc.texel) * sc.texel;
-    const double cy = std::round(glm::dot(centre, ay) / sc.texel) * sc.texel;
+    const double step = cell * sc.texel;
+    const double cx = std::round(glm::dot(centre, ax) / step) * step;
+    const double cy = std::round(glm::dot(centre, ay) / step) * step;
     const double cz = glm::dot(centre, d);
     const double centre_y = (ax * cx + ay * cy + d * cz).y;
     // depth range: from the sphere's far side to the highest caster that can shade it, both
@@ -548,9 +555,9 @@ struct Renderer::Impl {
     layer_box.resize(static_cast<size_t>(std::max(1, s.shadow_cascades)));
   }
 
-  // The shadow pass: fits the cascades to `view` and re-renders each whose light box differs
-  // from the one its layer holds (a fixed camera, or a far cascade that holds the whole scene,
-  // pays nothing; the sun is static). Cascade c draws its casters at LOD shadow_lod + c
+  // The shadow pass: fits the cascades to `view` and re-renders each whose layer does not
+  // serve it (ShadowCascade::serves: a fixed camera, a walking one for some frames, or a far
+  // cascade that holds the whole scene pays nothing; the sun is static). Cascade c draws its casters at LOD shadow_lod + c
   // (clamped per model): the default scene's trees have about a fifth of LOD 0's triangles at
   // LOD 1 and a twentieth at LOD 2, and the further cascades' texels are centimetres to
   // decimetres wide. (The first cascade keeps the view's LOD: leaves shaded by a coarser
@@ -559,7 +566,7 @@ struct Renderer::Impl {
     cascades = fit_cascades(view, settings, glm::dvec3(scene.bounds_min), glm::dvec3(scene.bounds_max));
     for (size_t c = 0; c < cascades.size(); ++c) {
       const ShadowCascade& sc = cascades[c];
-      if (layer_box[c] && layer_box[c]->same_map(sc)) continue;
+      if (layer_box[c] && layer_box[c]->serves(sc)) continue;
       const auto t0 = std::chrono::steady_clock::now();
       const double cpu0 = timed ? process_cpu_ms() : 0;
       visibility->select_casters(scene, sc, settings.shadow_lod + static_cast<int>(c), list);
@@ -628,6 +635,7 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   PassTimes local;
   PassTimes& pt = timed ? *times : local;
   pt = PassTimes{};
+  const double load_ms0 = im.gpu.load_ms();
 
   // shadow cascades around the camera (each only when its light box moved)
   if (s.shadow_map_size > 0 && s.shadow_cascades > 0) {
@@ -645,6 +653,7 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   pt.triangles = im.geometry.run(im.gpu, im.list, im.gbuffer, clip_from_world, sun, s.translucency,
                                   s.normal_maps, im.tint);
   lap(&pt.geometry_ms);
+  pt.mesh_load_ms = im.gpu.load_ms() - load_ms0;
   if (im.ssao) {
     im.ssao->run(im.gbuffer, clip_from_world, s, im.empty_vao.get());
     lap(&pt.ssao_ms);

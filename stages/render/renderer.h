@@ -4,7 +4,8 @@
 //               quadtree's selection through the scene library)
 //   shadow      cascaded shadow maps around the camera (fit_cascades): 1-4 orthographic
 //               depth layers covering view depths [near, shadow_distance], each re-rendered
-//               only when its texel-snapped light box moves
+//               only when its snapped light box moves or its receivers leave what the map
+//               was drawn for (ShadowCascade::serves)
 //   geometry    instanced pooled meshes into float G-buffers + a 32-bit float depth buffer
 //   ssao        (render.ssao) normal-oriented hemisphere kernel (<= 128 samples, uniform
 //               block), 4×4 noise rotation, box blur → L_ao in the ambient term α·L_ao·c_d
@@ -20,6 +21,7 @@
 // creates none. A GlContext must be current on the calling thread for the lifetime of a
 // Renderer. Not thread-safe.
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -94,7 +96,9 @@ struct RenderSettings {
 // Each slice of the view frustum is enclosed in its bounding sphere, so that a cascade's size
 // (and texel) does not change when the camera turns, and the sphere's centre is snapped to the
 // cascade's texel grid in light space, so that its texels do not crawl when the camera moves
-// (Valient 2008, "Stable rendering of cascaded shadow maps", ShaderX6). Towards the sun each
+// (Valient 2008, "Stable rendering of cascaded shadow maps", ShaderX6): to a cell of
+// size / kCascadeCellShare texels, the box a little larger to hold the sphere anywhere in its
+// cell, so that a camera walking a path keeps a box for many frames. Towards the sun each
 // light box reaches the scene's top, so that casters outside the view still cast into it.
 // The texel size depends on the field of view, the aspect, the splits and the map size only,
 // never on the scene's size, except that a cascade whose sphere would hold the whole scene
@@ -105,6 +109,12 @@ inline constexpr int kMaxShadowCascades = 4;
 // kShadowFade of shadow_distance.
 inline constexpr double kCascadeBlend = 0.1;
 inline constexpr double kShadowFade = 0.1;
+// A box snaps to cells of map size / kCascadeCellShare texels (32 at 2048): its texels are
+// 1.6 % larger than a texel-snapped box's; in the far cascade of the high preset a cell is
+// ~2.6 m, which a walking camera (4 cm a frame) crosses in ~60 frames. A map is drawn for its
+// receivers dilated by one cell more (caster planes and texel rectangle), so that the next
+// frames' receivers, a little moved or turned, still lie inside what it holds.
+inline constexpr int kCascadeCellShare = 64;
 
 struct ShadowCascade {
   double near = 0, far = 0;  // view depths (m, planar along the optical axis) it shadows
@@ -134,15 +144,32 @@ struct ShadowCascade {
   std::vector<glm::dvec4> caster_planes;
   // The texels those receivers read (x0, y0, x1, y1; x1, y1 exclusive): the hull's rectangle
   // dilated by the same reach; the shadow pass draws only these (the rest is never read).
-  glm::ivec4 texel_rect{0};
+  // The planes and this rectangle are those of the receivers dilated by one cell more (the
+  // map's slack, kCascadeCellShare); read_rect, corners and reach are what this view's
+  // receivers need without it.
+  glm::ivec4 texel_rect{0}, read_rect{0};
+  std::array<glm::dvec3, 8> corners{};  // the receivers' slice of the view frustum
+  double reach = 0;                     // how far beyond it a lookup reaches (m)
   bool may_shade(const glm::dvec3& centre, double radius) const {
     for (const glm::dvec4& p : caster_planes)
       if (p.x * centre.x + p.y * centre.y + p.z * centre.z + p.w < -radius) return false;
     return true;
   }
-  // A map rendered for `o` holds every texel this cascade reads (the same box and casters).
-  bool same_map(const ShadowCascade& o) const {
-    return same_box(o) && caster_planes == o.caster_planes && texel_rect == o.texel_rect;
+  // The map drawn for this cascade serves `now`'s frame as a map drawn for `now` would, bit
+  // for bit: the same box, and `now`'s receivers (dilated by their reach) inside this one's
+  // caster planes and its texels inside this one's rectangle. Every caster that can shade them
+  // was drawn, and a caster drawn beyond those changes no lookup of theirs (the argument of
+  // caster_planes). A scene-sized box holds every caster and texel.
+  bool serves(const ShadowCascade& now) const {
+    if (!same_box(now)) return false;
+    if (fits_scene) return now.fits_scene;
+    if (now.fits_scene || now.read_rect.x < texel_rect.x || now.read_rect.y < texel_rect.y ||
+        now.read_rect.z > texel_rect.z || now.read_rect.w > texel_rect.w)
+      return false;
+    for (const glm::dvec4& p : caster_planes)
+      for (const glm::dvec3& c : now.corners)
+        if (p.x * c.x + p.y * c.y + p.z * c.z + p.w < now.reach) return false;
+    return true;
   }
 };
 
@@ -235,6 +262,8 @@ struct PassTimes {
          cull_ms = 0, total_ms = 0, ssao_ms = 0, scatter_ms = 0;
   uint64_t triangles = 0, draws = 0, instances = 0;         // geometry pass
   uint64_t shadow_triangles = 0;                            // shadow pass (when it ran)
+  // of shadow + geometry: reading and uploading the meshes first drawn this frame (streamed)
+  double mesh_load_ms = 0;
   uint32_t shadow_cascades_drawn = 0;  // cascades re-rendered this frame (the others were kept)
   // per cascade (timed frames only: each cascade is finished before the next); CPU = process
   // CPU time, llvmpipe's threads included (steadier than wall time on a shared machine)

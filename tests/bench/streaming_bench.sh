@@ -10,7 +10,7 @@
 # (SYLVA_BIN=dir-with-sylva-render). Then it runs sylva-render on it twice (quality high and
 # low, frames 1-8) under
 # /usr/bin/time -v and prints: peak RSS of the render process, time to first frame (process
-# start → frame.0001.exr written), the median frame time of frames 2-8 (the renderer's log),
+# start → its first frame's EXR written), the median frame time of the other frames (the renderer's log),
 # and the pages and meshes the streaming renderer read and released. Ratios are against the
 # first recipe. Record the figures with the machine in BENCHMARKS.md. SYLVA_BENCH_FRAMES
 # picks other frames; SYLVA_BENCH_SET='--set render.KEY=VALUE ...' adds settings to every render.
@@ -49,10 +49,10 @@ for recipe in "${RECIPES[@]}"; do
       --recipe recipe.lock.yaml --scene quadtree/scene.sylvascene --materials materials/materials.json \
       --frames "$FRAMES" --set render.quality=$q ${SYLVA_BENCH_SET:-} -o "$shot" >"$log" 2>&1) ||
       { echo "sylva-render failed: $log" >&2; exit 1; }
-    first=$(stat -c '%.6Y' "$shot/frame.0001.exr")
+    first=$(stat -c '%.6Y' "$(ls "$shot"/frame.*.exr | head -1)")
     ttff=$(awk -v a="$start" -v b="$first" 'BEGIN {printf "%.2f", b - a}')
     rss=$(awk -F': ' '/Maximum resident set size/ {printf "%.0f", $2 / 1024}' "$OUT/$recipe-$q.time")
-    steady=$(grep -o 'frame [0-9]*: [0-9]* ms' "$log" | awk '$2 != "1:" {print $3}' | median)
+    steady=$(grep -o 'frame [0-9]*: [0-9]* ms' "$log" | awk 'NR > 1 {print $3}' | median)
     stream=$(grep 'stream:' "$log" | tail -1 | sed 's/.*stream: //')
     printf '%-10s %-5s %10s %10s %10s %12s %s\n' "$recipe" "$q" "$rss" "$ttff" "$steady" "$mib" "$stream"
     if [ -z "${base_rss[$q]:-}" ]; then

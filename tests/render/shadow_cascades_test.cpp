@@ -178,46 +178,49 @@ TEST(render_shadow_cascades, splits_are_monotonic_and_cover_near_to_shadow_dista
     }
 }
 
-TEST(render_shadow_cascades, snapped_boxes_stay_put_under_sub_texel_moves_and_keep_their_size_when_turning) {
+TEST(render_shadow_cascades, snapped_boxes_stay_put_under_sub_cell_moves_and_keep_their_size_when_turning) {
   const RenderSettings s = settings_for("high");
   const glm::dvec3 lo(-50, 0, -50), hi(50, 25, 50);
   const double yaw = 40, pitch = -10;
+  const double cell = std::floor(s.shadow_map_size / static_cast<double>(kCascadeCellShare));  // texels
+  ASSERT_GE(cell, 2.0);
   glm::dvec3 eye(1.3, 1.7, 2.1);
-  // centre cascade 0 in its texel cell: moves of less than half a texel across the light
+  // centre cascade 0 in its cell: moves of less than half a cell across the light
   // (perpendicular to the sun) then keep every box identical
   auto cs = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
   {
     const ShadowCascade& c0 = cs[0];
     const glm::dvec3 ax = light_axis(c0, 0), ay = light_axis(c0, 1);
-    // the unsnapped centre (the sphere's, on the axis) in texels: shift the eye by its residual
+    // the unsnapped centre (the sphere's, on the axis) in cells: shift the eye by its residual
     const CameraView v0 = view_of(s, eye, yaw, pitch);
     const double tx = 1 / v0.clip_from_camera[0][0], ty = 1 / v0.clip_from_camera[1][1];
     const double k2 = tx * tx + ty * ty, lo0 = c0.near, hi0 = c0.far;
     const double zc = std::min(hi0, 0.5 * (hi0 + lo0) * (1 + k2));
     const glm::dvec3 raw = eye + forward_of(v0.pose) * zc;
-    const double rx = glm::dot(raw, ax) / c0.texel, ry = glm::dot(raw, ay) / c0.texel;
-    eye -= ax * ((rx - std::round(rx)) * c0.texel) + ay * ((ry - std::round(ry)) * c0.texel);
+    const double step = cell * c0.texel;
+    const double rx = glm::dot(raw, ax) / step, ry = glm::dot(raw, ay) / step;
+    eye -= ax * ((rx - std::round(rx)) * step) + ay * ((ry - std::round(ry)) * step);
   }
   cs = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
   const glm::dvec3 ax = light_axis(cs[0], 0), ay = light_axis(cs[0], 1);
   for (double fx : {-0.4, 0.0, 0.4})
     for (double fy : {-0.4, 0.0, 0.4}) {
-      const glm::dvec3 moved = eye + (fx * ax + fy * ay) * cs[0].texel;
+      const glm::dvec3 moved = eye + (fx * ax + fy * ay) * (cell * cs[0].texel);
       const auto m = fit_cascades(view_of(s, moved, yaw, pitch), s, lo, hi);
       EXPECT_TRUE(m[0].same_box(cs[0])) << fx << ", " << fy;
       EXPECT_EQ(m[0].light_from_world, cs[0].light_from_world);
     }
-  // Any sub-texel move: each box is the same or moved by whole texels of its own grid
-  // (at most one per axis), never by a fraction (which would make its texels crawl).
+  // Any sub-cell move: each box is the same or moved by whole cells of its own grid (at most
+  // one per axis), never by a fraction of a texel (which would make its texels crawl).
   int same = 0, total = 0;
   for (int i = 0; i < 100; ++i) {
     const glm::dvec3 step(0.9 * std::sin(i * 1.7), 0.3 * std::cos(i * 0.9), 0.9 * std::cos(i * 2.3));
-    const glm::dvec3 moved = eye + step * (cs[0].texel * 0.5);
+    const glm::dvec3 moved = eye + step * (cell * cs[0].texel * 0.5);
     const auto m = fit_cascades(view_of(s, moved, yaw, pitch), s, lo, hi);
     for (size_t c = 0; c < cs.size(); ++c) {
       ++total;
       if (m[c].same_box(cs[c])) { ++same; continue; }
-      const glm::dvec3 shift = (m[c].centre - cs[c].centre) / cs[c].texel;
+      const glm::dvec3 shift = (m[c].centre - cs[c].centre) / (cell * cs[c].texel);
       const double sx = glm::dot(shift, light_axis(cs[c], 0)), sy = glm::dot(shift, light_axis(cs[c], 1));
       EXPECT_NEAR(sx, std::round(sx), 1e-6) << "cascade " << c;
       EXPECT_NEAR(sy, std::round(sy), 1e-6) << "cascade " << c;
@@ -226,8 +229,14 @@ TEST(render_shadow_cascades, snapped_boxes_stay_put_under_sub_texel_moves_and_ke
       EXPECT_EQ(m[c].radius, cs[c].radius);
     }
   }
-  std::printf("sub-texel moves: %d of %d cascade boxes unchanged\n", same, total);
+  std::printf("sub-cell moves: %d of %d cascade boxes unchanged\n", same, total);
   EXPECT_GE(same, total / 2);
+  // the box holds its sphere wherever the sphere's centre lies in its cell: the same texel as
+  // a texel-snapped box but for the cell (a 1.6 % larger texel at 64 cells a side)
+  for (const ShadowCascade& c : cs) {
+    if (c.fits_scene) continue;
+    EXPECT_LT(c.texel * s.shadow_map_size / (2 * c.radius), 1.0 + 1e-12);
+  }
   // turning: every cascade keeps its size (and texel), whatever the direction
   for (double y = 0; y < 360; y += 23)
     for (double p = -60; p <= 60; p += 30) {
@@ -492,6 +501,48 @@ TEST(render_shadow_cascades, cascades_are_re_rendered_only_when_their_box_moves)
   EXPECT_EQ(r.light_from_world(), glm::mat4(r.shadow_cascades()[0].light_from_world));
 }
 
+// A camera walking and slowly turning (4 cm and 0.2° a frame, a path at 30 fps): the maps
+// are kept for several frames, and every frame is the frame a renderer with no maps yet
+// makes of the same view, bit for bit; a map the view's receivers have left is drawn again.
+TEST(render_shadow_cascades, a_walking_camera_keeps_its_maps_while_they_serve_it_and_the_frames_are_unchanged) {
+  gl();
+  RenderSettings s = analytic_settings(160, 90);
+  s.sun_direction = glm::normalize(glm::dvec3(0.6, 0.35, -0.5));  // low: long shadows
+  std::vector<Pole> poles;
+  for (int i = -12; i <= 12; ++i)
+    for (int j = -12; j <= 12; ++j)
+      poles.push_back({i * 2.5 + 0.4 * j, j * 2.5 - 0.3 * i, 0.2, 2.0 + ((i * 5 + j * 3) & 7) * 1.5});
+  const RenderScene scene = pole_scene(poles);
+  Renderer walker(s, scene, grey_sky());
+  const int frames = 16;
+  uint32_t drawn = 0;
+  for (int f = 0; f < frames; ++f) {
+    const double yaw = 20 + 0.2 * f;
+    const glm::dvec3 eye(0.5 + 0.04 * f * std::sin(yaw * kDeg), 1.7, -0.04 * f * std::cos(yaw * kDeg));
+    const CameraView v = view_of(s, eye, yaw, -8);
+    FrameImage a, b;
+    PassTimes t;
+    walker.render(v, a, &t);
+    drawn += t.shadow_cascades_drawn;
+    Renderer fresh(s, scene, grey_sky());
+    fresh.render(v, b);
+    ASSERT_TRUE(a.rgba == b.rgba) << "frame " << f;
+    ASSERT_TRUE(a.depth == b.depth) << "frame " << f;
+  }
+  const uint32_t every = static_cast<uint32_t>(frames * s.shadow_cascades);
+  std::printf("walking camera: %u of %u cascade maps drawn in %d frames\n", drawn, every, frames);
+  EXPECT_LT(drawn, every / 2);
+  // a view whose receivers lie elsewhere in the same boxes is not served by the kept maps
+  const auto near = fit_cascades(view_of(s, {0.5, 1.7, 0}, 20, -8), s, glm::dvec3(scene.bounds_min), glm::dvec3(scene.bounds_max));
+  const auto back = fit_cascades(view_of(s, {0.5, 1.7, 0}, 200, -8), s, glm::dvec3(scene.bounds_min), glm::dvec3(scene.bounds_max));
+  for (size_t c = 0; c < near.size(); ++c) {
+    EXPECT_TRUE(near[c].serves(near[c]));
+    if (!near[c].fits_scene) {
+      EXPECT_FALSE(near[c].serves(back[c])) << "cascade " << c;
+    }
+  }
+}
+
 // ---- caster culling and the scissor -----------------------------------------------------
 
 // Every point a cascade is read for (its slice of the view frustum, from where the previous
@@ -541,6 +592,59 @@ TEST(render_shadow_cascades, caster_planes_and_texel_rectangle_hold_every_receiv
   }
   std::printf("%d of %d cascades draw into less than their whole map\n", smaller, cascades);
   EXPECT_GT(smaller, cascades / 2);
+}
+
+// ShadowCascade::serves is sound: whenever a map drawn for one view is kept for a nearby one
+// (a step and a turn of a walking or looking-around camera), every point the nearby view
+// reads that cascade for lies inside the kept map's caster planes and its texels inside the
+// kept map's rectangle (by the same 3 texels as above); and it keeps maps often enough to
+// matter.
+TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serves) {
+  const RenderSettings s = settings_for("high");
+  const glm::dvec3 lo(-500, 0, -500), hi(500, 30, 500);
+  uint64_t state = 777;
+  auto uniform = [&]() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  int kept = 0, pairs = 0;
+  for (int v = 0; v < 40; ++v) {
+    const glm::dvec3 eye(uniform() * 100 - 50, 1 + uniform() * 3, uniform() * 100 - 50);
+    const double yaw = uniform() * 360, pitch = uniform() * 30 - 15;
+    const auto drawn = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
+    for (int step = 1; step <= 8; ++step) {
+      // up to 8 frames of a walk (4 cm) and turn (0.2-1.6°), or a faster turn
+      const double turn = (v % 2 ? 0.2 : 1.0) * step * (uniform() - 0.3);
+      const glm::dvec3 moved = eye + glm::dvec3(uniform() - 0.5, 0.1 * (uniform() - 0.5), uniform() - 0.5) * (0.08 * step);
+      const CameraView view = view_of(s, moved, yaw + turn, pitch + 0.3 * turn);
+      const auto now = fit_cascades(view, s, lo, hi);
+      const double tx = 1 / view.clip_from_camera[0][0], ty = 1 / view.clip_from_camera[1][1];
+      const glm::dmat4 world_from_camera = view.world_from_camera_gl();
+      for (size_t c = 0; c < now.size(); ++c) {
+        ++pairs;
+        if (!drawn[c].serves(now[c])) continue;
+        ++kept;
+        const ShadowCascade& sc = drawn[c];
+        const double z0 = c == 0 ? now[c].near : now[c].near - kCascadeBlend * (now[c].near - (c == 1 ? view.near : now[c - 2].far));
+        for (int k = 0; k < 200; ++k) {
+          auto pick = [&]() { const double u = uniform(); return u < 0.2 ? 0.0 : u > 0.8 ? 1.0 : u; };
+          const double z = z0 + (now[c].far - z0) * pick();
+          const glm::dvec3 p(world_from_camera * glm::dvec4((2 * pick() - 1) * tx * z, (2 * pick() - 1) * ty * z, -z, 1));
+          for (const glm::dvec4& pl : sc.caster_planes)
+            ASSERT_GE(glm::dot(glm::dvec3(pl), p) + pl.w, 3.0 * sc.texel) << "view " << v << " step " << step << " cascade " << c;
+          const glm::dvec3 l = light_point(sc, p);
+          const double size = s.shadow_map_size;
+          const double u = (l.x * 0.5 + 0.5) * size, w = (l.y * 0.5 + 0.5) * size;
+          ASSERT_GE(u - 3, sc.texel_rect.x) << "view " << v << " step " << step << " cascade " << c;
+          ASSERT_GE(w - 3, sc.texel_rect.y) << "view " << v << " step " << step << " cascade " << c;
+          ASSERT_LE(u + 3, sc.texel_rect.z) << "view " << v << " step " << step << " cascade " << c;
+          ASSERT_LE(w + 3, sc.texel_rect.w) << "view " << v << " step " << step << " cascade " << c;
+        }
+      }
+    }
+  }
+  std::printf("%d of %d nearby views kept the map\n", kept, pairs);
+  EXPECT_GT(kept, pairs / 5);
 }
 
 namespace {
