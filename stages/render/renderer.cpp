@@ -318,9 +318,8 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
   auto cull_receivers = [&](ShadowCascade& sc, double lo, double hi, double cx, double cy) {
     // plus half a percent of the depth for the receivers' positions, which the lighting pass
     // reconstructs from the depth buffer in single precision
-    sc.reach = 4 * sc.texel + 0.005 * hi;
-    // what the map is drawn for: one cell more (ShadowCascade::serves)
-    const double reach = sc.reach + cell * sc.texel;
+    const double reach = sc.reach = 4 * sc.texel + 0.005 * hi;
+    sc.cell = cell * sc.texel;
     std::array<glm::dvec3, 8>& corner = sc.corners;
     glm::dvec3 mid(0);
     for (int k = 0; k < 8; ++k) {
@@ -384,7 +383,7 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
                         clamp_texel(std::ceil(texel_of(hi2.x, cx) + pad)),
                         clamp_texel(std::ceil(texel_of(hi2.y, cy) + pad)));
     };
-    if (!hull.empty()) sc.texel_rect = rect(reach / sc.texel), sc.read_rect = rect(sc.reach / sc.texel);
+    if (!hull.empty()) sc.texel_rect = rect(reach / sc.texel), sc.slack_rect = rect(reach / sc.texel + cell);
   };
   for (int c = 0; c < n; ++c) {
     ShadowCascade sc;
@@ -565,12 +564,15 @@ struct Renderer::Impl {
   void render_shadows(const CameraView& view, PassTimes& pt, bool timed) {
     cascades = fit_cascades(view, settings, glm::dvec3(scene.bounds_min), glm::dvec3(scene.bounds_max));
     for (size_t c = 0; c < cascades.size(); ++c) {
-      const ShadowCascade& sc = cascades[c];
-      if (layer_box[c] && layer_box[c]->serves(sc)) continue;
+      if (layer_box[c] && layer_box[c]->serves(cascades[c])) continue;
+      // a camera that moved by at most a cell since this layer was drawn walks: the map is
+      // drawn for its next frames too (ShadowCascade::slack)
+      ShadowCascade sc = cascades[c];
+      if (layer_box[c] && layer_box[c]->next_to(sc)) sc.slack = sc.cell;
       const auto t0 = std::chrono::steady_clock::now();
       const double cpu0 = timed ? process_cpu_ms() : 0;
       visibility->select_casters(scene, sc, settings.shadow_lod + static_cast<int>(c), list);
-      const uint64_t tris = shadow.run(gpu, list, glm::mat4(sc.light_from_world), static_cast<int>(c), sc.texel_rect);
+      const uint64_t tris = shadow.run(gpu, list, glm::mat4(sc.light_from_world), static_cast<int>(c), sc.drawn_rect());
       pt.shadow_triangles += tris;
       pt.shadow_cascade_triangles[c] = tris;
       if (timed) {

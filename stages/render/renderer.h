@@ -22,6 +22,7 @@
 // Renderer. Not thread-safe.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -111,9 +112,11 @@ inline constexpr double kCascadeBlend = 0.1;
 inline constexpr double kShadowFade = 0.1;
 // A box snaps to cells of map size / kCascadeCellShare texels (32 at 2048): its texels are
 // 1.6 % larger than a texel-snapped box's; in the far cascade of the high preset a cell is
-// ~2.6 m, which a walking camera (4 cm a frame) crosses in ~60 frames. A map is drawn for its
-// receivers dilated by one cell more (caster planes and texel rectangle), so that the next
-// frames' receivers, a little moved or turned, still lie inside what it holds.
+// ~2.6 m, which a walking camera (4 cm a frame) crosses in ~60 frames. When the camera has
+// moved by at most a cell since a layer was drawn, the layer is drawn again for its receivers
+// dilated by one cell more (ShadowCascade::slack), so that the next frames' receivers, a
+// little moved or turned, still lie inside what it holds; a camera that jumps (random
+// cameras) does not pay for that slack.
 inline constexpr int kCascadeCellShare = 64;
 
 struct ShadowCascade {
@@ -144,32 +147,48 @@ struct ShadowCascade {
   std::vector<glm::dvec4> caster_planes;
   // The texels those receivers read (x0, y0, x1, y1; x1, y1 exclusive): the hull's rectangle
   // dilated by the same reach; the shadow pass draws only these (the rest is never read).
-  // The planes and this rectangle are those of the receivers dilated by one cell more (the
-  // map's slack, kCascadeCellShare); read_rect, corners and reach are what this view's
-  // receivers need without it.
-  glm::ivec4 texel_rect{0}, read_rect{0};
+  glm::ivec4 texel_rect{0};
+  // A map drawn with slack (kCascadeCellShare) holds receivers up to `slack` metres beyond
+  // these: more casters (may_shade) and texels (slack_rect, the rectangle dilated by a cell).
+  // fit_cascades leaves slack 0; the renderer sets it to `cell` for a walking camera.
+  glm::ivec4 slack_rect{0};
+  double cell = 0;   // one cell of the box's snapping grid (m)
+  double slack = 0;  // 0 or cell
   std::array<glm::dvec3, 8> corners{};  // the receivers' slice of the view frustum
   double reach = 0;                     // how far beyond it a lookup reaches (m)
   bool may_shade(const glm::dvec3& centre, double radius) const {
     for (const glm::dvec4& p : caster_planes)
-      if (p.x * centre.x + p.y * centre.y + p.z * centre.z + p.w < -radius) return false;
+      if (p.x * centre.x + p.y * centre.y + p.z * centre.z + p.w + slack < -radius) return false;
     return true;
   }
+  // The texels the shadow pass draws.
+  const glm::ivec4& drawn_rect() const { return slack > 0 ? slack_rect : texel_rect; }
   // The map drawn for this cascade serves `now`'s frame as a map drawn for `now` would, bit
   // for bit: the same box, and `now`'s receivers (dilated by their reach) inside this one's
-  // caster planes and its texels inside this one's rectangle. Every caster that can shade them
-  // was drawn, and a caster drawn beyond those changes no lookup of theirs (the argument of
-  // caster_planes). A scene-sized box holds every caster and texel.
+  // caster planes (and slack) and its texels inside the texels drawn. Every caster that can
+  // shade them was drawn, and a caster drawn beyond those changes no lookup of theirs (the
+  // argument of caster_planes). A scene-sized box holds every caster and texel.
   bool serves(const ShadowCascade& now) const {
     if (!same_box(now)) return false;
     if (fits_scene) return now.fits_scene;
-    if (now.fits_scene || now.read_rect.x < texel_rect.x || now.read_rect.y < texel_rect.y ||
-        now.read_rect.z > texel_rect.z || now.read_rect.w > texel_rect.w)
+    const glm::ivec4& r = drawn_rect();
+    if (now.fits_scene || now.texel_rect.x < r.x || now.texel_rect.y < r.y || now.texel_rect.z > r.z ||
+        now.texel_rect.w > r.w)
       return false;
+    // (less a millionth of the box: the slice's own corners lie on its planes, up to rounding,
+    // and a reach holds a texel, a thousandth of the box, more than a lookup reads)
+    const double tolerance = 1e-6 * radius;
     for (const glm::dvec4& p : caster_planes)
       for (const glm::dvec3& c : now.corners)
-        if (p.x * c.x + p.y * c.y + p.z * c.z + p.w < now.reach) return false;
+        if (p.x * c.x + p.y * c.y + p.z * c.z + p.w + slack < now.reach - tolerance) return false;
     return true;
+  }
+  // `now`'s box is this one's or a neighbour within one cell (the same size): the camera
+  // walked rather than jumped since this cascade was fitted.
+  bool next_to(const ShadowCascade& now) const {
+    if (fits_scene || now.fits_scene || now.radius != radius) return false;
+    const glm::dvec4 l = light_from_world * glm::dvec4(now.centre, 1.0);
+    return std::abs(l.x) * radius <= 1.001 * cell && std::abs(l.y) * radius <= 1.001 * cell;
   }
 };
 

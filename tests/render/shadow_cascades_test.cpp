@@ -607,11 +607,13 @@ TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serv
     state = state * 6364136223846793005ull + 1442695040888963407ull;
     return static_cast<double>(state >> 11) / 9007199254740992.0;
   };
-  int kept = 0, pairs = 0;
+  int kept = 0, pairs = 0, kept_slack = 0, pairs_slack = 0;
   for (int v = 0; v < 40; ++v) {
     const glm::dvec3 eye(uniform() * 100 - 50, 1 + uniform() * 3, uniform() * 100 - 50);
     const double yaw = uniform() * 360, pitch = uniform() * 30 - 15;
-    const auto drawn = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
+    auto drawn = fit_cascades(view_of(s, eye, yaw, pitch), s, lo, hi);
+    if (v % 4 < 3)  // drawn for a walking camera (with slack); the others as for a jump
+      for (ShadowCascade& c : drawn) c.slack = c.cell;
     for (int step = 1; step <= 8; ++step) {
       // up to 8 frames of a walk (4 cm) and turn (0.2-1.6°), or a faster turn
       const double turn = (v % 2 ? 0.2 : 1.0) * step * (uniform() - 0.3);
@@ -622,8 +624,11 @@ TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serv
       const glm::dmat4 world_from_camera = view.world_from_camera_gl();
       for (size_t c = 0; c < now.size(); ++c) {
         ++pairs;
+        pairs_slack += drawn[c].slack > 0;
         if (!drawn[c].serves(now[c])) continue;
         ++kept;
+        kept_slack += drawn[c].slack > 0;
+        EXPECT_TRUE(drawn[c].next_to(now[c]));
         const ShadowCascade& sc = drawn[c];
         const double z0 = c == 0 ? now[c].near : now[c].near - kCascadeBlend * (now[c].near - (c == 1 ? view.near : now[c - 2].far));
         for (int k = 0; k < 200; ++k) {
@@ -631,20 +636,21 @@ TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serv
           const double z = z0 + (now[c].far - z0) * pick();
           const glm::dvec3 p(world_from_camera * glm::dvec4((2 * pick() - 1) * tx * z, (2 * pick() - 1) * ty * z, -z, 1));
           for (const glm::dvec4& pl : sc.caster_planes)
-            ASSERT_GE(glm::dot(glm::dvec3(pl), p) + pl.w, 3.0 * sc.texel) << "view " << v << " step " << step << " cascade " << c;
+            ASSERT_GE(glm::dot(glm::dvec3(pl), p) + pl.w + sc.slack, 3.0 * sc.texel) << "view " << v << " step " << step << " cascade " << c;
           const glm::dvec3 l = light_point(sc, p);
           const double size = s.shadow_map_size;
           const double u = (l.x * 0.5 + 0.5) * size, w = (l.y * 0.5 + 0.5) * size;
-          ASSERT_GE(u - 3, sc.texel_rect.x) << "view " << v << " step " << step << " cascade " << c;
-          ASSERT_GE(w - 3, sc.texel_rect.y) << "view " << v << " step " << step << " cascade " << c;
-          ASSERT_LE(u + 3, sc.texel_rect.z) << "view " << v << " step " << step << " cascade " << c;
-          ASSERT_LE(w + 3, sc.texel_rect.w) << "view " << v << " step " << step << " cascade " << c;
+          const glm::ivec4& r = sc.drawn_rect();
+          ASSERT_GE(u - 3, r.x) << "view " << v << " step " << step << " cascade " << c;
+          ASSERT_GE(w - 3, r.y) << "view " << v << " step " << step << " cascade " << c;
+          ASSERT_LE(u + 3, r.z) << "view " << v << " step " << step << " cascade " << c;
+          ASSERT_LE(w + 3, r.w) << "view " << v << " step " << step << " cascade " << c;
         }
       }
     }
   }
-  std::printf("%d of %d nearby views kept the map\n", kept, pairs);
-  EXPECT_GT(kept, pairs / 5);
+  std::printf("%d of %d nearby views kept the map (%d of %d with slack)\n", kept, pairs, kept_slack, pairs_slack);
+  EXPECT_GT(kept_slack, pairs_slack / 5);
 }
 
 namespace {
