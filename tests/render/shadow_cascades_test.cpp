@@ -545,6 +545,43 @@ TEST(render_shadow_cascades, a_walking_camera_keeps_its_maps_while_they_serve_it
 
 // ---- caster culling and the scissor -----------------------------------------------------
 
+namespace {
+
+// A seeded uniform stream in [0, 1) (an LCG: the same numbers everywhere).
+struct Uniform {
+  uint64_t state;
+  double operator()() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  }
+};
+
+// `count` points of `view`'s frustum between view depths z0 and z1 (corners and edges often:
+// the slice's extremes) lie inside the map `sc` was drawn for: its caster planes (and slack)
+// by 3 texels, and each point's texel 3 texels inside its drawn rectangle (normal offset 1.5
+// texels, PCF one more, and rounding).
+::testing::AssertionResult receivers_inside(const ShadowCascade& sc, const CameraView& view, double z0, double z1,
+                                            int map_size, Uniform& uniform, int count) {
+  const double tx = 1 / view.clip_from_camera[0][0], ty = 1 / view.clip_from_camera[1][1];
+  const glm::dmat4 world_from_camera = view.world_from_camera_gl();
+  const glm::ivec4& r = sc.drawn_rect();
+  for (int k = 0; k < count; ++k) {
+    auto pick = [&]() { const double u = uniform(); return u < 0.2 ? 0.0 : u > 0.8 ? 1.0 : u; };
+    const double z = z0 + (z1 - z0) * pick();
+    const glm::dvec3 p(world_from_camera * glm::dvec4((2 * pick() - 1) * tx * z, (2 * pick() - 1) * ty * z, -z, 1));
+    for (const glm::dvec4& pl : sc.caster_planes)
+      if (glm::dot(glm::dvec3(pl), p) + pl.w + sc.slack < 3.0 * sc.texel)
+        return ::testing::AssertionFailure() << "point at depth " << z << " outside a caster plane";
+    const glm::dvec3 l = light_point(sc, p);
+    const double u = (l.x * 0.5 + 0.5) * map_size, w = (l.y * 0.5 + 0.5) * map_size;
+    if (u - 3 < r.x || w - 3 < r.y || u + 3 > r.z || w + 3 > r.w)
+      return ::testing::AssertionFailure() << "texel (" << u << ", " << w << ") outside the drawn rectangle";
+  }
+  return ::testing::AssertionSuccess();
+}
+
+}  // namespace
+
 // Every point a cascade is read for (its slice of the view frustum, from where the previous
 // cascade starts blending into it) lies inside its caster planes by their reach, and every
 // texel its lookup reads (normal offset 1.5 texels, PCF one more) inside its texel rectangle;
@@ -552,18 +589,12 @@ TEST(render_shadow_cascades, a_walking_camera_keeps_its_maps_while_they_serve_it
 TEST(render_shadow_cascades, caster_planes_and_texel_rectangle_hold_every_receiver) {
   const RenderSettings s = settings_for("high");
   const glm::dvec3 lo(-500, 0, -500), hi(500, 30, 500);
-  uint64_t state = 12345;
-  auto uniform = [&]() {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    return static_cast<double>(state >> 11) / 9007199254740992.0;
-  };
+  Uniform uniform{12345};
   int smaller = 0, cascades = 0;
   for (int v = 0; v < 24; ++v) {
     const CameraView view = view_of(s, {uniform() * 100 - 50, 1 + uniform() * 20, uniform() * 100 - 50},
                                     uniform() * 360, uniform() * 100 - 50);
     const auto cs = fit_cascades(view, s, lo, hi);
-    const double tx = 1 / view.clip_from_camera[0][0], ty = 1 / view.clip_from_camera[1][1];
-    const glm::dmat4 world_from_camera = view.world_from_camera_gl();
     for (size_t c = 0; c < cs.size(); ++c) {
       const ShadowCascade& sc = cs[c];
       ASSERT_FALSE(sc.fits_scene);
@@ -573,21 +604,7 @@ TEST(render_shadow_cascades, caster_planes_and_texel_rectangle_hold_every_receiv
       if ((r.z - r.x) * static_cast<int64_t>(r.w - r.y) < static_cast<int64_t>(s.shadow_map_size) * s.shadow_map_size)
         ++smaller;
       const double z0 = c == 0 ? sc.near : sc.near - kCascadeBlend * (sc.near - (c == 1 ? view.near : cs[c - 2].far));
-      for (int k = 0; k < 400; ++k) {
-        // corners and edges often: the extremes of the slice
-        auto pick = [&]() { const double u = uniform(); return u < 0.2 ? 0.0 : u > 0.8 ? 1.0 : u; };
-        const double z = z0 + (sc.far - z0) * pick();
-        const glm::dvec3 p(world_from_camera * glm::dvec4((2 * pick() - 1) * tx * z, (2 * pick() - 1) * ty * z, -z, 1));
-        for (const glm::dvec4& pl : sc.caster_planes)
-          ASSERT_GE(glm::dot(glm::dvec3(pl), p) + pl.w, 3.0 * sc.texel) << "view " << v << " cascade " << c;
-        const glm::dvec3 l = light_point(sc, p);
-        const double size = s.shadow_map_size;
-        const double u = (l.x * 0.5 + 0.5) * size, w = (l.y * 0.5 + 0.5) * size;
-        EXPECT_GE(u - 3, r.x) << "view " << v << " cascade " << c;
-        EXPECT_GE(w - 3, r.y) << "view " << v << " cascade " << c;
-        EXPECT_LE(u + 3, r.z) << "view " << v << " cascade " << c;
-        EXPECT_LE(w + 3, r.w) << "view " << v << " cascade " << c;
-      }
+      ASSERT_TRUE(receivers_inside(sc, view, z0, sc.far, s.shadow_map_size, uniform, 400)) << "view " << v << " cascade " << c;
     }
   }
   std::printf("%d of %d cascades draw into less than their whole map\n", smaller, cascades);
@@ -602,11 +619,7 @@ TEST(render_shadow_cascades, caster_planes_and_texel_rectangle_hold_every_receiv
 TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serves) {
   const RenderSettings s = settings_for("high");
   const glm::dvec3 lo(-500, 0, -500), hi(500, 30, 500);
-  uint64_t state = 777;
-  auto uniform = [&]() {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    return static_cast<double>(state >> 11) / 9007199254740992.0;
-  };
+  Uniform uniform{777};
   int kept = 0, pairs = 0, kept_slack = 0, pairs_slack = 0;
   for (int v = 0; v < 40; ++v) {
     const glm::dvec3 eye(uniform() * 100 - 50, 1 + uniform() * 3, uniform() * 100 - 50);
@@ -620,8 +633,6 @@ TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serv
       const glm::dvec3 moved = eye + glm::dvec3(uniform() - 0.5, 0.1 * (uniform() - 0.5), uniform() - 0.5) * (0.08 * step);
       const CameraView view = view_of(s, moved, yaw + turn, pitch + 0.3 * turn);
       const auto now = fit_cascades(view, s, lo, hi);
-      const double tx = 1 / view.clip_from_camera[0][0], ty = 1 / view.clip_from_camera[1][1];
-      const glm::dmat4 world_from_camera = view.world_from_camera_gl();
       for (size_t c = 0; c < now.size(); ++c) {
         ++pairs;
         pairs_slack += drawn[c].slack > 0;
@@ -629,23 +640,9 @@ TEST(render_shadow_cascades, a_kept_map_holds_every_receiver_of_the_view_it_serv
         ++kept;
         kept_slack += drawn[c].slack > 0;
         EXPECT_TRUE(drawn[c].next_to(now[c]));
-        const ShadowCascade& sc = drawn[c];
         const double z0 = c == 0 ? now[c].near : now[c].near - kCascadeBlend * (now[c].near - (c == 1 ? view.near : now[c - 2].far));
-        for (int k = 0; k < 200; ++k) {
-          auto pick = [&]() { const double u = uniform(); return u < 0.2 ? 0.0 : u > 0.8 ? 1.0 : u; };
-          const double z = z0 + (now[c].far - z0) * pick();
-          const glm::dvec3 p(world_from_camera * glm::dvec4((2 * pick() - 1) * tx * z, (2 * pick() - 1) * ty * z, -z, 1));
-          for (const glm::dvec4& pl : sc.caster_planes)
-            ASSERT_GE(glm::dot(glm::dvec3(pl), p) + pl.w + sc.slack, 3.0 * sc.texel) << "view " << v << " step " << step << " cascade " << c;
-          const glm::dvec3 l = light_point(sc, p);
-          const double size = s.shadow_map_size;
-          const double u = (l.x * 0.5 + 0.5) * size, w = (l.y * 0.5 + 0.5) * size;
-          const glm::ivec4& r = sc.drawn_rect();
-          ASSERT_GE(u - 3, r.x) << "view " << v << " step " << step << " cascade " << c;
-          ASSERT_GE(w - 3, r.y) << "view " << v << " step " << step << " cascade " << c;
-          ASSERT_LE(u + 3, r.z) << "view " << v << " step " << step << " cascade " << c;
-          ASSERT_LE(w + 3, r.w) << "view " << v << " step " << step << " cascade " << c;
-        }
+        ASSERT_TRUE(receivers_inside(drawn[c], view, z0, now[c].far, s.shadow_map_size, uniform, 200))
+            << "view " << v << " step " << step << " cascade " << c;
       }
     }
   }
