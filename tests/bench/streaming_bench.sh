@@ -14,6 +14,10 @@
 # and the pages and meshes the streaming renderer read and released. Ratios are against the
 # first recipe. Record the figures with the machine in BENCHMARKS.md. SYLVA_BENCH_FRAMES
 # picks other frames; SYLVA_BENCH_SET='--set render.KEY=VALUE ...' adds settings to every render.
+# The recipes' shots differ (default and landscape: random cameras; region: a path), so set
+# one camera for all, the two that BENCHMARKS.md records:
+#   SYLVA_BENCH_SET="--set render.camera.mode=random"        # a jump at every frame: frames 1-8
+#   SYLVA_BENCH_FRAMES=101-116 SYLVA_BENCH_SET="--set render.camera.mode=path"   # walking
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 BIN=${SYLVA_BIN:-$ROOT/build/bin}
