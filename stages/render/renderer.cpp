@@ -296,7 +296,7 @@ std::vector<ShadowCascade> fit_cascades(const CameraView& view, const RenderSett
   // rows: x = (p·ax - cx)/r, y = (p·ay - cy)/r, depth = (z_near - p·d)/(z_near - z_far)
   auto set_box = [&](ShadowCascade& sc, double cx, double cy, double z_near, double z_far) {
     sc.texel = 2 * sc.radius / size;
-    sc.texel_rect = glm::ivec4(0, 0, s.shadow_map_size, s.shadow_map_size);
+    sc.texel_rect = sc.slack_rect = glm::ivec4(0, 0, s.shadow_map_size, s.shadow_map_size);
     sc.depth_range = z_near - z_far;
     sc.centre = ax * cx + ay * cy + d * (0.5 * (z_near + z_far));
     glm::dmat4 m(0.0);
