@@ -7,6 +7,7 @@
 #include <utility>
 
 #include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
@@ -139,6 +140,9 @@ void GpuScene::upload_mesh(uint32_t index, const RenderMesh& rm) {
   GpuMesh& gm = meshes_.at(index);
   std::vector<Vertex> vertices;
   std::vector<uint32_t> indices;
+  // sized once: growing them vertex by vertex copied and faulted in each mesh about twice
+  vertices.reserve(rm.mesh.vertex_count());
+  indices.reserve(3 * rm.mesh.triangle_count());
   gm.primitives.clear();
   for (size_t pi = 0; pi < rm.mesh.primitives.size(); ++pi) {
     const MeshPrimitive& p = rm.mesh.primitives[pi];
@@ -253,11 +257,27 @@ uint64_t GpuScene::draw(const DrawList& list, MaterialPrograms& programs, int di
       if (r.count > 0 && !meshes_.at(r.mesh).resident &&
           std::find(missing.begin(), missing.end(), r.mesh) == missing.end())
         missing.push_back(r.mesh);
+    auto batch_at = [&](size_t first) {
+      return std::vector<uint32_t>(missing.begin() + static_cast<std::ptrdiff_t>(std::min(first, missing.size())),
+                                   missing.begin() + static_cast<std::ptrdiff_t>(std::min(first + kBatch, missing.size())));
+    };
+    // The next batch is read on a worker while this thread uploads the current one (the GL
+    // calls stay here): the upload's vertex conversion and copies are serial, so without the
+    // overlap the second core idled through them.
+    std::vector<uint32_t> next = batch_at(0);
+    if (!next.empty()) source_->prefetch(scene_, next);
+    tbb::task_group reading;
     for (size_t first = 0; first < missing.size(); first += kBatch) {
-      const std::vector<uint32_t> batch(missing.begin() + static_cast<std::ptrdiff_t>(first),
-                                        missing.begin() + static_cast<std::ptrdiff_t>(std::min(first + kBatch, missing.size())));
-      source_->prefetch(scene_, batch);
-      for (uint32_t m : batch) resident(m);
+      const std::vector<uint32_t> batch = std::move(next);
+      next = batch_at(first + kBatch);
+      if (!next.empty()) reading.run([this, &next] { source_->prefetch(scene_, next); });
+      try {
+        for (uint32_t m : batch) resident(m);
+      } catch (...) {
+        try { reading.wait(); } catch (...) {}  // the first failure is the one reported
+        throw;
+      }
+      reading.wait();
     }
     if (!missing.empty())
       load_ms_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <mutex>
 
 #ifdef __GLIBC__
 #include <malloc.h>
@@ -91,6 +92,9 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   std::vector<bool> pinned;                       // per slot: held in RenderScene::meshes
   std::vector<RenderMesh> store;                  // per slot: streamed mesh data
   std::vector<uint32_t> handed;                   // slots whose CPU data the frame may drop
+  // adopt() runs on the thread that reads the next batch while the renderer uploads this one
+  // (GpuScene::draw): handed and the mesh count are shared, the slots are not
+  std::mutex adopt_mutex;
   std::vector<ResidentPage> pages;
   uint64_t frame = 1, page_bytes = 0, pages_resident = 0;
   StreamStats stats;
@@ -247,6 +251,7 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     rm.species = scene.meshes[slot].species;
     rm.layers.clear();
     scene.resolve_mesh(rm);
+    const std::lock_guard<std::mutex> lock(adopt_mutex);
     handed.push_back(slot);
     ++stats.meshes_loaded;
   }

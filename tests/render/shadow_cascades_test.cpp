@@ -6,13 +6,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <thread>
 #include <vector>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/packing.hpp>
 
+#include "pipeline/core/error.h"
 #include "stages/render/camera.h"
 #include "stages/render/environment.h"
 #include "stages/render/gl_context.h"
@@ -541,6 +544,67 @@ TEST(render_shadow_cascades, a_walking_camera_keeps_its_maps_while_they_serve_it
       EXPECT_FALSE(near[c].serves(back[c])) << "cascade " << c;
     }
   }
+}
+
+// ---- streamed meshes ---------------------------------------------------------------------
+
+namespace {
+
+// Hands out the pole meshes on demand, as a streaming visibility does (GpuScene reads them in
+// batches, the next batch on a worker while this thread uploads the current one), counting
+// the batches and failing the `fail_batch`-th (0: none).
+class StreamedPoles final : public Visibility {
+ public:
+  explicit StreamedPoles(int fail_batch) : fail_batch_(fail_batch) {}
+  void select(const RenderScene& scene, const CameraView& view, const RenderSettings& s, DrawList& out) override {
+    inner_.select(scene, view, s, out);
+  }
+  void prefetch(const RenderScene&, const std::vector<uint32_t>& indices) override {
+    const int batch = ++batches;
+    if (std::this_thread::get_id() != renderer_thread_) ++off_thread;
+    if (batch == fail_batch_) throw IoError("pole mesh " + std::to_string(indices.at(0)) + ": cannot be read");
+  }
+  std::atomic<int> batches{0}, off_thread{0};
+
+ private:
+  InstanceVisibility inner_;
+  int fail_batch_;
+  std::thread::id renderer_thread_ = std::this_thread::get_id();
+};
+
+}  // namespace
+
+// Meshes uploaded as draws first need them, read batch by batch (the second batch and later
+// on a worker): the same frame as the scene uploaded whole; a batch that fails to read on the
+// worker fails the frame with its error (the renderer exits 3 on an IoError) instead of
+// drawing without it.
+TEST(render_shadow_cascades, streamed_meshes_give_the_held_scenes_frame_and_a_failed_read_fails_it) {
+  gl();
+  const RenderSettings s = analytic_settings(160, 90);
+  std::vector<Pole> poles;
+  for (int i = -6; i <= 6; ++i)
+    for (int j = -6; j <= 6; ++j) poles.push_back({i * 3.0 + 0.2 * j, j * 3.0 - 0.1 * i, 0.2, 2.0 + ((i + 2 * j) & 3)});
+  const RenderScene held = pole_scene(poles);
+  RenderScene streamed = held;
+  streamed.streamed = true;
+  const CameraView v = view_of(s, {0.5, 1.7, -8}, 15, -10);
+  FrameImage whole, img;
+  Renderer(s, held, grey_sky()).render(v, whole);
+  StreamedPoles reads(0);
+  Renderer(s, streamed, grey_sky(), &reads).render(v, img);
+  EXPECT_GE(reads.batches.load(), 3);
+  EXPECT_GE(reads.off_thread.load(), 1) << "no batch was read on a worker";
+  std::printf("streamed poles: %d batches, %d read on a worker\n", reads.batches.load(), reads.off_thread.load());
+  EXPECT_TRUE(img.rgba == whole.rgba);
+  EXPECT_TRUE(img.depth == whole.depth);
+  int failed_off_thread = 0;
+  for (int fail = 1; fail <= reads.batches.load(); ++fail) {
+    StreamedPoles failing(fail);
+    Renderer r(s, streamed, grey_sky(), &failing);
+    EXPECT_THROW(r.render(v, img), IoError) << "batch " << fail;
+    failed_off_thread += failing.off_thread.load() > 0;
+  }
+  EXPECT_GE(failed_off_thread, 1);
 }
 
 // ---- caster culling and the scissor -----------------------------------------------------
