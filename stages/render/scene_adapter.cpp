@@ -103,40 +103,81 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
 
   // ---- pages
 
-  ResidentPage& page(uint32_t k, bool with_cover) {
-    ResidentPage& rp = pages.at(k);
-    rp.last_used = frame;
-    if (rp.trees && (rp.cover || !with_cover)) return rp;
-    const bool fresh = !rp.trees && !rp.cover;
-    page_bytes -= rp.bytes();
+  // What reading page k adds to its resident page: the trees (with trunks and rocks) when
+  // `trees`, the cover when `with_cover`. A function of the page file alone, so that pages
+  // are read in parallel (read_pages).
+  struct PageParts {
+    bool trees = false, cover = false;
+    std::vector<Placed> placed_trees, placed_cover;
+    std::vector<Trunk> trunks, rocks;
+  };
+  PageParts read_parts(uint32_t k, bool trees, bool with_cover) const {
+    PageParts out;
     scene::Page p = scene::read_page(index, index_file, k);
-    if (!rp.trees) {
-      rp.placed_trees.reserve(p.trees.size());
-      rp.trunks.reserve(p.trees.size());
+    if (trees) {
+      out.placed_trees.reserve(p.trees.size());
+      out.trunks.reserve(p.trees.size());
       for (const scene::TreeInstance& t : p.trees) {
         glm::dmat4 m = glm::translate(glm::dmat4(1), t.position) * glm::mat4_cast(t.rotation) *
                        glm::scale(glm::dmat4(1), glm::dvec3(t.scale));
-        rp.placed_trees.push_back({glm::mat4(m), t.plant_id, t.model});
-        rp.trunks.push_back({glm::vec3(t.position), trunk_radius(t.height), t.height});
+        out.placed_trees.push_back({glm::mat4(m), t.plant_id, t.model});
+        out.trunks.push_back({glm::vec3(t.position), trunk_radius(t.height), t.height});
       }
-      rp.rocks.clear();
       for (const scene::CoverInstance& c : p.cover)
-        if (c.model < rock_model.size() && rock_model[c.model]) rp.rocks.push_back(rock_cylinder(c));
-      rp.trees = true;
+        if (c.model < rock_model.size() && rock_model[c.model]) out.rocks.push_back(rock_cylinder(c));
+      out.trees = true;
     }
     if (with_cover) {
-      rp.placed_cover.reserve(p.cover.size());
+      out.placed_cover.reserve(p.cover.size());
       for (const scene::CoverInstance& c : p.cover) {
         glm::quat q(c.rotation.w, c.rotation.x, c.rotation.y, c.rotation.z);
         glm::mat4 m = glm::translate(glm::mat4(1), c.position) * glm::mat4_cast(q) * glm::scale(glm::mat4(1), c.scale);
-        rp.placed_cover.push_back({m, kCoverIdBase + std::min(c.id, kNoInstance - 1 - kCoverIdBase), c.model});
+        out.placed_cover.push_back({m, kCoverIdBase + std::min(c.id, kNoInstance - 1 - kCoverIdBase), c.model});
       }
-      rp.cover = true;
+      out.cover = true;
     }
+    return out;
+  }
+  bool holds(uint32_t k, bool with_cover) const { return pages[k].trees && (pages[k].cover || !with_cover); }
+  void adopt_page(uint32_t k, PageParts&& parts) {
+    ResidentPage& rp = pages[k];
+    const bool fresh = !rp.trees && !rp.cover;
+    page_bytes -= rp.bytes();
+    if (parts.trees) {
+      rp.placed_trees = std::move(parts.placed_trees);
+      rp.trunks = std::move(parts.trunks);
+      rp.rocks = std::move(parts.rocks);
+      rp.trees = true;
+    }
+    if (parts.cover) rp.placed_cover = std::move(parts.placed_cover), rp.cover = true;
     page_bytes += rp.bytes();
     if (fresh) ++pages_resident;
     ++stats.pages_loaded;
+  }
+  ResidentPage& page(uint32_t k, bool with_cover) {
+    ResidentPage& rp = pages.at(k);
+    rp.last_used = frame;
+    if (!holds(k, with_cover)) adopt_page(k, read_parts(k, !rp.trees, with_cover));
     return rp;
+  }
+  // The pages of `nodes` (their cover too where `with_cover`) that are not resident, read in
+  // parallel and adopted in page order: a random camera lands where none is, and reading
+  // them one by one was most of its frames' culling time. page() then finds them.
+  void read_pages(const std::vector<std::pair<uint32_t, bool>>& nodes) {
+    std::map<uint32_t, bool> need;  // page → with cover
+    for (const auto& [node, with_cover] : nodes) {
+      const scene::QuadNode& q = index.scene.nodes[node];
+      if (q.tree_count == 0 && !(with_cover && q.cover_count > 0)) continue;
+      for (uint32_t k : index.pages_of_node(node))
+        if (!holds(k, with_cover && q.cover_count > 0)) need[k] = need[k] || (with_cover && q.cover_count > 0);
+    }
+    if (need.size() < 2) return;  // page() reads a single one
+    const std::vector<std::pair<uint32_t, bool>> list(need.begin(), need.end());
+    std::vector<PageParts> parts(list.size());
+    tbb::parallel_for(size_t{0}, list.size(), [&](size_t i) {
+      parts[i] = read_parts(list[i].first, !pages[list[i].first].trees, list[i].second);
+    });
+    for (size_t i = 0; i < list.size(); ++i) adopt_page(list[i].first, std::move(parts[i]));
   }
 
   // A rock-class cover instance as a vertical cylinder around its world box.
@@ -337,7 +378,14 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     auto culled = [&](uint32_t model, const glm::mat4& m) {
       return lod.frustum_culling && frustum.outside(placed_sphere(cull_box[model], m));
     };
-    for (const scene::SelectedNode& sn : scene::select_nodes(sc, eye, lod, &frustum)) {
+    const std::vector<scene::SelectedNode> selected = scene::select_nodes(sc, eye, lod, &frustum);
+    {
+      std::vector<std::pair<uint32_t, bool>> nodes;
+      for (const scene::SelectedNode& sn : selected)
+        nodes.emplace_back(sn.node, square_distance(sc, sn.node, eye) <= s.cover_distance);
+      read_pages(nodes);
+    }
+    for (const scene::SelectedNode& sn : selected) {
       // Terrain LOD: the node's own tile, which the terrain stage meshes at the same vertex
       // count at every level (skirts hide the cracks between levels); leaf tiles only where
       // a node has none.
@@ -407,24 +455,16 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
     const bool thin_bark = !cascade.fits_scene;
     const scene::Scene& sc = index.scene;
     const int tile_level = std::max(0, sc.depth - 1);
+    // the leaves whose bounds meet the volume (their pages read together, read_pages), then
+    // their trees in the same order
+    std::vector<uint32_t> leaves;
     auto visit = [&](auto&& self, uint32_t node, int level) -> void {
       const auto spheres = scene::node_spheres(sc, node);
       if (culled(spheres[0]) && culled(spheres[1])) return;
       if (level == tile_level && tile_mesh[node] >= 0)
         add(static_cast<uint32_t>(tile_mesh[node]), glm::mat4(1), kTerrainIdBase + node);
       if (level == sc.depth) {
-        for_each(node, false, [&](const Placed& p) {
-          const glm::mat4& m = p.world_from_object;
-          if (culled(placed_sphere(model_box[p.model], m))) return;
-          const auto& lods = model_lods[p.model];
-          const size_t l = std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1);
-          if (thin_bark && l + 1 == lods.size() && model_far[p.model] >= 0) {
-            add(lods[l], m, p.id, DrawParts::kFoliage);
-            add(static_cast<uint32_t>(model_far[p.model]), m, p.id, DrawParts::kImpostorTrunk);
-          } else {
-            add(lods[l], m, p.id);
-          }
-        });
+        leaves.push_back(node);
         return;
       }
       int l, i, j;
@@ -433,6 +473,25 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
         self(self, static_cast<uint32_t>(scene::Scene::index(level + 1, 2 * i + (c & 1), 2 * j + (c >> 1))), level + 1);
     };
     visit(visit, 0, 0);
+    {
+      std::vector<std::pair<uint32_t, bool>> nodes;
+      for (uint32_t node : leaves) nodes.emplace_back(node, false);
+      read_pages(nodes);
+    }
+    for (uint32_t node : leaves) {
+      for_each(node, false, [&](const Placed& p) {
+        const glm::mat4& m = p.world_from_object;
+        if (culled(placed_sphere(model_box[p.model], m))) return;
+        const auto& lods = model_lods[p.model];
+        const size_t l = std::min<size_t>(static_cast<size_t>(std::max(lod_index, 0)), lods.size() - 1);
+        if (thin_bark && l + 1 == lods.size() && model_far[p.model] >= 0) {
+          add(lods[l], m, p.id, DrawParts::kFoliage);
+          add(static_cast<uint32_t>(model_far[p.model]), m, p.id, DrawParts::kImpostorTrunk);
+        } else {
+          add(lods[l], m, p.id);
+        }
+      });
+    }
     for (auto& [key, list] : buckets)
       if (!list.empty()) append(key, list, out);
   }

@@ -575,9 +575,9 @@ class StreamedPoles final : public Visibility {
 }  // namespace
 
 // Meshes uploaded as draws first need them, read batch by batch (the second batch and later
-// on a worker): the same frame as the scene uploaded whole; a batch that fails to read on the
-// worker fails the frame with its error (the renderer exits 3 on an IoError) instead of
-// drawing without it.
+// on a worker when one is free): the same frame as the scene uploaded whole; a batch that
+// fails to read, wherever it was read, fails the frame with its error (the renderer exits 3
+// on an IoError) instead of drawing without it.
 TEST(render_shadow_cascades, streamed_meshes_give_the_held_scenes_frame_and_a_failed_read_fails_it) {
   gl();
   const RenderSettings s = analytic_settings(160, 90);
@@ -592,19 +592,17 @@ TEST(render_shadow_cascades, streamed_meshes_give_the_held_scenes_frame_and_a_fa
   Renderer(s, held, grey_sky()).render(v, whole);
   StreamedPoles reads(0);
   Renderer(s, streamed, grey_sky(), &reads).render(v, img);
+  // (whether a batch is read on a worker or, when none is free, by this thread in the wait
+  // is up to the scheduler: counted, not asserted)
   EXPECT_GE(reads.batches.load(), 3);
-  EXPECT_GE(reads.off_thread.load(), 1) << "no batch was read on a worker";
   std::printf("streamed poles: %d batches, %d read on a worker\n", reads.batches.load(), reads.off_thread.load());
   EXPECT_TRUE(img.rgba == whole.rgba);
   EXPECT_TRUE(img.depth == whole.depth);
-  int failed_off_thread = 0;
   for (int fail = 1; fail <= reads.batches.load(); ++fail) {
     StreamedPoles failing(fail);
     Renderer r(s, streamed, grey_sky(), &failing);
     EXPECT_THROW(r.render(v, img), IoError) << "batch " << fail;
-    failed_off_thread += failing.off_thread.load() > 0;
   }
-  EXPECT_GE(failed_off_thread, 1);
 }
 
 // ---- caster culling and the scissor -----------------------------------------------------
