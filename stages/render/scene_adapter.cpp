@@ -165,11 +165,12 @@ class PagedVisibility final : public Visibility, public TrunkQuery {
   // them one by one was most of its frames' culling time. page() then finds them.
   void read_pages(const std::vector<std::pair<uint32_t, bool>>& nodes) {
     std::map<uint32_t, bool> need;  // page → with cover
-    for (const auto& [node, with_cover] : nodes) {
+    for (const auto& [node, near] : nodes) {
       const scene::QuadNode& q = index.scene.nodes[node];
-      if (q.tree_count == 0 && !(with_cover && q.cover_count > 0)) continue;
+      const bool cover = near && q.cover_count > 0;  // for_each reads a page's cover only then
+      if (q.tree_count == 0 && !cover) continue;
       for (uint32_t k : index.pages_of_node(node))
-        if (!holds(k, with_cover && q.cover_count > 0)) need[k] = need[k] || (with_cover && q.cover_count > 0);
+        if (!holds(k, cover)) need[k] = need[k] || cover;
     }
     if (need.size() < 2) return;  // page() reads a single one
     const std::vector<std::pair<uint32_t, bool>> list(need.begin(), need.end());
