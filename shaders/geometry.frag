@@ -1,10 +1,16 @@
 #version 450 core
 // Geometry pass: fills the G-buffer.
 //   0 albedo (RGBA8): rgb albedo, a specular strength
-//   1 shading normal (RGBA16F): world space, normal-mapped; a = leaf translucency tau
-//   2 surface normal (RGBA16F): world space, interpolated mesh normal (ground truth)
-//   3 ids (RG32UI): semantic class, instance id
-//   4 transmittance (RGBA8): translucency colour c_t of a translucent surface (rgb)
+//   1 shading normal (RGBA16F): world space, normal-mapped; a = leaf translucency tau.
+//     Without normal maps it equals the surface normal, and the pass leaves it out
+//     (GeometryPass::run): the lighting reads the surface normal in its place
+//   2 surface normal (RGBA16F): world space, interpolated mesh normal (ground truth);
+//     a = tau as well (read back as RGB only)
+//   3 ids (RG32UI): x = semantic class (bits 0-7) | translucency colour c_t of a
+//     translucent surface as 8-bit unorm r, g, b (bits 8-31, 0 elsewhere); y = instance id
+// Each render target costs llvmpipe about 6 % of the geometry pass (1 ha low frame), so
+// nothing has a target of its own that fits in the free bits of another: c_t shares the
+// class word (with the 8-bit quantisation of the RGBA8 target it replaced).
 // Two-sided surfaces (leaves, billboards) negate the normal on back faces; alpha-tested
 // foliage discards texels with coverage < 0.5. Depth is the 32-bit float depth buffer
 // (reversed Z), from which positions are reconstructed later.
@@ -42,7 +48,6 @@ layout(location = 0) out vec4 o_albedo;
 layout(location = 1) out vec4 o_shading_normal;
 layout(location = 2) out vec4 o_surface_normal;
 layout(location = 3) out uvec2 o_ids;
-layout(location = 4) out vec4 o_transmittance;
 
 void main() {
   const vec3 uvl = vec3(v_uv, float(u_layer));
@@ -88,7 +93,6 @@ void main() {
 #endif
   o_albedo = vec4(albedo, u_specular);
   o_shading_normal = vec4(shading, tau);
-  o_surface_normal = vec4(n, 0.0);
-  o_ids = uvec2(u_class, v_instance_id);
-  o_transmittance = vec4(c_t, 0.0);
+  o_surface_normal = vec4(n, tau);
+  o_ids = uvec2(u_class | (packUnorm4x8(vec4(c_t, 0.0)) << 8u), v_instance_id);
 }

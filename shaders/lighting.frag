@@ -4,15 +4,15 @@
 // reconstructed from the 32-bit depth buffer; sky pixels (depth 0, reversed Z) take the HDRI
 // radiance along the view ray. Output: linear HDR.
 // Effects: the blurred SSAO scales the ambient term; the leaf translucency tau (G-buffer
-// shading-normal alpha) times the translucency colour c_t (G-buffer transmittance) adds a
+// shading-normal alpha) times the translucency colour c_t (G-buffer ids, bits 8-31) adds a
 // shadowed back-lighting term; scattering is a later pass.
 layout(binding = 0) uniform sampler2D u_depth;
 layout(binding = 1) uniform sampler2D u_albedo;
-layout(binding = 2) uniform sampler2D u_shading_normal;
+layout(binding = 2) uniform sampler2D u_shading_normal;  // the surface normal without normal maps; a = tau
 layout(binding = 3) uniform sampler2DArrayShadow u_shadow_map;  // a layer per cascade
 layout(binding = 4) uniform samplerCube u_sky;
 layout(binding = 5) uniform sampler2D u_ao;   // blurred SSAO (read when u_ssao != 0)
-layout(binding = 6) uniform sampler2D u_transmittance;  // translucency colour c_t
+layout(binding = 6) uniform usampler2D u_ids;  // x bits 8-31: translucency colour c_t (geometry.frag)
 
 uniform mat4 u_world_from_clip;
 // Shadow cascades (renderer.h ShadowCascade), kMaxShadowCascades = 4 slots, u_cascades used
@@ -124,7 +124,7 @@ void main() {
   // for built-in textures)
   float tau = texelFetch(u_shading_normal, px, 0).a;
   if (u_translucency > 0.0 && tau > 0.0) {
-    vec3 c_t = texelFetch(u_transmittance, px, 0).rgb;
+    vec3 c_t = unpackUnorm4x8(texelFetch(u_ids, px, 0).x >> 8u).rgb;
     c += u_translucency * tau * (1.0 - shadow_at(shadow, -1.0)) * u_sun_colour * c_t;
   }
   c += (1.0 - s) * max(dot(n, l), 0.0) * u_sun_colour * albedo.rgb;

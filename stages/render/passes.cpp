@@ -360,7 +360,6 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
   shading_normal = make_texture_2d(GL_RGBA16F, w, h);
   surface_normal = make_texture_2d(GL_RGBA16F, w, h);
   ids = make_texture_2d(GL_RG32UI, w, h);
-  transmittance = make_texture_2d(GL_RGBA8, w, h);
   depth = make_texture_2d(GL_DEPTH_COMPONENT32F, w, h);
   // SSAO samples depth bilinearly (texelFetch elsewhere ignores the filter)
   glTextureParameteri(depth.get(), GL_TEXTURE_MIN_FILTER, GL_LINEAR);
@@ -372,11 +371,10 @@ GBuffer::GBuffer(int w, int h) : width(w), height(h) {
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT1, shading_normal.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT2, surface_normal.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT3, ids.get(), 0);
-  glNamedFramebufferTexture(fbo.get(), GL_COLOR_ATTACHMENT4, transmittance.get(), 0);
   glNamedFramebufferTexture(fbo.get(), GL_DEPTH_ATTACHMENT, depth.get(), 0);
-  const GLenum bufs[5] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
-                          GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4};
-  glNamedFramebufferDrawBuffers(fbo.get(), 5, bufs);
+  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                          GL_COLOR_ATTACHMENT3};
+  glNamedFramebufferDrawBuffers(fbo.get(), 4, bufs);
   if (glCheckNamedFramebufferStatus(fbo.get(), GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
     throw InternalError("the G-buffer framebuffer is incomplete");
 }
@@ -451,14 +449,18 @@ uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
   glEnable(GL_DEPTH_TEST);
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_GREATER);  // reversed Z: 1 at near, 0 at far
+  // Without normal maps the shading normal is the surface normal, which the lighting reads
+  // in its place: the target is left out (llvmpipe then neither clears nor writes it).
+  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, normal_maps ? GL_COLOR_ATTACHMENT1 : GL_NONE,
+                          GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3};
+  glNamedFramebufferDrawBuffers(g.fbo.get(), 4, bufs);
   const float zero4[4] = {0, 0, 0, 0};
   const GLuint ids_clear[4] = {static_cast<GLuint>(SemanticClass::kSky), kNoInstance, 0, 0};
   const float depth_clear = 0.0f;
   glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 0, zero4);
-  glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 1, zero4);
+  if (normal_maps) glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 1, zero4);
   glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 2, zero4);
   glClearNamedFramebufferuiv(g.fbo.get(), GL_COLOR, 3, ids_clear);
-  glClearNamedFramebufferfv(g.fbo.get(), GL_COLOR, 4, zero4);
   glClearNamedFramebufferfv(g.fbo.get(), GL_DEPTH, 0, &depth_clear);
   scene.bind_textures();
   scene.upload_instances(list);
@@ -593,11 +595,11 @@ void LightingPass::run(const GBuffer& g, const LightingInputs& in, const RenderS
                      static_cast<float>(g.height));
   glBindTextureUnit(0, g.depth.get());
   glBindTextureUnit(1, g.albedo.get());
-  glBindTextureUnit(2, g.shading_normal.get());
+  glBindTextureUnit(2, s.normal_maps ? g.shading_normal.get() : g.surface_normal.get());
   glBindTextureUnit(3, in.shadow_map);
   glBindTextureUnit(4, in.sky);
   glBindTextureUnit(5, in.ao);
-  glBindTextureUnit(6, g.transmittance.get());
+  glBindTextureUnit(6, g.ids.get());
   glBindVertexArray(empty_vao);
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glBindVertexArray(0);

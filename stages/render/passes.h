@@ -120,9 +120,13 @@ class GpuScene {
   Texture albedo_maps_, normal_maps_, translucency_maps_, hl2_maps_;
 };
 
+// The G-buffer's ids target holds the semantic class in its low bits (geometry.frag): the
+// bits above carry the translucency colour, which readers of the class mask off.
+inline constexpr uint32_t kGBufferClassMask = 0xffu;
+
 struct GBuffer {
   int width = 0, height = 0;
-  Texture albedo, shading_normal, surface_normal, ids, transmittance, depth;
+  Texture albedo, shading_normal, surface_normal, ids, depth;
   Framebuffer fbo;
   GBuffer(int w, int h);
 };
@@ -152,8 +156,9 @@ class GeometryPass {
  public:
   GeometryPass();
   // `sun_direction` (unit, towards the sun) feeds the leaf translucency factor tau written
-  // into the shading normal's alpha (0 when `translucency` is off). Without `normal_maps`
-  // the shading normal is the interpolated mesh normal.
+  // into the normals' alpha (0 when `translucency` is off). Without `normal_maps`
+  // the shading normal is the interpolated mesh normal, and its target is not written: the
+  // lighting pass (RenderSettings::normal_maps) then reads the surface normal.
   uint64_t run(GpuScene& scene, const DrawList& list, GBuffer& g, const glm::mat4& clip_from_world,
                const glm::vec3& sun_direction, bool translucency, bool normal_maps,
                const GroundTint& tint);

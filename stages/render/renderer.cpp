@@ -723,7 +723,7 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   for (int y = 0; y < h; ++y) {
     const size_t src = static_cast<size_t>(h - 1 - y) * w, dst = static_cast<size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
-      uint32_t cls = im.id_rows[(src + x) * 2];
+      const uint32_t cls = im.id_rows[(src + x) * 2] & kGBufferClassMask;
       out.cls[dst + x] = cls;
       out.instance[dst + x] = im.id_rows[(src + x) * 2 + 1];
       out.depth[dst + x] = cls == static_cast<uint32_t>(SemanticClass::kSky)

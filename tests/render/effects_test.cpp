@@ -175,6 +175,29 @@ TEST(render_effects, translucency_brightens_a_back_lit_leaf_only) {
     for (int x = x0; x < x1; ++x) EXPECT_NEAR(lum(shade_on, x, y), lum(shade_off, x, y), 1e-4) << "in shadow";
 }
 
+// Without normal maps the geometry pass leaves the shading-normal target out and the
+// lighting reads the surface normal (with tau in its alpha) instead. For a material without
+// a normal map (the built-in leaf) the shading normal is the surface normal either way, so
+// the frames must be equal bit for bit: back-lit, so that tau and c_t are read too.
+TEST(render_effects, without_normal_maps_a_leaf_without_one_is_lit_as_with_them) {
+  const std::string cam = camera({0.0, 2.0, -2.5}, 0, 0);
+  const std::string lit = sun(glm::normalize(glm::dvec3(0, 0.5, 1))) + " --set render.translucency.enabled=true";
+  ExrFrame with = render("nm_with", "leaf", cam + lit + " --set render.normal_maps=true");
+  ExrFrame without = render("nm_without", "leaf", cam + lit + " --set render.normal_maps=false");
+  ExrFrame dark = render("nm_no_translucency", "leaf", cam + lit + " --set render.normal_maps=false"
+                                                                   " --set render.translucency.enabled=false");
+  ASSERT_EQ(with.rgba.size(), without.rgba.size());
+  ASSERT_EQ(without.cls[without.at(kW / 2, kH / 2)], 3u) << "leaf class at the centre";
+  int leaf = 0, differing = 0;
+  for (size_t i = 0; i < without.cls.size(); ++i) leaf += without.cls[i] == 3u;
+  for (size_t i = 0; i < with.rgba.size(); ++i) differing += with.rgba[i] != without.rgba[i];
+  for (size_t i = 0; i < with.normal.size(); ++i) differing += with.normal[i] != without.normal[i];
+  EXPECT_GT(leaf, kW * kH / 20);
+  EXPECT_EQ(differing, 0) << "of " << with.rgba.size() << " colour and " << with.normal.size() << " normal values";
+  const int x0 = kW / 2 - 3, y0 = kH / 2 - 3, x1 = kW / 2 + 3, y1 = kH / 2 + 3;
+  EXPECT_GT(mean_lum(without, x0, y0, x1, y1), 1.2 * mean_lum(dark, x0, y0, x1, y1)) << "translucency read";
+}
+
 // ---- scattering ------------------------------------------------------------------------
 
 TEST(render_effects, scattering_brightens_towards_a_sun_in_front_only) {
