@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -112,6 +113,48 @@ void write_preview_png(const std::filesystem::path& file, const FrameImage& img)
       !png->write_image(OIIO::TypeDesc::UINT8, img.preview.data()) || !png->close())
     throw IoError("cannot write " + file.string() + ": " + png->geterror());
   out.commit();
+}
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+FrameWriter::~FrameWriter() {
+  if (!pending_.valid()) return;
+  try {
+    pending_.get();
+  } catch (...) {
+    // an error of the last write is reported by finish(); here the run is failing already
+  }
+}
+
+double FrameWriter::finish() {
+  if (!pending_.valid()) return 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  last_write_ms_ = pending_.get();  // rethrows the write's error
+  return ms_since(t0);
+}
+
+double FrameWriter::write(FrameImage& image, const FrameMeta& meta, const std::filesystem::path& exr,
+                          const std::filesystem::path& png) {
+  const double waited = finish();
+  std::swap(held_, image);
+  auto job = [this, meta, exr, png] {
+    const auto t0 = std::chrono::steady_clock::now();
+    write_frame_exr(exr, held_, meta);
+    if (!png.empty()) write_preview_png(png, held_);
+    return ms_since(t0);
+  };
+  if (background_) {
+    // a thread of its own, not a TBB task: a render thread waiting inside a parallel loop
+    // could otherwise steal the write and stall the frame for its whole length
+    pending_ = std::async(std::launch::async, job);
+  } else {
+    last_write_ms_ = job();
+  }
+  return waited;
 }
 
 bool frame_is_current(const std::filesystem::path& file, const std::string& fingerprint) {

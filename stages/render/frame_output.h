@@ -32,6 +32,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <future>
 #include <optional>
 #include <string>
 #include <vector>
@@ -52,6 +53,37 @@ struct FrameMeta {
 
 void write_frame_exr(const std::filesystem::path& file, const FrameImage& image, const FrameMeta& meta);
 void write_preview_png(const std::filesystem::path& file, const FrameImage& image);
+
+// Writes each frame's EXR (and preview) while the caller renders the next one. A frame's
+// write (EXR and PNG, mostly zlib) is a quarter of a 1 ha high frame on two cores, and the
+// render leaves about a seventh of the cores' time idle, which the write fills. One write at a time: write() first waits for the previous one and
+// rethrows its error (IoError), so a failed write fails the run at the next frame at the
+// latest, with the frames before it complete on disk. The written image is swapped with the
+// caller's, whose buffers the next frame reuses: a second frame's worth of memory is held.
+// With `background` false (stdin mode, whose driver waits for each frame's file before it
+// sends the next pose) write() returns after the files are on disk.
+class FrameWriter {
+ public:
+  explicit FrameWriter(bool background) : background_(background) {}
+  ~FrameWriter();  // waits for a write in flight; its error, if any, is the caller's to miss
+  FrameWriter(const FrameWriter&) = delete;
+  FrameWriter& operator=(const FrameWriter&) = delete;
+
+  // Takes `image` (leaving the buffers of an earlier frame in it) and writes it to `exr`,
+  // and `png` unless empty. Returns the milliseconds spent waiting for the previous write.
+  double write(FrameImage& image, const FrameMeta& meta, const std::filesystem::path& exr,
+               const std::filesystem::path& png);
+  // Waits for the write in flight (rethrowing its error); the milliseconds waited.
+  double finish();
+  // Milliseconds the last finished write took (for the debug log).
+  double last_write_ms() const { return last_write_ms_; }
+
+ private:
+  bool background_;
+  FrameImage held_;
+  std::future<double> pending_;
+  double last_write_ms_ = 0;
+};
 
 // True when `file` is a complete EXR whose sylva:fingerprint equals `fingerprint`.
 bool frame_is_current(const std::filesystem::path& file, const std::string& fingerprint);

@@ -307,6 +307,7 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
 
   FrameImage image;
   const bool preview = st.params().preview;
+  FrameWriter writer(!opt.stdin_mode);
   auto render_frame = [&](const FrameMeta& meta) -> bool {
     const fs::path exr = opt.out / dataset::frame_exr_name(meta.frame);
     const fs::path png = opt.out / dataset::frame_preview_name(meta.frame);
@@ -319,10 +320,14 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     PassTimes times;
     const bool timed = log::level() >= log::Level::kDebug;
     renderer.render(meta.view, image, timed ? &times : nullptr);
-    write_frame_exr(exr, image, meta);
-    if (preview) write_preview_png(png, image);
+    // The frame's time is this thread's: its render plus any wait for the previous frame's
+    // write, so that the frame times of a run add up to its wall time.
+    const double waited = writer.write(image, meta, exr, preview ? png : fs::path());
     double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     log::info("frame ", meta.frame, ": ", static_cast<long>(ms), " ms");
+    if (timed && waited > 0)
+      log::debug("frame ", meta.frame, ": waited ", static_cast<long>(waited), " ms for the previous frame's write (",
+                 static_cast<long>(writer.last_write_ms()), " ms, beside this frame's render)");
     if (timed)
       log::debug("frame ", meta.frame, " passes (ms): shadow ", static_cast<long>(times.shadow_ms),
                  " (", times.shadow_cascades_drawn, " cascades, ", times.shadow_triangles,
@@ -350,7 +355,10 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     std::vector<FrameMeta> metas;
     for (int f : frames) metas.push_back(st.meta_for(f, st.pose_for(f)));
     for (const FrameMeta& m : metas) render_frame(m);
-    // after the frames: a record always describes an EXR on disk. Chunks of one shot,
+    const double waited = writer.finish();
+    log::debug("last frame's write: ", static_cast<long>(writer.last_write_ms()), " ms, waited ",
+               static_cast<long>(waited), " ms for it after the render");
+    // after the frames (and their writes): a record always describes an EXR on disk. Chunks of one shot,
     // running at once, each add theirs (merge_cameras_json locks the shot).
     merge_cameras_json(opt.out, metas, shot);
     return;

@@ -156,3 +156,34 @@ TEST(render_output, invalid_input_exits_2_and_writes_nothing) {
   EXPECT_NE(read_bytes(dir / "g.log").find("'terrain'"), std::string::npos) << read_bytes(dir / "g.log");
   for (const char* d : {"a", "b", "c", "d", "e", "f", "g"}) EXPECT_FALSE(fs::exists(dir / d)) << d;
 }
+
+// Frames are written beside the next frame's render (FrameWriter): a write that fails still
+// fails the run (exit 3, naming the file), the frame before it is complete on disk, no frame
+// after it is written, and no temporary is left behind.
+TEST(render_output, a_frame_that_cannot_be_written_fails_the_run_after_the_frames_before_it) {
+  fs::path dir = fresh_dir("unwritable");
+  const fs::path out = dir / "shot";
+  // a non-empty directory where frame 2's EXR goes: the rename onto it fails
+  fs::create_directories(out / "frame.0002.exr" / "occupied");
+  const std::string args = "--scene " + scene_file("plane") + " " + kSmall +
+                           "--set render.camera.mode=fixed --frames 1-3 -o " + out.string();
+  EXPECT_EQ(run_render(args, "", dir / "log.txt"), 3) << read_bytes(dir / "log.txt");
+  EXPECT_NE(read_bytes(dir / "log.txt").find("frame.0002.exr"), std::string::npos) << read_bytes(dir / "log.txt");
+  const ExrFrame first = read_exr(out / "frame.0001.exr");
+  EXPECT_EQ(first.width, 160);
+  EXPECT_TRUE(fs::is_regular_file(out / "frame.0001.png"));
+  std::set<std::string> names;
+  for (const auto& e : fs::directory_iterator(out)) names.insert(e.path().filename().string());
+  const std::set<std::string> expected = {"classes.json", "frame.0001.exr", "frame.0001.png", "frame.0002.exr"};
+  EXPECT_EQ(names, expected);  // no frame 3, no cameras.json, no temporary
+  EXPECT_TRUE(fs::is_directory(out / "frame.0002.exr"));
+  // the last frame's write failing fails the run too (after the loop, not in a destructor)
+  const std::string last = "--scene " + scene_file("plane") + " " + kSmall +
+                           "--set render.camera.mode=fixed --frames 1-2 -o " + out.string();
+  EXPECT_EQ(run_render(last, "", dir / "log1.txt"), 3) << read_bytes(dir / "log1.txt");
+  // the same run without the obstacle renders every frame, and frame 1 is the one kept
+  fs::remove_all(out / "frame.0002.exr");
+  EXPECT_EQ(run_render(args, "", dir / "log2.txt"), 0) << read_bytes(dir / "log2.txt");
+  EXPECT_NE(read_bytes(dir / "log2.txt").find("frame 1: up to date"), std::string::npos) << read_bytes(dir / "log2.txt");
+  for (const char* f : {"frame.0002.exr", "frame.0003.exr", "cameras.json"}) EXPECT_TRUE(fs::exists(out / f)) << f;
+}
