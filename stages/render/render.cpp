@@ -6,6 +6,7 @@
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <istream>
 #include <memory>
 #include <optional>
@@ -324,7 +325,17 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     // write, so that the frame times of a run add up to its wall time.
     const double waited = writer.write(image, meta, exr, preview ? png : fs::path());
     double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    log::info("frame ", meta.frame, ": ", static_cast<long>(ms), " ms");
+    // what the frame drew, so that frames of different scenes compare by what they show
+    const PassTimes& drawn = renderer.last_frame();
+    auto millions = [](uint64_t n) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.2f M", static_cast<double>(n) / 1e6);
+      return std::string(buf);
+    };
+    log::info("frame ", meta.frame, ": ", static_cast<long>(ms), " ms, ",
+              millions(drawn.triangles + drawn.shadow_triangles), " triangles (",
+              millions(drawn.shadow_triangles), " of them into ", drawn.shadow_cascades_drawn,
+              drawn.shadow_cascades_drawn == 1 ? " shadow map)" : " shadow maps)");
     if (timed && waited > 0)
       log::debug("frame ", meta.frame, ": waited ", static_cast<long>(waited), " ms for the previous frame's write (",
                  static_cast<long>(writer.last_write_ms()), " ms, beside this frame's render)");

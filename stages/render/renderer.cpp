@@ -509,6 +509,7 @@ double process_cpu_ms() {
 }  // namespace
 
 struct Renderer::Impl {
+  PassTimes last_frame;  // the counts of the last frame (and its times when timed)
   RenderSettings settings;
   const RenderScene& scene;
   GpuScene gpu;
@@ -604,6 +605,7 @@ glm::mat4 Renderer::light_from_world() const {
   return impl_->cascades.empty() ? glm::mat4(1) : glm::mat4(impl_->cascades[0].light_from_world);
 }
 const std::vector<ShadowCascade>& Renderer::shadow_cascades() const { return impl_->cascades; }
+const PassTimes& Renderer::last_frame() const { return impl_->last_frame; }
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -740,6 +742,7 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
     pt.readback_ms = ms_since(t);
     pt.total_ms = ms_since(start);
   }
+  im.last_frame = pt;
 }
 
 }  // namespace sylva::render

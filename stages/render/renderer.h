@@ -322,6 +322,9 @@ class Renderer {
   glm::mat4 light_from_world() const;
   // The cascades of the last frame.
   const std::vector<ShadowCascade>& shadow_cascades() const;
+  // The last frame's triangles, draws, instances and cascades drawn, which every frame
+  // counts; its times only when it was rendered with `times`.
+  const PassTimes& last_frame() const;
 
  private:
   struct Impl;

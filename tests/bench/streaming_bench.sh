@@ -11,8 +11,9 @@
 # low, frames 1-8) under
 # /usr/bin/time -v and prints: peak RSS of the render process, time to first frame (process
 # start → its first frame's EXR written), the median frame time of the other frames (the renderer's log),
-# and the pages and meshes the streaming renderer read and released. Ratios are against the
-# first recipe. Record the figures with the machine in BENCHMARKS.md. SYLVA_BENCH_FRAMES
+# the median triangles drawn per frame (view and shadow maps, from the same log: what the views
+# hold), and the pages and meshes the streaming renderer read and released. Ratios are against
+# the first recipe: views of similar density draw similar triangles. Record the figures with the machine in BENCHMARKS.md. SYLVA_BENCH_FRAMES
 # picks other frames; SYLVA_BENCH_SET='--set render.KEY=VALUE ...' adds settings to every render.
 # The recipes' shots differ (default and landscape: random cameras; region: a path), so set
 # one camera for all, the two that BENCHMARKS.md records:
@@ -30,8 +31,8 @@ mkdir -p "$OUT"
 
 median() { sort -n | awk '{a[NR]=$1} END {if (NR == 0) print "nan"; else if (NR % 2) print a[(NR+1)/2]; else print (a[NR/2]+a[NR/2+1])/2}'; }
 
-printf '%-10s %-5s %10s %10s %10s %12s %s\n' recipe q "RSS MiB" "TTFF s" "steady ms" "dataset MiB" "stream (last frame)"
-declare -A base_rss base_ttff base_steady
+printf '%-10s %-5s %10s %10s %10s %10s %12s %s\n' recipe q "RSS MiB" "TTFF s" "steady ms" "M tris" "dataset MiB" "stream (last frame)"
+declare -A base_rss base_ttff base_steady base_tris
 for recipe in "${RECIPES[@]}"; do
   if [[ $recipe == *=* ]]; then
     dataset=${recipe#*=} recipe=${recipe%%=*}
@@ -57,13 +58,15 @@ for recipe in "${RECIPES[@]}"; do
     ttff=$(awk -v a="$start" -v b="$first" 'BEGIN {printf "%.2f", b - a}')
     rss=$(awk -F': ' '/Maximum resident set size/ {printf "%.0f", $2 / 1024}' "$OUT/$recipe-$q.time")
     steady=$(grep -o 'frame [0-9]*: [0-9]* ms' "$log" | awk 'NR > 1 {print $3}' | median)
+    tris=$(grep -o 'frame [0-9]*: [0-9]* ms, [0-9.]* M triangles' "$log" | awk 'NR > 1 {print $5}' | median)
     stream=$(grep 'stream:' "$log" | tail -1 | sed 's/.*stream: //')
-    printf '%-10s %-5s %10s %10s %10s %12s %s\n' "$recipe" "$q" "$rss" "$ttff" "$steady" "$mib" "$stream"
+    printf '%-10s %-5s %10s %10s %10s %10s %12s %s\n' "$recipe" "$q" "$rss" "$ttff" "$steady" "$tris" "$mib" "$stream"
     if [ -z "${base_rss[$q]:-}" ]; then
-      base_rss[$q]=$rss base_ttff[$q]=$ttff base_steady[$q]=$steady
+      base_rss[$q]=$rss base_ttff[$q]=$ttff base_steady[$q]=$steady base_tris[$q]=$tris
     else
-      awk -v r="$rss" -v t="$ttff" -v s="$steady" -v R="${base_rss[$q]}" -v T="${base_ttff[$q]}" -v S="${base_steady[$q]}" \
-        'BEGIN {printf "%-10s %-5s %10.2fx %9.2fx %9.2fx   (vs %s)\n", "  ratio", "", r / R, t / T, s / S, "the first recipe"}'
+      awk -v r="$rss" -v t="$ttff" -v s="$steady" -v m="$tris" -v R="${base_rss[$q]}" -v T="${base_ttff[$q]}" \
+        -v S="${base_steady[$q]}" -v M="${base_tris[$q]}" \
+        'BEGIN {printf "%-10s %-5s %10.2fx %9.2fx %9.2fx %9.2fx   (vs %s)\n", "  ratio", "", r / R, t / T, s / S, m / M, "the first recipe"}'
     fi
   done
 done
