@@ -8,11 +8,12 @@
 // shadowed back-lighting term; scattering is a later pass.
 layout(binding = 0) uniform sampler2D u_depth;
 layout(binding = 1) uniform sampler2D u_albedo;
-layout(binding = 2) uniform sampler2D u_shading_normal;  // the surface normal without normal maps; a = tau
+// the shading normal (the surface normal without normal maps); a = tau
+layout(binding = 2) uniform sampler2D u_shading_normal;
 layout(binding = 3) uniform sampler2DArrayShadow u_shadow_map;  // a layer per cascade
 layout(binding = 4) uniform samplerCube u_sky;
 layout(binding = 5) uniform sampler2D u_ao;   // blurred SSAO (read when u_ssao != 0)
-layout(binding = 6) uniform usampler2D u_ids;  // x bits 8-31: translucency colour c_t (geometry.frag)
+layout(binding = 6) uniform usampler2D u_ids;  // x bits 8-31: translucency colour c_t
 
 uniform mat4 u_world_from_clip;
 // Shadow cascades (renderer.h ShadowCascade), kMaxShadowCascades = 4 slots, u_cascades used

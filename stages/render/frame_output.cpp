@@ -137,8 +137,8 @@ double FrameWriter::finish() {
   return ms_since(t0);
 }
 
-double FrameWriter::write(FrameImage& image, const FrameMeta& meta, const std::filesystem::path& exr,
-                          const std::filesystem::path& png) {
+double FrameWriter::write(FrameImage& image, const FrameMeta& meta,
+                          const std::filesystem::path& exr, const std::filesystem::path& png) {
   const double waited = finish();
   std::swap(held_, image);
   auto job = [this, meta, exr, png] {

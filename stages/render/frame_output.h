@@ -56,9 +56,10 @@ void write_preview_png(const std::filesystem::path& file, const FrameImage& imag
 
 // Writes each frame's EXR (and preview) while the caller renders the next one. A frame's
 // write (EXR and PNG, mostly zlib) is a quarter of a 1 ha high frame on two cores, and the
-// render leaves about a seventh of the cores' time idle, which the write fills. One write at a time: write() first waits for the previous one and
-// rethrows its error (IoError), so a failed write fails the run at the next frame at the
-// latest, with the frames before it complete on disk. The written image is swapped with the
+// render leaves about a seventh of the cores' time idle, which the write fills. One write
+// at a time: write() first waits for the previous one and rethrows its error (IoError), so
+// a failed write fails the run at the next frame at the latest, with the frames before it
+// complete on disk. The written image is swapped with the
 // caller's, whose buffers the next frame reuses: a second frame's worth of memory is held.
 // With `background` false (stdin mode, whose driver waits for each frame's file before it
 // sends the next pose) write() returns after the files are on disk.

@@ -452,7 +452,8 @@ uint64_t GeometryPass::run(GpuScene& scene, const DrawList& list, GBuffer& g,
   // Without normal maps the shading normal is the surface normal, which the lighting reads
   // in its place: the target is left out (llvmpipe then neither clears nor writes it).
   const GLenum shading = normal_maps ? GL_COLOR_ATTACHMENT1 : GL_NONE;
-  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, shading, GL_COLOR_ATTACHMENT2, GL_COLOR_ATTACHMENT3};
+  const GLenum bufs[4] = {GL_COLOR_ATTACHMENT0, shading, GL_COLOR_ATTACHMENT2,
+                          GL_COLOR_ATTACHMENT3};
   glNamedFramebufferDrawBuffers(g.fbo.get(), 4, bufs);
   const float zero4[4] = {0, 0, 0, 0};
   const GLuint ids_clear[4] = {static_cast<GLuint>(SemanticClass::kSky), kNoInstance, 0, 0};

@@ -123,6 +123,7 @@ class GpuScene {
 // The G-buffer's ids target holds the semantic class in its low bits (geometry.frag): the
 // bits above carry the translucency colour, which readers of the class mask off.
 inline constexpr uint32_t kGBufferClassMask = 0xffu;
+static_assert(kClassCount <= kGBufferClassMask + 1, "the classes must fit in the low bits");
 
 struct GBuffer {
   int width = 0, height = 0;

@@ -337,8 +337,9 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
               millions(drawn.shadow_triangles), " of them into ", drawn.shadow_cascades_drawn,
               drawn.shadow_cascades_drawn == 1 ? " shadow map)" : " shadow maps)");
     if (timed && waited > 0)
-      log::debug("frame ", meta.frame, ": waited ", static_cast<long>(waited), " ms for the previous frame's write (",
-                 static_cast<long>(writer.last_write_ms()), " ms, beside this frame's render)");
+      log::debug("frame ", meta.frame, ": waited ", static_cast<long>(waited),
+                 " ms for the previous frame's write (", static_cast<long>(writer.last_write_ms()),
+                 " ms, beside this frame's render)");
     if (timed)
       log::debug("frame ", meta.frame, " passes (ms): shadow ", static_cast<long>(times.shadow_ms),
                  " (", times.shadow_cascades_drawn, " cascades, ", times.shadow_triangles,
@@ -369,8 +370,8 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
     const double waited = writer.finish();
     log::debug("last frame's write: ", static_cast<long>(writer.last_write_ms()), " ms, waited ",
                static_cast<long>(waited), " ms for it after the render");
-    // after the frames (and their writes): a record always describes an EXR on disk. Chunks of one shot,
-    // running at once, each add theirs (merge_cameras_json locks the shot).
+    // after the frames and their writes: a record always describes an EXR on disk. Chunks
+    // of one shot, running at once, each add theirs (merge_cameras_json locks the shot).
     merge_cameras_json(opt.out, metas, shot);
     return;
   }

@@ -8,13 +8,14 @@
 # skipped); NAME=DATASET renders an existing dataset directory instead, read-only (its frames
 # go to OUT/NAME-render-Q), e.g. to compare two sylva-render builds on the same data
 # (SYLVA_BIN=dir-with-sylva-render). Then it runs sylva-render on it twice (quality high and
-# low, frames 1-8) under
-# /usr/bin/time -v and prints: peak RSS of the render process, time to first frame (process
-# start → its first frame's EXR written), the median frame time of the other frames (the renderer's log),
-# the median triangles drawn per frame (view and shadow maps, from the same log: what the views
-# hold), and the pages and meshes the streaming renderer read and released. Ratios are against
-# the first recipe: views of similar density draw similar triangles. Record the figures with the machine in BENCHMARKS.md. SYLVA_BENCH_FRAMES
-# picks other frames; SYLVA_BENCH_SET='--set render.KEY=VALUE ...' adds settings to every render.
+# low, frames 1-8) under /usr/bin/time -v and prints: peak RSS of the render process, time to
+# first frame (process start → its first frame's EXR written), the median frame time of the
+# other frames (the renderer's log), the median triangles drawn per frame (view and shadow
+# maps, from the same log: what the views hold), and the pages and meshes the streaming
+# renderer read and released. Ratios are against the first recipe: views of similar density
+# draw similar triangles. Record the figures with the machine in BENCHMARKS.md.
+# SYLVA_BENCH_FRAMES picks other frames; SYLVA_BENCH_SET='--set render.KEY=VALUE ...' adds
+# settings to every render.
 # The recipes' shots differ (default and landscape: random cameras; region: a path), so set
 # one camera for all, the two that BENCHMARKS.md records:
 #   SYLVA_BENCH_SET="--set render.camera.mode=random"        # a jump at every frame: frames 1-8
