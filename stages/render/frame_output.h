@@ -62,7 +62,7 @@ void write_preview_png(const std::filesystem::path& file, const FrameImage& imag
 // complete on disk. The written image is swapped with the
 // caller's, whose buffers the next frame reuses: a second frame's worth of memory is held.
 // With `background` false (stdin mode, whose driver waits for each frame's file before it
-// sends the next pose) write() returns after the files are on disk.
+// sends the next pose, and --threads 1) write() returns after the files are on disk.
 class FrameWriter {
  public:
   explicit FrameWriter(bool background) : background_(background) {}

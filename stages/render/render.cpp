@@ -308,7 +308,8 @@ void run(const RunOptions& opt, std::istream& in, std::ostream& out) {
 
   FrameImage image;
   const bool preview = st.params().preview;
-  FrameWriter writer(!opt.stdin_mode);
+  // --threads 1 asks for one core: no thread beside the render's then
+  FrameWriter writer(!opt.stdin_mode && opt.threads != 1);
   auto render_frame = [&](const FrameMeta& meta) -> bool {
     const fs::path exr = opt.out / dataset::frame_exr_name(meta.frame);
     const fs::path png = opt.out / dataset::frame_preview_name(meta.frame);

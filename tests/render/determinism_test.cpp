@@ -30,8 +30,9 @@ TEST(render_determinism, threads_and_chunks_give_identical_bytes) {
   const std::string kArgs = args();
   fs::path single = fresh_dir("det_single"), chunked = fresh_dir("det_chunked");
   ASSERT_EQ(run_render(kArgs + "-o " + single.string(), "LP_NUM_THREADS=2"), 0);
-  ASSERT_EQ(run_render(kArgs + "--chunk 1/2 -o " + chunked.string(), "LP_NUM_THREADS=1"), 0);
-  ASSERT_EQ(run_render(kArgs + "--chunk 2/2 -o " + chunked.string(), "LP_NUM_THREADS=1"), 0);
+  // one thread: the frames are also written in turn, not beside the next render
+  ASSERT_EQ(run_render(kArgs + "--threads 1 --chunk 1/2 -o " + chunked.string(), "LP_NUM_THREADS=1"), 0);
+  ASSERT_EQ(run_render(kArgs + "--threads 1 --chunk 2/2 -o " + chunked.string(), "LP_NUM_THREADS=1"), 0);
   expect_same_files(single, chunked);
 }
 
