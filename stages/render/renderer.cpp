@@ -636,8 +636,8 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
     *slot = ms_since(t);
     t = Clock::now();
   };
-  PassTimes local;
-  PassTimes& pt = timed ? *times : local;
+  // untimed frames count into last_frame directly; timed ones into `times`, copied at the end
+  PassTimes& pt = timed ? *times : im.last_frame;
   pt = PassTimes{};
   const double load_ms0 = im.gpu.load_ms();
 
@@ -741,8 +741,8 @@ void Renderer::render(const CameraView& view, FrameImage& out, PassTimes* times)
   if (timed) {
     pt.readback_ms = ms_since(t);
     pt.total_ms = ms_since(start);
+    im.last_frame = pt;
   }
-  im.last_frame = pt;
 }
 
 }  // namespace sylva::render
